@@ -1,0 +1,214 @@
+"""Granular clusters and the blocking cluster at a door (paper §"Blocking clusters").
+
+A *granular cluster* C_g (Strachan & Dorso 1997, paper Eq. ec-cluster) is a set of
+pedestrians in which every member touches at least one other member::
+
+    P_i in C_g  <=>  exists j in C_g : r_ij < R_i + R_j
+
+i.e. a connected component of the contact graph **with at least one contact**: an isolated
+pedestrian is not a granular cluster.
+
+A *blocking cluster* (Dorso et al. 2005) is the granular cluster closest to the door whose
+members include pedestrians touching the wall on **both** sides of the door: an arch that
+spans the gap. The blocking probability is the fraction of sampled snapshots that hold one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Iterable, Mapping
+from typing import Final
+
+import networkx as nx
+import numpy as np
+
+from ..errors import InvalidParameter
+from .contacts import NODE_INDEX, as_positions, as_radii, contact_graph
+
+Point = tuple[float, float]
+Segment = tuple[Point, Point]
+
+DEFAULT_DOOR: Final[Segment] = ((20.0, 9.54), (20.0, 10.46))
+"""The bottleneck's door: gap y in [9.54, 10.46] m of the wall x = 20 m (SPEC §2)."""
+DEFAULT_JAMB_LENGTH: Final = 9.54
+"""Length [m] of each jamb wall from the door edge outward: the bottleneck's wall x = 20
+runs from y = 0 to 9.54 and from 10.46 to 20, so the default jambs are the whole wall."""
+DEFAULT_ROOM_NORMAL: Final[Point] = (-1.0, 0.0)
+"""Unit normal of the door line pointing into the room (the bottleneck's room is x < 20)."""
+
+
+def granular_clusters(*, graph: nx.Graph) -> list[set[Hashable]]:
+    """Granular clusters: connected components of the contact graph with >= 2 members.
+
+    Singletons (pedestrians touching nobody) are excluded, following the paper's definition
+    (every member must touch another member). Sorted by decreasing size.
+    """
+    clusters = [set(component) for component in nx.connected_components(graph)]
+    return sorted((c for c in clusters if len(c) >= 2), key=len, reverse=True)
+
+
+def point_segment_distances(*, points: np.ndarray, segment: Segment) -> np.ndarray:
+    """Euclidean distance [m] from each of the (N, 2) points to the closed segment.
+
+    The closest point is clamped to the segment, ends included (physical contact: a
+    pedestrian can touch the end of a jamb).
+    """
+    start, end = (np.asarray(p, dtype=float) for p in segment)
+    direction = end - start
+    length_squared = float(direction @ direction)
+    if length_squared == 0.0:
+        return np.hypot(*(points - start).T)
+    along = np.clip((points - start) @ direction / length_squared, 0.0, 1.0)
+    closest = start + along[:, None] * direction
+    return np.hypot(*(points - closest).T)
+
+
+def door_jambs(
+    *, door: Segment = DEFAULT_DOOR, jamb_length: float = DEFAULT_JAMB_LENGTH
+) -> tuple[Segment, Segment]:
+    """The two wall pieces beside a door, each running ``jamb_length`` [m] outward.
+
+    Returns ``(jamb_at_first_end, jamb_at_second_end)``: segments that start at ``door[0]``
+    (resp. ``door[1]``) and continue along the door line away from the gap. The default door
+    gives x = 20 with y in [0, 9.54] and y in [10.46, 20].
+    """
+    first, along, width = _door_axis(door)
+    if not jamb_length > 0.0:
+        raise InvalidParameter(f"jamb_length must be > 0 m; got {jamb_length!r}")
+    second = first + width * along
+    return (
+        (tuple(first), tuple(first - jamb_length * along)),
+        (tuple(second), tuple(second + jamb_length * along)),
+    )
+
+
+def _door_axis(door: Segment) -> tuple[np.ndarray, np.ndarray, float]:
+    """(first end, unit vector from the first to the second end, width [m]) of the door."""
+    first, second = (np.asarray(p, dtype=float) for p in door)
+    width = float(np.hypot(*(second - first)))
+    if not width > 0.0:
+        raise InvalidParameter(f"door must have two distinct ends; got {door!r}")
+    return first, (second - first) / width, width
+
+
+def _on_room_side(
+    *, positions: np.ndarray, radii: np.ndarray, door: Segment, normal: np.ndarray
+) -> np.ndarray:
+    """Centre on the room side of the door line, or in the doorway at most R_i beyond it."""
+    first, axis, width = _door_axis(door)
+    relative = positions - first
+    depth = relative @ normal  # > 0 inside the room [m]
+    along = relative @ axis
+    in_doorway = (along >= 0.0) & (along <= width) & (depth >= -radii)
+    return (depth >= 0.0) | in_doorway
+
+
+def blocking_cluster(
+    *,
+    positions: np.ndarray,
+    radii: float | np.ndarray,
+    graph: nx.Graph | None = None,
+    door: Segment = DEFAULT_DOOR,
+    jambs: tuple[Segment, Segment] | None = None,
+    jamb_length: float = DEFAULT_JAMB_LENGTH,
+    room_normal: Point = DEFAULT_ROOM_NORMAL,
+    periodic_x: float | None = None,
+) -> set[Hashable] | None:
+    """The blocking cluster at the door, or None when the door is not blocked.
+
+    Rule: pedestrian i *touches jamb k* when the point-to-segment distance from its centre to
+    the jamb is < R_i (a strict overlap, the same rule as r_ij < R_i + R_j between two
+    pedestrians) and it is on the room side: its centre is on the room's side of the door
+    line, or it stands in the doorway (centre within the gap's extent along the door and at
+    most R_i beyond the door line, e.g. x <= 20 + R_i in the bottleneck). So pedestrians
+    pressed against the outside face of the wall never count. A granular cluster (>= 2
+    members, :func:`granular_clusters`) *spans the door* when it has a member touching each
+    jamb. Among spanning clusters the one whose nearest member is closest to the door segment
+    is returned (Dorso 2005: "the granular cluster closest to the door").
+
+    Args:
+        positions: (N, 2) centres [m], rows matching the graph's ``NODE_INDEX`` attributes.
+        radii: scalar or (N,) radii [m].
+        graph: contact graph from :func:`~sfm_env.analysis.contacts.contact_graph`; built
+            from ``positions`` when None.
+        door: the door gap as a segment ((x1, y1), (x2, y2)) [m].
+        jambs: explicit wall segments on the two sides; default :func:`door_jambs` of
+            ``door`` and ``jamb_length`` (pass a short ``jamb_length`` such as 1.0 to count
+            only contacts near the door edges).
+        room_normal: unit vector normal to the door pointing into the room.
+        periodic_x: period in x [m] used when the graph must be built.
+
+    Returns:
+        The set of node labels of the blocking cluster, or None.
+    """
+    positions = as_positions(positions)
+    radii = as_radii(radii, n_pedestrians=positions.shape[0])
+    if graph is None:
+        graph = contact_graph(positions=positions, radii=radii, periodic_x=periodic_x)
+    if jambs is None:
+        jambs = door_jambs(door=door, jamb_length=jamb_length)
+    normal = np.asarray(room_normal, dtype=float)
+    if normal.shape != (2,) or not np.hypot(*normal) > 0.0:
+        raise InvalidParameter(f"room_normal must be a non-zero (x, y) vector; got {room_normal!r}")
+    normal = normal / np.hypot(*normal)
+
+    on_room_side = _on_room_side(positions=positions, radii=radii, door=door, normal=normal)
+    touches = [
+        on_room_side & (point_segment_distances(points=positions, segment=jamb) < radii)
+        for jamb in jambs
+    ]
+    to_door = point_segment_distances(points=positions, segment=door)
+
+    best, best_distance = None, np.inf
+    for cluster in granular_clusters(graph=graph):
+        rows = np.fromiter(
+            (graph.nodes[node].get(NODE_INDEX, node) for node in cluster), dtype=np.int64
+        )
+        if all(touch[rows].any() for touch in touches):
+            distance = float(to_door[rows].min())
+            if distance < best_distance:
+                best, best_distance = cluster, distance
+    return best
+
+
+def blocking_probability(
+    *,
+    snapshots: Iterable[np.ndarray | Mapping],
+    radii: float | np.ndarray | None = None,
+    door: Segment = DEFAULT_DOOR,
+    jambs: tuple[Segment, Segment] | None = None,
+    jamb_length: float = DEFAULT_JAMB_LENGTH,
+    room_normal: Point = DEFAULT_ROOM_NORMAL,
+    periodic_x: float | None = None,
+) -> float:
+    """Fraction of snapshots holding a blocking cluster (paper Fig. pbc_vs_vd_multi_kn).
+
+    With snapshots sampled at a fixed interval this is the fraction of time the door is
+    blocked. Each snapshot is an (N, 2) positions array [m] or a mapping with key
+    ``"positions"`` and optionally ``"radii"`` (which overrides ``radii``); the remaining
+    arguments are those of :func:`blocking_cluster`.
+    """
+    n_snapshots = n_blocked = 0
+    for snapshot in snapshots:
+        if isinstance(snapshot, Mapping):
+            positions = snapshot["positions"]
+            snapshot_radii = snapshot.get("radii", radii)
+        else:
+            positions, snapshot_radii = snapshot, radii
+        if snapshot_radii is None:
+            raise InvalidParameter(
+                "radii missing: pass radii= or give each snapshot a 'radii' entry"
+            )
+        cluster = blocking_cluster(
+            positions=positions,
+            radii=snapshot_radii,
+            door=door,
+            jambs=jambs,
+            jamb_length=jamb_length,
+            room_normal=room_normal,
+            periodic_x=periodic_x,
+        )
+        n_snapshots += 1
+        n_blocked += cluster is not None
+    if n_snapshots == 0:
+        raise InvalidParameter("blocking_probability needs at least one snapshot; got none")
+    return n_blocked / n_snapshots

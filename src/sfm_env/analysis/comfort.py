@@ -1,0 +1,87 @@
+"""Comfort / pressure read-out from the body force (SPEC §5, paper §"Body force" data).
+
+The paper's measurements in the Buenos Aires subway (spring 2019, preliminary) put the
+levels at: "uncomfortable" for a body force of 5-20 N applied for at least ten minutes, or
+10-30 N for short (< 4 min) exposures, and recorded "hits" of up to 60 N lasting very
+briefly; such forces correspond to densities around 5 p/m^2. :data:`DEFAULT_THRESHOLDS`
+(5, 20, 30, 60 N) are those levels. The counts here are instantaneous: whether a force is
+*sustained* must be judged over a time series of snapshots.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Final
+
+import numpy as np
+
+from .contacts import as_positions, as_radii, contact_pairs, pair_separations
+
+DEFAULT_THRESHOLDS: Final = (5.0, 20.0, 30.0, 60.0)
+"""Body-force levels [N] from the paper's Buenos Aires subway measurements."""
+
+Stiffness = float | Callable[[np.ndarray], np.ndarray]
+
+
+def body_force_magnitudes(
+    *,
+    positions: np.ndarray,
+    radii: float | np.ndarray,
+    k_n: Stiffness,
+    periodic_x: float | None = None,
+    net: bool = True,
+) -> np.ndarray:
+    """Per-pedestrian body force from pedestrian-pedestrian contacts [N], shape (N,).
+
+    The body force on i (paper Eq. of f_g, without the sliding friction)::
+
+        F_i = | sum_j k_n g(R_ij - r_ij) n_ij |,   g(x) = max(x, 0),  n_ij = (x_i - x_j)/r_ij
+
+    Walls are **not** included (only the contact pairs of :func:`contact_pairs`). A
+    coincident pair (r_ij = 0) has no defined direction and contributes nothing.
+
+    Args:
+        positions: (N, 2) centres [m].
+        radii: scalar or (N,) radii [m].
+        k_n: body stiffness [kg/s^2] (paper default 1.2e5), or a function of the overlap
+            array x [m] returning the stiffness, e.g. the Beijing-subway fit of SPEC §5,
+            ``lambda x: 96.1 + 12694.1 * x`` (so that the force is k_n(x) x).
+        periodic_x: period length in x [m] (minimum image), or None.
+        net: True (default) for the magnitude of the vector sum above; False for the sum of
+            the pair magnitudes, sum_j k_n g(R_ij - r_ij), the total compression felt even
+            when pushes from opposite sides cancel.
+    """
+    positions = as_positions(positions)
+    radii = as_radii(radii, n_pedestrians=positions.shape[0])
+    i, j, overlap = contact_pairs(positions=positions, radii=radii, periodic_x=periodic_x)
+    stiffness = k_n(overlap) if callable(k_n) else k_n
+    pair_force = np.asarray(stiffness, dtype=float) * overlap  # |f_ij| [N]
+    n_pedestrians = positions.shape[0]
+    if not net:
+        return np.bincount(i, weights=pair_force, minlength=n_pedestrians) + np.bincount(
+            j, weights=pair_force, minlength=n_pedestrians
+        )
+    separation = pair_separations(positions=positions, i=i, j=j, periodic_x=periodic_x)
+    distance = np.hypot(separation[:, 0], separation[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        on_i = np.where(distance[:, None] > 0.0, separation / distance[:, None], 0.0)
+    on_i *= pair_force[:, None]  # force on i from j; j gets the opposite
+    force = np.zeros((n_pedestrians, 2))
+    for axis in range(2):
+        force[:, axis] = np.bincount(i, weights=on_i[:, axis], minlength=n_pedestrians)
+        force[:, axis] -= np.bincount(j, weights=on_i[:, axis], minlength=n_pedestrians)
+    return np.hypot(force[:, 0], force[:, 1])
+
+
+def count_above_force(
+    *,
+    body_force_magnitudes: np.ndarray,
+    thresholds: Sequence[float] = DEFAULT_THRESHOLDS,
+) -> dict[float, int]:
+    """Number of pedestrians whose body force exceeds each threshold (strictly) [N].
+
+    Returns ``{threshold: count of F_i > threshold}``; defaults are the paper's subway levels
+    5, 20, 30 N ("uncomfortable" ranges) and 60 N ("hits").
+    """
+    forces = np.asarray(body_force_magnitudes, dtype=float).ravel()
+    return {float(level): int(np.count_nonzero(forces > level)) for level in thresholds}

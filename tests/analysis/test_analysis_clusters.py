@@ -1,0 +1,110 @@
+import numpy as np
+import pytest
+
+from analysis_lattices import RADIUS
+from sfm_env.analysis import blocking_cluster, blocking_probability, contact_graph, door_jambs
+from sfm_env.analysis.clusters import granular_clusters, point_segment_distances
+from sfm_env.errors import InvalidParameter
+
+# Default door: x = 20, gap y in [9.54, 10.46]. The two end pedestrians are 0.128 m from the
+# door edges (20, 9.54) and (20, 10.46): they touch the jambs; the middle one touches both.
+ARCH = np.array([[19.9, 9.62], [19.75, 10.0], [19.9, 10.38]])
+FAR_AWAY = np.array([[5.0, 5.0], [5.4, 5.0], [2.0, 18.0]])
+
+
+def crowd(*groups):
+    return np.concatenate([np.asarray(g, dtype=float) for g in groups])
+
+
+def chain(*corners, spacing=0.42):
+    """Disks every <= spacing along a polyline through the given corners."""
+    points = []
+    for start, end in zip(corners[:-1], corners[1:]):
+        start, end = np.asarray(start, float), np.asarray(end, float)
+        n = int(np.ceil(np.hypot(*(end - start)) / spacing))
+        points += [start + (end - start) * k / n for k in range(n)]
+    return np.array(points + [np.asarray(corners[-1], float)])
+
+
+def test_granular_clusters_exclude_singletons():
+    positions = crowd(ARCH, FAR_AWAY)
+    clusters = granular_clusters(graph=contact_graph(positions=positions, radii=RADIUS))
+    assert clusters == [{0, 1, 2}, {3, 4}]
+
+
+def test_arch_across_the_door_is_blocking():
+    positions = crowd(FAR_AWAY, ARCH)
+    assert blocking_cluster(positions=positions, radii=RADIUS) == {3, 4, 5}
+
+
+def test_arch_with_a_missing_contact_is_not_blocking():
+    broken = ARCH.copy()
+    broken[1] = [19.75, 10.15]  # 0.55 m from the lower one: contact lost, still touches the upper
+    graph = contact_graph(positions=broken, radii=RADIUS)
+    assert graph.number_of_edges() == 1
+    assert blocking_cluster(positions=broken, radii=RADIUS, graph=graph) is None
+
+
+def test_cluster_touching_one_side_only_is_not_blocking():
+    one_side = np.array([[19.9, 9.62], [19.75, 10.0], [19.5, 9.7]])
+    assert blocking_cluster(positions=one_side, radii=RADIUS) is None
+
+
+def test_cluster_outside_the_door_is_not_blocking():
+    outside = ARCH.copy()
+    outside[:, 0] = 40.0 - outside[:, 0] + 0.6  # mirrored to x > 20.5
+    assert blocking_cluster(positions=outside, radii=RADIUS) is None
+
+
+def test_arch_pressed_on_the_outside_face_of_the_wall_is_not_blocking():
+    # ends 0.2 m outside the wall, beside (not in) the gap: they touch the jambs' outer face
+    outer = np.array([[20.2, 9.45], [20.3, 9.8], [20.3, 10.2], [20.2, 10.55]])
+    assert len(granular_clusters(graph=contact_graph(positions=outer, radii=RADIUS))) == 1
+    assert blocking_cluster(positions=outer, radii=RADIUS) is None
+    mirrored = outer * [-1.0, 1.0] + [40.0, 0.0]  # the same arch inside the room blocks
+    assert blocking_cluster(positions=mirrored, radii=RADIUS) == {0, 1, 2, 3}
+
+
+def test_closest_spanning_cluster_is_chosen_and_jamb_length_limits_contacts():
+    u_shape = chain((19.85, 5.0), (17.0, 5.0), (17.0, 15.0), (19.85, 15.0))
+    positions = crowd(u_shape, ARCH)
+    arch = set(range(len(u_shape), len(positions)))
+    assert blocking_cluster(positions=positions, radii=RADIUS) == arch
+    # alone, the U touches the wall x = 20 at y = 5 and y = 15, both sides of the door
+    u_nodes = set(range(len(u_shape)))
+    assert blocking_cluster(positions=u_shape, radii=RADIUS) == u_nodes
+    assert blocking_cluster(positions=u_shape, radii=RADIUS, jamb_length=1.0) is None
+    jambs = door_jambs(jamb_length=1.0)
+    assert blocking_cluster(positions=positions, radii=RADIUS, jambs=jambs) == arch
+
+
+def test_door_jambs_default_to_the_whole_wall_beside_the_gap():
+    low, high = door_jambs()
+    np.testing.assert_allclose(low, [[20.0, 9.54], [20.0, 0.0]])
+    np.testing.assert_allclose(high, [[20.0, 10.46], [20.0, 20.0]])
+    with pytest.raises(InvalidParameter):
+        door_jambs(door=((1.0, 1.0), (1.0, 1.0)))
+
+
+def test_blocking_cluster_reports_graph_ids():
+    graph = contact_graph(positions=ARCH, radii=RADIUS, ids=["a", "b", "c"])
+    assert blocking_cluster(positions=ARCH, radii=RADIUS, graph=graph) == {"a", "b", "c"}
+
+
+def test_point_segment_distance_includes_the_ends():
+    points = np.array([[0.5, 1.0], [-3.0, 4.0], [2.0, 0.0]])
+    distances = point_segment_distances(points=points, segment=((0.0, 0.0), (1.0, 0.0)))
+    np.testing.assert_allclose(distances, [1.0, 5.0, 1.0])
+
+
+def test_blocking_probability_is_the_blocked_fraction_of_snapshots():
+    broken = ARCH.copy()
+    broken[1] = [19.75, 10.15]
+    snapshots = [ARCH, broken, crowd(ARCH, FAR_AWAY), FAR_AWAY]
+    assert blocking_probability(snapshots=snapshots, radii=RADIUS) == 0.5
+    as_dicts = [{"positions": s, "radii": RADIUS} for s in snapshots[:3]]
+    assert blocking_probability(snapshots=as_dicts) == pytest.approx(2 / 3)
+    with pytest.raises(ValueError, match="at least one"):
+        blocking_probability(snapshots=[], radii=RADIUS)
+    with pytest.raises(ValueError, match="radii"):
+        blocking_probability(snapshots=[ARCH])
