@@ -1,0 +1,153 @@
+"""The force sum: desire + every listed pair + every listed wall, for all pedestrians.
+
+    F_i = m_i (v_d,i e_i - v_i)/tau + sum_j f_ij + sum_W f_iW        [N]
+
+with ``f_ij`` and ``f_iW`` from :func:`interactions.interaction_force`. Pair forces are computed
+once per pair and applied to both bodies (Newton's third law holds to round-off).
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .interactions import FASTMATH, desire_direction, interaction_force, wall_offset
+
+#: heading modes for the desire direction (set by policies / the RL environment)
+HEADING_TARGET = 0  # e_i points to the target
+HEADING_RELATIVE = 1  # e_i is the target direction rotated by the pedestrian's heading angle
+HEADING_ABSOLUTE = 2  # e_i = (cos, sin) of the pedestrian's heading angle, whatever the target
+
+#: instability codes
+STABLE = 0
+UNSTABLE_OVERLAP = 1
+UNSTABLE_SPEED = 2
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def desire_forces(x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos, heading_sin,
+                  route_ptr, route_kind, route_a, route_b, stage):
+    """Overwrite ``f`` with the desire force ``m (v_d e - v)/tau`` [N] (zero for inactive pedestrians
+    and for those whose target is None)."""
+    for i in range(x.shape[0]):
+        if not active[i]:
+            f[i, 0] = 0.0
+            f[i, 1] = 0.0
+            continue
+        t = route_ptr[i] + stage[i]
+        kind = route_kind[t]
+        if kind == 0:
+            f[i, 0] = 0.0
+            f[i, 1] = 0.0
+            continue
+        ex, ey = desire_direction(x[i, 0], x[i, 1], kind, route_a[t, 0], route_a[t, 1],
+                                  route_b[t, 0], route_b[t, 1])
+        if heading_mode == HEADING_RELATIVE:
+            c = heading_cos[i]
+            s = heading_sin[i]
+            ex, ey = c * ex - s * ey, s * ex + c * ey
+        elif heading_mode == HEADING_ABSOLUTE:
+            ex = heading_cos[i]
+            ey = heading_sin[i]
+        k = mass[i] / tau
+        f[i, 0] = k * (desired_speed[i] * ex - v[i, 0])
+        f[i, 1] = k * (desired_speed[i] * ey - v[i, 1])
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def add_pair_forces(x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff, min_distance_fraction):
+    """Add every listed pair's force within ``cutoff`` [m] to ``f`` (j gets the opposite).
+
+    Returns ``(code, pedestrian)``: ``UNSTABLE_OVERLAP`` if two centres came closer than
+    ``min_distance_fraction * (R_i + R_j)`` (no stable step does that), else ``STABLE``.
+    """
+    has_contact = k_n > 0.0 or k_t > 0.0
+    rc2 = cutoff * cutoff
+    code = STABLE
+    culprit = -1
+    for i in range(x.shape[0]):
+        xi = x[i, 0]
+        yi = x[i, 1]
+        vxi = v[i, 0]
+        vyi = v[i, 1]
+        ri = radius[i]
+        fxi = 0.0
+        fyi = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = index[k]
+            rx = xi - x[j, 0] + shift[k]
+            ry = yi - x[j, 1]
+            d2 = rx * rx + ry * ry
+            if d2 >= rc2:
+                continue
+            contact_distance = ri + radius[j]
+            d = math.sqrt(d2)
+            if d < min_distance_fraction * contact_distance:
+                if code == STABLE:
+                    code = UNSTABLE_OVERLAP
+                    culprit = i
+                if d == 0.0:
+                    continue
+            gx, gy = interaction_force(rx, ry, d, contact_distance, v[j, 0] - vxi, v[j, 1] - vyi,
+                                       A, B, k_n, k_t, has_contact)
+            fxi += gx
+            fyi += gy
+            f[j, 0] -= gx
+            f[j, 1] -= gy
+        f[i, 0] += fxi
+        f[i, 1] += fyi
+    return code, culprit
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, projection, period,
+                    A, B, k_n, k_t, cutoff):
+    """Add the force of every listed wall within ``cutoff`` [m] (walls are at rest).
+
+    Returns ``(code, pedestrian)`` like :func:`add_pair_forces`; only a centre exactly on a wall
+    is reported (under the projection rule a centre inside a door gap may legitimately slide up
+    to a jamb's line and be kicked back - that is the paper's wall model, not an instability).
+    """
+    has_contact = k_n > 0.0 or k_t > 0.0
+    code = STABLE
+    culprit = -1
+    for i in range(x.shape[0]):
+        px = x[i, 0]
+        if period > 0.0:
+            px -= period * math.floor(px / period)
+        py = x[i, 1]
+        for k in range(wall_ptr[i], wall_ptr[i + 1]):
+            w = wall_index[k]
+            rx, ry, d = wall_offset(px, py, walls[w, 0, 0], walls[w, 0, 1], walls[w, 1, 0], walls[w, 1, 1],
+                                    projection)
+            if d >= cutoff:
+                continue
+            if d == 0.0:  # centre exactly on the wall line: no normal is defined
+                if code == STABLE:
+                    code = UNSTABLE_OVERLAP
+                    culprit = i
+                continue
+            gx, gy = interaction_force(rx, ry, d, radius[i], -v[i, 0], -v[i, 1], A, B, k_n, k_t, has_contact)
+            f[i, 0] += gx
+            f[i, 1] += gy
+    return code, culprit
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
+                 route_ptr, route_kind, route_a, route_b, stage, walls, projection, period, model,
+                 min_distance_fraction, lists):
+    """F = desire + pairs + walls into ``f`` [N]; returns ``(code, pedestrian)`` of the overlap guard."""
+    tau, A, B, k_n, k_t, cutoff = model
+    ptr, index, shift, wall_ptr, wall_index = lists
+    desire_forces(x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos, heading_sin,
+                  route_ptr, route_kind, route_a, route_b, stage)
+    code, culprit = add_pair_forces(x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff,
+                                    min_distance_fraction)
+    if walls.shape[0] > 0:
+        wcode, wculprit = add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, projection, period,
+                                          A, B, k_n, k_t, cutoff)
+        if code == STABLE:
+            code = wcode
+            culprit = wculprit
+    return code, culprit

@@ -1,0 +1,97 @@
+"""The interaction force between two bodies (pedestrian-pedestrian or pedestrian-wall): one
+function, used by every kernel, so the physics exists exactly once.
+
+Helbing, Farkas & Vicsek (2000), as used by Sticco, Frank & Dorso (2020), Eqs. (3)-(4)::
+
+    f_ij = A exp((R_ij - r_ij)/B) n_ij                       social force        [N]
+         + k_n g(R_ij - r_ij) n_ij                           body force          [N]
+         + k_t g(R_ij - r_ij) (dv_ji . t_ij) t_ij              sliding friction    [N]
+
+with ``n_ij = (x_i - x_j)/r_ij`` (from j to i), ``t_ij = (-n_y, n_x)``, ``dv_ji = v_j - v_i``
+and ``g(x) = max(x, 0)``. A wall is a body at rest (``dv = -v_i``) with ``R_ij = R_i``: its
+friction ``-k_t g(R_i - d) (v_i . t) t`` always brakes the sliding.
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+#: LLVM fast-math flags for the kernels: everything but 'nnan'/'ninf', so that NaN/inf stay
+#: detectable (an unstable step must be reported, not optimised away).
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def interaction_force(rx, ry, dist, contact_distance, dvx, dvy, A, B, k_n, k_t, has_contact):
+    """Force (fx, fy) [N] on body i from body j.
+
+    Parameters: ``(rx, ry) = x_i - x_j`` [m] and ``dist = |r|`` > 0 [m]; ``contact_distance``
+    = R_i + R_j [m] (R_i for a wall); ``(dvx, dvy) = v_j - v_i`` [m/s]; A [N], B [m],
+    k_n [kg/s^2], k_t [kg/(m s)]; ``has_contact`` False skips the body/friction branch (k_n = k_t = 0).
+    """
+    nx = rx / dist
+    ny = ry / dist
+    overlap = contact_distance - dist
+    fn = A * math.exp(overlap / B)
+    if has_contact and overlap > 0.0:
+        fn += k_n * overlap
+        ft = k_t * overlap * (dvy * nx - dvx * ny)
+        return fn * nx - ft * ny, fn * ny + ft * nx
+    return fn * nx, fn * ny
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def wall_offset(px, py, ax, ay, bx, by, projection):
+    """Vector (rx, ry) [m] from the wall segment a-b to the point p, and its length.
+
+    ``projection=True`` (the paper's rule): the segment acts only on points whose projection
+    falls on it, through the perpendicular distance; otherwise the length returned is ``inf``
+    (segment ends and corners exert nothing). ``projection=False``: the nearest point of the
+    closed segment, ends included (corners repel).
+    """
+    abx = bx - ax
+    aby = by - ay
+    s = ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
+    if s < 0.0 or s > 1.0:
+        if projection:
+            return 0.0, 0.0, math.inf
+        s = 0.0 if s < 0.0 else 1.0
+    rx = px - (ax + s * abx)
+    ry = py - (ay + s * aby)
+    return rx, ry, math.sqrt(rx * rx + ry * ry)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def desire_direction(px, py, kind, ax, ay, bx, by):
+    """Unit vector e [-] toward a target of the given kind (see ``sfm_env.geometry``).
+
+    kind 1: toward point a; kind 2: toward the nearest point of segment a-b; kind 3: the fixed
+    direction a; kind 0 or a pedestrian standing on its target: (0, 0).
+    """
+    if kind == 3:
+        return ax, ay
+    if kind == 1:
+        dx = ax - px
+        dy = ay - py
+    elif kind == 2:
+        abx = bx - ax
+        aby = by - ay
+        s = ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
+        s = min(max(s, 0.0), 1.0)
+        dx = ax + s * abx - px
+        dy = ay + s * aby - py
+    else:
+        return 0.0, 0.0
+    norm = math.sqrt(dx * dx + dy * dy)
+    if norm > 0.0:
+        return dx / norm, dy / norm
+    return 0.0, 0.0
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def side_of_line(px, py, ax, ay, bx, by):
+    """Signed distance [m] of p from the line through a-b (positive on the left of a->b)."""
+    abx = bx - ax
+    aby = by - ay
+    return (abx * (py - ay) - aby * (px - ax)) / math.sqrt(abx * abx + aby * aby)

@@ -1,0 +1,187 @@
+"""The compiled time loop: integrators, neighbour-list upkeep, routes, exits and the
+instability guard, for ``n_steps`` steps or until an event needs Python.
+
+Integrators (``integrator`` code):
+
+* ``VELOCITY_VERLET`` (0) - as LAMMPS ``fix nve`` (the paper's): half kick
+  ``v += dt/2 F/m``, drift ``x += dt v``, forces ``F(x, v_half)`` (the velocity-dependent
+  friction and desire terms see the half-kicked velocity), half kick ``v += dt/2 F/m``.
+* ``SEMI_IMPLICIT_EULER`` (1) - forces ``F(x, v)``, kick ``v += dt F/m``, drift ``x += dt v``.
+
+Events returned to Python: ``EVENT_NONE`` (all steps done), ``EVENT_EXIT`` (someone crossed an
+exit in the last step and ``stop_on_exit``), ``EVENT_UNSTABLE`` (NaN/inf, a speed above
+``max_speed`` or an impossible overlap; the step is finished and the state left as it is).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .forces import STABLE, UNSTABLE_SPEED, total_forces
+from .interactions import FASTMATH, side_of_line
+from .neighbors import build_neighbor_list, wrap_periodic
+
+VELOCITY_VERLET = 0
+SEMI_IMPLICIT_EULER = 1
+
+EVENT_NONE = 0
+EVENT_EXIT = 1
+EVENT_UNSTABLE = 2
+
+
+@njit(cache=True)
+def rebuild(x, active, walls, period, cutoff, skin, x_ref):
+    """Wrap periodic coordinates, rebuild the neighbour lists, reset the reference positions."""
+    wrap_periodic(x, active, period)
+    lists = build_neighbor_list(x, active, cutoff + skin, period, walls, cutoff + skin)
+    x_ref[:, :] = x
+    return lists
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, stage, stage_side,
+                 exits, evacuated, exit_time, exit_id, exit_side):
+    """Route stage and exit bookkeeping for pedestrian i after it moved from (xo, yo); returns 1 if it exited."""
+    px = x[i, 0]
+    py = x[i, 1]
+    last = route_ptr[i + 1] - route_ptr[i] - 1
+    if stage[i] < last:
+        t = route_ptr[i] + stage[i]
+        s = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
+        if s * stage_side[i] < 0.0:
+            stage[i] += 1
+            t += 1
+            if route_kind[t] == 2:
+                s2 = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
+                stage_side[i] = 1.0 if s2 >= 0.0 else -1.0
+    if evacuated[i]:
+        return 0
+    for e in range(exits.shape[0]):
+        ax = exits[e, 0, 0]
+        ay = exits[e, 0, 1]
+        bx = exits[e, 1, 0]
+        by = exits[e, 1, 1]
+        s_new = side_of_line(px, py, ax, ay, bx, by)
+        s_old = side_of_line(xo, yo, ax, ay, bx, by)
+        if (s_old < 0.0 <= s_new) or (s_new < 0.0 <= s_old):
+            abx = bx - ax
+            aby = by - ay
+            u = ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
+            if 0.0 <= u <= 1.0:
+                evacuated[i] = True
+                exit_time[i] = t_new
+                exit_id[i] = e
+                exit_side[i] = 1.0 if s_new >= 0.0 else -1.0
+                return 1
+    return 0
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def advance(n_steps, dt, t, integrator, stop_on_exit,
+            x, v, f, radius, mass, active,
+            desired_speed, heading_mode, heading_cos, heading_sin,
+            route_ptr, route_kind, route_a, route_b, stage, stage_side,
+            walls, projection, period,
+            exits, removal_distance, evacuated, exit_time, exit_id, exit_side,
+            model, max_speed, min_distance_fraction, skin, x_ref, lists):
+    """Integrate up to ``n_steps`` steps of ``dt`` [s] from time ``t`` [s].
+
+    ``model = (tau, A, B, k_n, k_t, cutoff)``; ``lists`` is the neighbour-list tuple from
+    :func:`rebuild`. For velocity Verlet, ``f`` must hold the forces of the current state.
+    Returns ``(steps_done, t, event, pedestrian, instability_code, lists, rebuilds)``.
+    """
+    n = x.shape[0]
+    cutoff = model[5]
+    half_skin2 = 0.25 * skin * skin
+    max_speed2 = max_speed * max_speed
+    has_exits = exits.shape[0] > 0
+    # route stages or exits to watch? (a corridor has neither: no bookkeeping at all)
+    bookkeeping = has_exits or route_kind.shape[0] > route_ptr.shape[0] - 1
+    remove = removal_distance >= 0.0
+    rebuilds = 0
+    need_rebuild = False
+    for step in range(n_steps):
+        t_new = t + dt
+        exited = 0
+        code = STABLE
+        culprit = -1
+        if integrator == 0:
+            for i in range(n):
+                if not active[i]:
+                    continue
+                im = 0.5 * dt / mass[i]
+                v[i, 0] += im * f[i, 0]
+                v[i, 1] += im * f[i, 1]
+                xo = x[i, 0]
+                yo = x[i, 1]
+                x[i, 0] = xo + dt * v[i, 0]
+                x[i, 1] = yo + dt * v[i, 1]
+                if bookkeeping:
+                    exited += _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, stage,
+                                           stage_side, exits, evacuated, exit_time, exit_id, exit_side)
+                dx = x[i, 0] - x_ref[i, 0]
+                dy = x[i, 1] - x_ref[i, 1]
+                if dx * dx + dy * dy > half_skin2:
+                    need_rebuild = True
+        if has_exits and remove:
+            for i in range(n):
+                if active[i] and evacuated[i]:
+                    e = exit_id[i]
+                    s = side_of_line(x[i, 0], x[i, 1], exits[e, 0, 0], exits[e, 0, 1], exits[e, 1, 0], exits[e, 1, 1])
+                    if s * exit_side[i] > removal_distance:
+                        active[i] = False
+                        f[i, 0] = 0.0
+                        f[i, 1] = 0.0
+                        need_rebuild = True
+        if need_rebuild:
+            lists = rebuild(x, active, walls, period, cutoff, skin, x_ref)
+            rebuilds += 1
+            need_rebuild = False
+        code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
+                                     heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
+                                     projection, period, model, min_distance_fraction, lists)
+        if integrator == 0:
+            for i in range(n):
+                if not active[i]:
+                    continue
+                im = 0.5 * dt / mass[i]
+                v[i, 0] += im * f[i, 0]
+                v[i, 1] += im * f[i, 1]
+                s2 = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+                if not s2 <= max_speed2 and code == STABLE:
+                    code = UNSTABLE_SPEED
+                    culprit = i
+        else:
+            for i in range(n):
+                if not active[i]:
+                    continue
+                im = dt / mass[i]
+                v[i, 0] += im * f[i, 0]
+                v[i, 1] += im * f[i, 1]
+                s2 = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+                if not s2 <= max_speed2 and code == STABLE:
+                    code = UNSTABLE_SPEED
+                    culprit = i
+                xo = x[i, 0]
+                yo = x[i, 1]
+                x[i, 0] = xo + dt * v[i, 0]
+                x[i, 1] = yo + dt * v[i, 1]
+                if bookkeeping:
+                    exited += _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, stage,
+                                           stage_side, exits, evacuated, exit_time, exit_id, exit_side)
+                dx = x[i, 0] - x_ref[i, 0]
+                dy = x[i, 1] - x_ref[i, 1]
+                if dx * dx + dy * dy > half_skin2:
+                    need_rebuild = True
+        t = t_new
+        if code != STABLE or (exited > 0 and stop_on_exit) or step == n_steps - 1:
+            if need_rebuild:  # leave lists valid for the next call
+                lists = rebuild(x, active, walls, period, cutoff, skin, x_ref)
+                rebuilds += 1
+            if code != STABLE:
+                return step + 1, t, EVENT_UNSTABLE, culprit, code, lists, rebuilds
+            if exited > 0 and stop_on_exit:
+                return step + 1, t, EVENT_EXIT, -1, code, lists, rebuilds
+    return n_steps, t, EVENT_NONE, -1, STABLE, lists, rebuilds

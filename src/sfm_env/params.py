@@ -1,0 +1,88 @@
+"""Model parameters of the Social Force Model with body force and sliding friction.
+
+Equation of motion (Helbing, Farkas, Vicsek 2000; Sticco, Frank, Dorso 2020), per pedestrian i::
+
+    m dv_i/dt = m (v_d e_i - v_i) / tau                                     desire
+              + sum_j A exp((R_ij - r_ij)/B) n_ij                            social
+              + sum_j g(R_ij - r_ij) [k_n n_ij + k_t (dv_ji . t_ij) t_ij]      body + sliding friction
+              + the same three terms against every wall
+
+Reduced numbers (paper appendix): ``𝒜 = A tau/(m v_d)``, ``𝒦 = k_t B tau/m``,
+``𝒦c = k_n B tau/(m v_d)``. Exact dynamical similarity between two parameter sets needs
+these three numbers *and* ``v_d tau / B`` and every length divided by ``B`` to be equal.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from .errors import InvalidParameter, require_non_negative, require_positive
+
+_POSITIVE = ("mass", "radius", "tau", "B", "cutoff")
+_NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t")
+
+
+@dataclass(frozen=True)
+class SFMParams:
+    """Social Force Model parameters (SI units); defaults are the paper's (Helbing 2000, m = 70 kg, R = 0.23 m)."""
+
+    mass: float = 70.0  # pedestrian mass m [kg]
+    radius: float = 0.23  # pedestrian radius R [m]
+    tau: float = 0.5  # relaxation time tau [s]
+    desired_speed: float = 1.0  # desired speed v_d [m/s]
+    A: float = 2000.0  # social force intensity A [N]
+    B: float = 0.08  # social force fall-off length B [m]
+    k_n: float = 1.2e5  # body stiffness k_n [kg/s^2]
+    k_t: float = 2.4e5  # sliding friction coefficient k_t [kg/(m s)]
+    cutoff: float = 0.88  # interaction cut-off on centre distance ("privacy sphere") [m]
+
+    def __post_init__(self) -> None:
+        for name in _POSITIVE:
+            object.__setattr__(self, name, require_positive(f"SFMParams.{name}", getattr(self, name)))
+        for name in _NON_NEGATIVE:
+            object.__setattr__(self, name, require_non_negative(f"SFMParams.{name}", getattr(self, name)))
+        if self.cutoff <= 2.0 * self.radius:
+            raise InvalidParameter(
+                f"SFMParams.cutoff must exceed the contact distance 2*radius = {2 * self.radius:g} m, "
+                f"got {self.cutoff!r} (valid range: ({2 * self.radius:g}, inf))")
+
+    def replace(self, **changes) -> "SFMParams":
+        """Return a copy with some fields changed (validated again)."""
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise InvalidParameter(f"SFMParams has no field(s) {sorted(unknown)}; "
+                                   f"fields are {[f.name for f in dataclasses.fields(self)]}")
+        return dataclasses.replace(self, **changes)
+
+    def reduced(self) -> dict[str, float]:
+        """The paper's dimensionless numbers.
+
+        ``A = A tau/(m v_d)``, ``K = k_t B tau/m``, ``K_c = k_n B tau/(m v_d)``
+        (defaults: 14.3, 137, 68.6).
+        """
+        if self.desired_speed == 0.0:
+            raise InvalidParameter("SFMParams.reduced() needs desired_speed > 0 (𝒜 and 𝒦c divide by v_d), got 0.0")
+        return {
+            "A": self.A * self.tau / (self.mass * self.desired_speed),
+            "K": self.k_t * self.B * self.tau / self.mass,
+            "K_c": self.k_n * self.B * self.tau / (self.mass * self.desired_speed),
+        }
+
+    @classmethod
+    def from_reduced(cls, *, A: float, K: float, K_c: float, **fields) -> "SFMParams":
+        """Parameters with the given reduced numbers; the other fields (m, tau, v_d, B, ...) from ``fields`` or defaults.
+
+        Inverts ``A = A tau/(m v_d)``, ``K = k_t B tau/m``, ``K_c = k_n B tau/(m v_d)`` for
+        the raw ``A``, ``k_t`` and ``k_n``.
+        """
+        for forbidden in ("k_n", "k_t"):
+            if forbidden in fields:
+                raise InvalidParameter(f"from_reduced() derives {forbidden} from the reduced numbers; do not pass it")
+        base = cls(**fields)
+        if base.desired_speed == 0.0:
+            raise InvalidParameter("from_reduced() needs desired_speed > 0, got 0.0")
+        A = require_non_negative("reduced A", A)
+        K = require_non_negative("reduced K", K)
+        K_c = require_non_negative("reduced K_c", K_c)
+        m, tau, vd, B = base.mass, base.tau, base.desired_speed, base.B
+        return base.replace(A=A * m * vd / tau, k_t=K * m / (B * tau), k_n=K_c * m * vd / (B * tau))

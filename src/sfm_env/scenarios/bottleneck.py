@@ -1,0 +1,89 @@
+"""The paper's bottleneck: a 20 m x 20 m room with a 0.92 m door, 225 pedestrians.
+
+Geometry (SPEC §2, from the authors' configuration): walls y = 0 and y = 20 from x = 0 to 40;
+the back wall x = 0; the door wall x = 20 with a gap y in [9.54, 10.46] (two diameters); a far
+wall x = 40 closing the outside region. Inside the room e_i points to the nearest point of the
+target segment x = 20, y in [9.84, 10.16]; once past x = 20, to the far line x = 40 (i.e. +x).
+A pedestrian is evacuated when its centre crosses x = 20. The start is a 15 x 15 square lattice
+filling the room with small random velocities (normal, sigma = 0.1 m/s per component).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InvalidParameter, require_positive
+from ..geometry import Route
+from ..params import SFMParams
+from ..scene import Reinjection, Scene
+from ._options import reject_unknown_options
+
+ROOM_SIZE = 20.0  # room side [m]
+OUTSIDE_END = 40.0  # far wall of the outside region [m]
+DOOR_CENTRE = 10.0  # door centre y [m]
+DOOR_WIDTH = 0.92  # door gap [m]
+TARGET_HALF_WIDTH = 0.16  # desire target segment half-length [m]
+
+
+def bottleneck_walls(*, room_size: float = ROOM_SIZE, door_width: float = DOOR_WIDTH,
+                     outside_end: float = OUTSIDE_END) -> list:
+    """Wall segments of the bottleneck (room, door wall with its gap, outside region)."""
+    c = room_size / 2.0
+    lo, hi = c - door_width / 2.0, c + door_width / 2.0
+    return [
+        ((0.0, 0.0), (outside_end, 0.0)),
+        ((0.0, room_size), (outside_end, room_size)),
+        ((0.0, 0.0), (0.0, room_size)),
+        ((room_size, 0.0), (room_size, lo)),
+        ((room_size, hi), (room_size, room_size)),
+        ((outside_end, 0.0), (outside_end, room_size)),
+    ]
+
+
+@reject_unknown_options
+def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians: int = 225,
+               reinject: bool = False, door_width: float = DOOR_WIDTH, wall_model: str = "projection",
+               removal_distance: float | None = 3.0, initial_speed_sigma: float = 0.1) -> Scene:
+    """The bottleneck evacuation scene.
+
+    Parameters
+    ----------
+    params : SFMParams (paper defaults if None).
+    seed : seeds the initial velocities and the re-injection stream.
+    n_pedestrians : placed on the first cells of a ceil(sqrt(N)) x ceil(sqrt(N)) lattice filling
+        the room (225 -> the paper's 15 x 15).
+    reinject : re-inject every pedestrian that crosses the door at the rear of the room
+        (x in [0, 4] m) - the paper's stationary measurements.
+    door_width : door gap [m] (paper: 0.92).
+    wall_model : "projection" (paper) or "segment" (corners repel; see SPEC §1).
+    removal_distance : an evacuated pedestrian is removed once this far [m] beyond x = 20
+        (it no longer touches anyone in the room); None keeps everyone until the far wall at x = 40
+        as in the authors' runs.
+    initial_speed_sigma : standard deviation [m/s] of each initial velocity component.
+    """
+    params = SFMParams() if params is None else params
+    n = int(n_pedestrians)
+    if n != n_pedestrians or n < 1:
+        raise InvalidParameter(f"n_pedestrians must be a positive integer, got {n_pedestrians!r}")
+    door_width = require_positive("door_width", door_width, "m")
+    if door_width >= ROOM_SIZE:
+        raise InvalidParameter(f"door_width must be < {ROOM_SIZE} m, got {door_width!r}")
+    side = int(np.ceil(np.sqrt(n)))
+    spacing = ROOM_SIZE / side
+    if spacing < 2.0 * params.radius:
+        raise InvalidParameter(f"n_pedestrians = {n} does not fit the room on a lattice without overlap "
+                               f"(spacing {spacing:.3g} m < 2R = {2 * params.radius:.3g} m)")
+    gx, gy = np.meshgrid((np.arange(side) + 0.5) * spacing, (np.arange(side) + 0.5) * spacing)
+    positions = np.c_[gx.ravel(), gy.ravel()][:n]
+    rng = np.random.default_rng(seed)
+    velocities = rng.normal(0.0, initial_speed_sigma, (n, 2))
+    c = ROOM_SIZE / 2.0
+    target = Route(((ROOM_SIZE, c - TARGET_HALF_WIDTH), (ROOM_SIZE, c + TARGET_HALF_WIDTH)),
+                   ((OUTSIDE_END, 0.0), (OUTSIDE_END, ROOM_SIZE)))
+    return Scene(
+        params=params, positions=positions, velocities=velocities,
+        walls=bottleneck_walls(door_width=door_width), targets=target,
+        exits=[((ROOM_SIZE, 0.0), (ROOM_SIZE, ROOM_SIZE))],
+        removal_distance=None if reinject else removal_distance,
+        reinjection=Reinjection(x_range=(0.0, 4.0), y_range=(0.0, ROOM_SIZE)) if reinject else None,
+        wall_model=wall_model, seed=int(rng.integers(2**63)), name="bottleneck",
+    )

@@ -1,0 +1,186 @@
+"""A scene: pedestrians (struct of arrays), walls, targets, exits, boundary - validated once.
+
+A scene is pure data; :class:`sfm_env.Simulator` runs it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InvalidParameter, require_non_negative, require_positive
+from .geometry import encode_targets, encode_walls, point_segment_distance, projection_distance
+from .params import SFMParams
+
+WALL_MODELS = ("projection", "segment")
+
+
+@dataclass(frozen=True)
+class Reinjection:
+    """Put a pedestrian that crosses an exit back at the rear of the room (stationary measurements).
+
+    It is placed at the first free spot (no overlap with anyone or any wall) found scanning
+    columns from ``x_range[0]`` toward ``x_range[1]`` with random y in ``y_range`` [m],
+    with its velocity reset to zero and its route restarted.
+    """
+
+    x_range: tuple[float, float] = (0.0, 4.0)
+    y_range: tuple[float, float] = (0.0, 20.0)
+
+    def __post_init__(self):
+        for name in ("x_range", "y_range"):
+            lo, hi = getattr(self, name)
+            if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+                raise InvalidParameter(f"Reinjection.{name} must be a finite (low, high) with high > low, "
+                                       f"got {getattr(self, name)!r}")
+
+
+def _array(name: str, value, shape: tuple, n: int | None = None) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameter(f"{name} must be a float array of shape {shape}, got {type(value).__name__}") from None
+    if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape)):
+        raise InvalidParameter(f"{name} must have shape {shape} (N pedestrians), got {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        raise InvalidParameter(f"{name} must be finite; {name}[{', '.join(map(str, idx))}] = {arr[tuple(idx)]!r}")
+    return arr
+
+
+def _per_pedestrian(name: str, value, default: float, n: int, unit: str) -> np.ndarray:
+    if value is None:
+        return np.full(n, default)
+    arr = _array(name, np.broadcast_to(np.asarray(value, dtype=float), (n,)), (n,))
+    return arr
+
+
+class Scene:
+    """Pedestrians, walls, targets, exits and boundary of one simulation.
+
+    Parameters
+    ----------
+    params : SFMParams
+        Model parameters; ``radius``, ``mass`` and ``desired_speed`` are the defaults of the
+        per-pedestrian arrays below.
+    positions : (N, 2) array [m]
+    velocities : (N, 2) array [m/s], default zeros.
+    walls : list of segments ``((x1, y1), (x2, y2))`` [m]; ``[]`` is an open plane.
+    targets : one target for all or a list with one per pedestrian: a point ``(x, y)``, a
+        segment, a :class:`~sfm_env.geometry.Direction`, a :class:`~sfm_env.geometry.Route`, or
+        ``None`` (no desire force).
+    periodic_x : period length [m] in x, or None.
+    radii, masses, desired_speeds : per-pedestrian overrides (scalar or (N,)) [m], [kg], [m/s].
+    exits : list of segments [m]; a pedestrian whose centre crosses one is evacuated.
+    removal_distance : distance [m] beyond its exit line at which an evacuated pedestrian is
+        removed from the simulation (None: never removed).
+    reinjection : a :class:`Reinjection`, or None: evacuated pedestrians are put back in the room.
+    wall_model : ``"projection"`` (the paper's rule: a segment acts only on pedestrians whose
+        centre projects onto it; no corner forces) or ``"segment"`` (point-to-segment distance,
+        corners repel; stricter, roughly halves a door's flow).
+    max_initial_overlap : largest pedestrian-pedestrian or pedestrian-wall overlap [m] accepted
+        at start (None: no check, e.g. corridors denser than close packing).
+    seed : seed of the scene's random stream (used for re-injection).
+    name : a label.
+    """
+
+    def __init__(self, *, params: SFMParams, positions, velocities=None, walls=(), targets=None,
+                 periodic_x: float | None = None, radii=None, masses=None, desired_speeds=None,
+                 exits=(), removal_distance: float | None = None, reinjection: Reinjection | None = None,
+                 wall_model: str = "projection", max_initial_overlap: float | None = 0.01,
+                 seed: int | None = None, name: str = "custom"):
+        if not isinstance(params, SFMParams):
+            raise InvalidParameter(f"params must be an SFMParams, got {type(params).__name__}")
+        self.params = params
+        self.positions = _array("positions", positions, (None, 2))
+        n = self.positions.shape[0]
+        self.velocities = np.zeros((n, 2)) if velocities is None else _array("velocities", velocities, (n, 2))
+        self.radii = _per_pedestrian("radii", radii, params.radius, n, "m")
+        self.masses = _per_pedestrian("masses", masses, params.mass, n, "kg")
+        self.desired_speeds = _per_pedestrian("desired_speeds", desired_speeds, params.desired_speed, n, "m/s")
+        for name_, arr, check in (("radii", self.radii, require_positive), ("masses", self.masses, require_positive),
+                                  ("desired_speeds", self.desired_speeds, require_non_negative)):
+            for i, value in enumerate(arr):
+                check(f"{name_}[{i}]", value)
+        if np.any(2.0 * self.radii >= params.cutoff):
+            i = int(np.argmax(self.radii))
+            raise InvalidParameter(f"radii[{i}] = {self.radii[i]!r} m: the contact distance 2R must be below "
+                                   f"the cut-off {params.cutoff} m")
+        self.walls = encode_walls(walls)
+        self.exits = encode_walls(exits)
+        self.target_spec = targets
+        self.route_ptr, self.route_kind, self.route_a, self.route_b = encode_targets(targets, n)
+        if periodic_x is not None:
+            periodic_x = require_positive("periodic_x", periodic_x, "m")
+            if self.exits.shape[0]:
+                raise InvalidParameter("exits are not supported in a periodic scene (periodic_x is set)")
+        self.periodic_x = periodic_x
+        self.removal_distance = (None if removal_distance is None
+                                 else require_non_negative("removal_distance", removal_distance, "m"))
+        if reinjection is not None and not isinstance(reinjection, Reinjection):
+            raise InvalidParameter(f"reinjection must be a Reinjection or None, got {reinjection!r}")
+        if reinjection is not None and not self.exits.shape[0]:
+            raise InvalidParameter("reinjection needs at least one exit")
+        self.reinjection = reinjection
+        if wall_model not in WALL_MODELS:
+            raise InvalidParameter(f"wall_model must be one of {WALL_MODELS}, got {wall_model!r}")
+        self.wall_model = wall_model
+        self.seed = seed
+        self.name = name
+        if max_initial_overlap is not None:
+            self._check_overlaps(require_non_negative("max_initial_overlap", max_initial_overlap, "m"))
+        self._check_inside_walls()
+
+    @property
+    def n_pedestrians(self) -> int:
+        return self.positions.shape[0]
+
+    def wall_distances(self, points: np.ndarray) -> np.ndarray:
+        """(N, W) distances [m] from points to each wall under this scene's wall model."""
+        measure = projection_distance if self.wall_model == "projection" else point_segment_distance
+        pts = points.copy()
+        if self.periodic_x:
+            pts[:, 0] = np.mod(pts[:, 0], self.periodic_x)
+        return np.stack([measure(pts, w) for w in self.walls], axis=1) if len(self.walls) else np.empty((len(pts), 0))
+
+    def _check_overlaps(self, tol: float) -> None:
+        x, r = self.positions, self.radii
+        n = len(x)
+        for start in range(0, n, 512):  # blocks keep memory small for large N
+            d = x[start:start + 512, None, :] - x[None, :, :]
+            if self.periodic_x:
+                d[..., 0] -= self.periodic_x * np.rint(d[..., 0] / self.periodic_x)
+            dist = np.hypot(d[..., 0], d[..., 1])
+            overlap = r[start:start + 512, None] + r[None, :] - dist
+            rows = np.arange(start, min(start + 512, n))
+            overlap[rows - start, rows] = -np.inf
+            bad = np.argwhere(overlap > tol)
+            if len(bad):
+                i, j = int(bad[0, 0] + start), int(bad[0, 1])
+                raise InvalidParameter(
+                    f"pedestrians {i} and {j} overlap by {overlap[bad[0, 0], j]:.4g} m at start "
+                    f"(> max_initial_overlap = {tol} m); move them apart or raise max_initial_overlap")
+        if len(self.walls):
+            wall_overlap = r[:, None] - self.wall_distances(x)
+            bad = np.argwhere(wall_overlap > tol)
+            if len(bad):
+                i, w = map(int, bad[0])
+                raise InvalidParameter(
+                    f"pedestrian {i} at {tuple(x[i])} overlaps wall {w} {self.walls[w].tolist()} by "
+                    f"{wall_overlap[i, w]:.4g} m at start (> max_initial_overlap = {tol} m)")
+
+    def _check_inside_walls(self) -> None:
+        if not len(self.walls):
+            return
+        lo = self.walls.reshape(-1, 2).min(axis=0)
+        hi = self.walls.reshape(-1, 2).max(axis=0)
+        axes = (1,) if self.periodic_x else (0, 1)
+        for ax in axes:
+            out = np.flatnonzero((self.positions[:, ax] < lo[ax]) | (self.positions[:, ax] > hi[ax]))
+            if len(out):
+                i = int(out[0])
+                raise InvalidParameter(
+                    f"pedestrian {i} at {tuple(self.positions[i])} is outside the walls "
+                    f"({'xy'[ax]} must be within [{lo[ax]:g}, {hi[ax]:g}] m)")

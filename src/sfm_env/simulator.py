@@ -1,0 +1,312 @@
+"""The simulator: owns the state arrays of a scene and advances them with the compiled kernels."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .analysis.evacuation import evacuated_needed, evacuation_time
+from .errors import InvalidParameter, SimulationUnstable, require_non_negative, require_positive
+from .geometry import TARGET_SEGMENT
+from .kernels import stepper
+from .kernels.forces import HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, total_forces
+from .progress import ProgressBar
+from .scene import Scene
+
+INTEGRATORS = {
+    "velocity_verlet": stepper.VELOCITY_VERLET,
+    "semi_implicit_euler": stepper.SEMI_IMPLICIT_EULER,
+}
+HEADING_MODES = {"target": HEADING_TARGET, "relative": HEADING_RELATIVE, "absolute": HEADING_ABSOLUTE}
+
+
+class Simulator:
+    """Integrates a :class:`~sfm_env.Scene` in time.
+
+    Parameters
+    ----------
+    scene : Scene
+    dt : float
+        Time step [s] (paper: 1e-4 with velocity Verlet).
+    integrator : str
+        ``"velocity_verlet"`` (LAMMPS ``fix nve``: half kick, drift, forces, half kick) or
+        ``"semi_implicit_euler"``.
+    skin : float
+        Verlet-list skin [m]: pairs within cutoff + skin are listed; the list is rebuilt when
+        someone has moved skin/2.
+    max_speed : float or None
+        A speed [m/s] no stable step produces; exceeding it raises :class:`SimulationUnstable`
+        (default ``max(50, 10 max v_d)``: the paper's projection walls can kick a pedestrian
+        that slides into a jamb's line back at over 10 m/s, which is the model, not a blow-up). It is a detector, not a cap: velocities are never clipped.
+    min_distance_fraction : float
+        Two centres closer than this fraction of R_i + R_j are reported as unstable (as is a
+        centre exactly on a wall).
+    seed : seed of the re-injection random stream (default: the scene's seed).
+    """
+
+    def __init__(self, scene: Scene, dt: float = 1e-4, integrator: str = "velocity_verlet", *,
+                 skin: float = 0.06, max_speed: float | None = None, min_distance_fraction: float = 0.1,
+                 seed: int | None = None):
+        if not isinstance(scene, Scene):
+            raise InvalidParameter(f"scene must be a Scene, got {type(scene).__name__}")
+        if integrator not in INTEGRATORS:
+            raise InvalidParameter(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
+        self.scene = scene
+        self.dt = require_positive("dt", dt, "s")
+        self.integrator = integrator
+        self._integrator_code = INTEGRATORS[integrator]
+        self.skin = require_positive("skin", skin, "m")
+        p = scene.params
+        if scene.periodic_x is not None and scene.periodic_x < 3.0 * (p.cutoff + self.skin):
+            raise InvalidParameter(f"periodic_x = {scene.periodic_x} m is too short: it must be at least "
+                                   f"3 (cutoff + skin) = {3 * (p.cutoff + self.skin):.3g} m")
+        vmax = max(50.0, 10.0 * float(scene.desired_speeds.max(initial=0.0)))
+        self.max_speed = require_positive("max_speed", vmax if max_speed is None else max_speed, "m/s")
+        self.min_distance_fraction = require_non_negative("min_distance_fraction", min_distance_fraction)
+        self._rng = np.random.default_rng(scene.seed if seed is None else seed)
+
+        n = scene.n_pedestrians
+        self._x = scene.positions.copy()
+        self._v = scene.velocities.copy()
+        self._f = np.zeros((n, 2))
+        self._radius = scene.radii.copy()
+        self._mass = scene.masses.copy()
+        self._active = np.ones(n, dtype=np.bool_)
+        self.desired_speed = scene.desired_speeds.copy()
+        self._heading_mode = HEADING_TARGET
+        self._heading_cos = np.ones(n)
+        self._heading_sin = np.zeros(n)
+        self._route = (scene.route_ptr, scene.route_kind, scene.route_a, scene.route_b)
+        self._stage = np.zeros(n, np.int64)
+        self._stage_side = np.zeros(n)
+        self._evacuated = np.zeros(n, dtype=np.bool_)
+        self._exit_time = np.full(n, np.inf)
+        self._exit_id = np.full(n, -1, np.int64)
+        self._exit_side = np.zeros(n)
+        self.exit_events: list[tuple[float, int]] = []
+        self._model = (p.tau, p.A, p.B, p.k_n, p.k_t, p.cutoff)
+        self._projection = scene.wall_model == "projection"
+        self._period = float(scene.periodic_x or 0.0)
+        self._removal = -1.0 if scene.removal_distance is None else float(scene.removal_distance)
+        self._x_ref = np.empty_like(self._x)
+        self.time = 0.0
+        self.steps = 0
+        self.rebuilds = 0
+        for i in range(n):
+            self._restart_route(i)
+        self._rebuild()
+        self._forces_valid = False
+
+    # ------------------------------------------------------------------ state access
+    @property
+    def n_pedestrians(self) -> int:
+        return self._x.shape[0]
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(N, 2) positions [m], in the scene's order (x wrapped into [0, period) when periodic)."""
+        x = self._x.copy()
+        if self._period:
+            x[:, 0] = np.mod(x[:, 0], self._period)
+        return x
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(N, 2) velocities [m/s], in the scene's order."""
+        return self._v.copy()
+
+    @property
+    def forces(self) -> np.ndarray:
+        """(N, 2) total forces [N] of the current state."""
+        self._ensure_forces()
+        return self._f.copy()
+
+    @property
+    def active(self) -> np.ndarray:
+        """(N,) bool: pedestrians still simulated (False once removed beyond the exit)."""
+        return self._active.copy()
+
+    @property
+    def evacuated(self) -> np.ndarray:
+        """(N,) bool: pedestrians that have crossed an exit (and were not re-injected since)."""
+        return self._evacuated.copy()
+
+    @property
+    def n_evacuated(self) -> int:
+        """Number of exit crossings so far (with re-injection: every crossing counts)."""
+        return len(self.exit_events)
+
+    @property
+    def exit_times(self) -> np.ndarray:
+        """(N,) time [s] of each pedestrian's exit crossing (the latest one with re-injection), ``inf`` if never out."""
+        return self._exit_time.copy()
+
+    @property
+    def radii(self) -> np.ndarray:
+        return self._radius.copy()
+
+    # ------------------------------------------------------------------ policy hooks
+    def set_desire(self, *, speed=None, heading=None, mode: str = "target") -> None:
+        """Set the desire of every pedestrian (used by policies and the RL environment).
+
+        speed : (N,) desired speeds [m/s] (None keeps them).
+        heading : (N,) angles [rad]: with ``mode="relative"`` the rotation of the direction to
+            the target; with ``mode="absolute"`` the direction itself (from +x). ``mode="target"``
+            (the plain SFM) ignores ``heading``. The change takes effect at the next force
+            evaluation.
+        """
+        if mode not in HEADING_MODES:
+            raise InvalidParameter(f"mode must be one of {sorted(HEADING_MODES)}, got {mode!r}")
+        n = self.n_pedestrians
+        if speed is not None:
+            s = np.asarray(speed, dtype=float)
+            if s.shape != (n,) or not np.isfinite(s).all() or (s < 0).any():
+                raise InvalidParameter(f"speed must be a finite non-negative (N,) array with N = {n}")
+            self.desired_speed[:] = s
+        self._heading_mode = HEADING_MODES[mode]
+        if mode != "target":
+            h = np.asarray(heading, dtype=float)
+            if h.shape != (n,) or not np.isfinite(h).all():
+                raise InvalidParameter(f"heading must be a finite (N,) array with N = {n} for mode {mode!r}")
+            np.cos(h, out=self._heading_cos)
+            np.sin(h, out=self._heading_sin)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` steps of ``dt``."""
+        if int(n) != n or n < 0:
+            raise InvalidParameter(f"n must be a non-negative integer, got {n!r}")
+        self._advance(int(n))
+
+    def run(self, duration: float, *, progress: bool = False) -> None:
+        """Advance ``duration`` [s] of simulated time (rounded to whole steps)."""
+        duration = require_non_negative("duration", duration, "s")
+        n = int(round(duration / self.dt))
+        bar = ProgressBar(total=self.time + n * self.dt, start=self.time, enabled=progress, unit="s")
+        chunk = max(1, int(round(0.5 / self.dt)))
+        while n > 0:
+            k = min(n, chunk)
+            self._advance(k)
+            n -= k
+            bar.update(self.time)
+        bar.close()
+
+    def run_until_evacuated(self, fraction: float = 0.8, t_max: float = 600.0, *, progress: bool = False) -> float:
+        """Run until ``ceil(fraction N)`` pedestrians are out; returns that evacuation time [s].
+
+        Returns ``inf`` if ``t_max`` [s] is reached first. Needs a scene with exits and without
+        re-injection.
+        """
+        if not len(self.scene.exits):
+            raise InvalidParameter("run_until_evacuated needs a scene with exits")
+        if self.scene.reinjection is not None:
+            raise InvalidParameter("run_until_evacuated needs a scene without re-injection")
+        t_max = require_positive("t_max", t_max, "s")
+        needed = evacuated_needed(n_pedestrians=self.n_pedestrians, fraction=fraction)
+        bar = ProgressBar(total=needed, start=self.n_evacuated, enabled=progress, unit="out")
+        chunk = max(1, int(round(0.5 / self.dt)))
+        while self.n_evacuated < needed and self.time < t_max - 0.5 * self.dt:
+            k = min(chunk, int(round((t_max - self.time) / self.dt)))
+            self._advance(max(k, 1), stop_on_exit=True)
+            bar.update(self.n_evacuated)
+        bar.close()
+        return evacuation_time(exit_times=self._exit_time, n_pedestrians=self.n_pedestrians, fraction=fraction)
+
+    # ------------------------------------------------------------------ internals
+    def _rebuild(self) -> None:
+        p = self.scene.params
+        self._lists = stepper.rebuild(self._x, self._active, self.scene.walls, self._period, p.cutoff,
+                                      self.skin, self._x_ref)
+        self.rebuilds += 1
+
+    def _ensure_forces(self) -> None:
+        if not self._forces_valid:
+            code, culprit = total_forces(
+                self._x, self._v, self._f, self._radius, self._mass, self._active, self.desired_speed,
+                self._heading_mode, self._heading_cos, self._heading_sin, *self._route, self._stage,
+                self.scene.walls, self._projection, self._period, self._model, self.min_distance_fraction,
+                self._lists)
+            self._forces_valid = True
+            if code:
+                self._raise_unstable(culprit, code)
+
+    def _advance(self, n_steps: int, stop_on_exit: bool = False) -> None:
+        want_exit_events = stop_on_exit or self.scene.reinjection is not None or len(self.scene.exits) > 0
+        while n_steps > 0:
+            if self._integrator_code == stepper.VELOCITY_VERLET:
+                self._ensure_forces()
+            done, t, event, culprit, code, self._lists, rebuilds = stepper.advance(
+                n_steps, self.dt, self.time, self._integrator_code, want_exit_events,
+                self._x, self._v, self._f, self._radius, self._mass, self._active,
+                self.desired_speed, self._heading_mode, self._heading_cos, self._heading_sin,
+                *self._route, self._stage, self._stage_side,
+                self.scene.walls, self._projection, self._period,
+                self.scene.exits, self._removal, self._evacuated, self._exit_time, self._exit_id, self._exit_side,
+                self._model, self.max_speed, self.min_distance_fraction, self.skin, self._x_ref, self._lists)
+            self.time = t
+            self.steps += done
+            self.rebuilds += rebuilds
+            n_steps -= done
+            self._forces_valid = self._integrator_code == stepper.VELOCITY_VERLET
+            if event == stepper.EVENT_UNSTABLE:
+                self._raise_unstable(culprit, code)
+            if event == stepper.EVENT_EXIT:
+                self._handle_exits()
+                if stop_on_exit:
+                    return
+
+    def _handle_exits(self) -> None:
+        new = np.flatnonzero(self._evacuated & (self._exit_time == self.time))
+        for i in new:
+            self.exit_events.append((self.time, int(i)))
+        if self.scene.reinjection is not None and len(new):
+            for i in new:
+                self._reinject(int(i))
+            self._rebuild()
+            self._forces_valid = False
+
+    def _restart_route(self, i: int) -> None:
+        self._stage[i] = 0
+        t = self._route[0][i]
+        if self._route[1][t] == TARGET_SEGMENT:
+            a, b = self._route[2][t], self._route[3][t]
+            side = (b[0] - a[0]) * (self._x[i, 1] - a[1]) - (b[1] - a[1]) * (self._x[i, 0] - a[0])
+            self._stage_side[i] = 1.0 if side >= 0 else -1.0
+
+    def _reinject(self, i: int) -> None:
+        """Place pedestrian i at a free spot at the rear of the room (see :class:`Reinjection`)."""
+        spec = self.scene.reinjection
+        r = self._radius[i]
+        others = np.flatnonzero(self._active)
+        others = others[others != i]
+        x0, x1 = spec.x_range
+        y0, y1 = spec.y_range
+        margin = 1e-3
+        for column in np.arange(x0 + r + margin, x1 - r, 2.0 * r):
+            ys = self._rng.uniform(y0 + r + margin, y1 - r - margin, size=64)
+            for y in ys:
+                p = np.array([column, y])
+                d = np.hypot(*(self._x[others] - p).T)
+                if np.all(d >= self._radius[others] + r) and (
+                        not len(self.scene.walls) or self.scene.wall_distances(p[None, :]).min() >= r):
+                    self._x[i] = p
+                    self._v[i] = 0.0
+                    self._evacuated[i] = False
+                    self._exit_id[i] = -1
+                    self._restart_route(i)
+                    return
+        raise SimulationUnstable(time=self.time, pedestrian=i, dt=self.dt,
+                                 reason=f"no free spot to re-inject it in x {spec.x_range}, y {spec.y_range}")
+
+    def _raise_unstable(self, culprit: int, code: int) -> None:
+        v = self._v[culprit]
+        speed = float(np.hypot(*v))
+        if code == UNSTABLE_OVERLAP:
+            reason = (f"centre came closer than {self.min_distance_fraction:g} x the contact distance "
+                      f"to another pedestrian or a wall")
+        elif not np.isfinite(v).all() or not np.isfinite(self._x[culprit]).all():
+            reason = "non-finite position or velocity (NaN/inf)"
+        else:
+            reason = f"speed {speed:.4g} m/s exceeds the physical limit {self.max_speed:.4g} m/s"
+        raise SimulationUnstable(time=self.time, pedestrian=culprit, reason=reason, dt=self.dt,
+                                 suggested_dt=self.dt / 4.0)
