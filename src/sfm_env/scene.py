@@ -46,7 +46,7 @@ def _array(name: str, value, shape: tuple, n: int | None = None) -> np.ndarray:
     bad = ~np.isfinite(arr)
     if bad.any():
         idx = np.argwhere(bad)[0]
-        raise InvalidParameter(f"{name} must be finite; {name}[{', '.join(map(str, idx))}] = {arr[tuple(idx)]!r}")
+        raise InvalidParameter(f"{name} must be finite; {name}[{', '.join(map(str, idx))}] = {float(arr[tuple(idx)])!r}")
     return arr
 
 
@@ -82,6 +82,8 @@ class Scene:
         corners repel; stricter, roughly halves a door's flow).
     max_initial_overlap : largest pedestrian-pedestrian or pedestrian-wall overlap [m] accepted
         at start (None: no check, e.g. corridors denser than close packing).
+    bounds : ``((x_min, x_max), (y_min, y_max))`` [m] the walls enclose, or None; a pedestrian
+        outside them at start is an error (x is not checked when periodic).
     seed : seed of the scene's random stream (used for re-injection).
     name : a label.
     """
@@ -90,7 +92,7 @@ class Scene:
                  periodic_x: float | None = None, radii=None, masses=None, desired_speeds=None,
                  exits=(), removal_distance: float | None = None, reinjection: Reinjection | None = None,
                  wall_model: str = "projection", max_initial_overlap: float | None = 0.01,
-                 seed: int | None = None, name: str = "custom"):
+                 bounds=None, seed: int | None = None, name: str = "custom"):
         if not isinstance(params, SFMParams):
             raise InvalidParameter(f"params must be an SFMParams, got {type(params).__name__}")
         self.params = params
@@ -129,9 +131,19 @@ class Scene:
         self.wall_model = wall_model
         self.seed = seed
         self.name = name
+        self.bounds = None
+        if bounds is not None:
+            try:
+                (x0, x1), (y0, y1) = bounds
+                ok = all(math.isfinite(float(b)) for b in (x0, x1, y0, y1)) and x1 > x0 and y1 > y0
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise InvalidParameter(f"bounds must be ((x_min, x_max), (y_min, y_max)) with max > min, got {bounds!r}")
+            self.bounds = ((float(x0), float(x1)), (float(y0), float(y1)))
         if max_initial_overlap is not None:
             self._check_overlaps(require_non_negative("max_initial_overlap", max_initial_overlap, "m"))
-        self._check_inside_walls()
+        self._check_inside_bounds()
 
     @property
     def n_pedestrians(self) -> int:
@@ -171,16 +183,15 @@ class Scene:
                     f"pedestrian {i} at {tuple(x[i])} overlaps wall {w} {self.walls[w].tolist()} by "
                     f"{wall_overlap[i, w]:.4g} m at start (> max_initial_overlap = {tol} m)")
 
-    def _check_inside_walls(self) -> None:
-        if not len(self.walls):
+    def _check_inside_bounds(self) -> None:
+        if self.bounds is None:
             return
-        lo = self.walls.reshape(-1, 2).min(axis=0)
-        hi = self.walls.reshape(-1, 2).max(axis=0)
-        axes = (1,) if self.periodic_x else (0, 1)
-        for ax in axes:
-            out = np.flatnonzero((self.positions[:, ax] < lo[ax]) | (self.positions[:, ax] > hi[ax]))
+        for ax, (lo, hi) in enumerate(self.bounds):
+            if ax == 0 and self.periodic_x:
+                continue
+            out = np.flatnonzero((self.positions[:, ax] < lo) | (self.positions[:, ax] > hi))
             if len(out):
                 i = int(out[0])
                 raise InvalidParameter(
-                    f"pedestrian {i} at {tuple(self.positions[i])} is outside the walls "
-                    f"({'xy'[ax]} must be within [{lo[ax]:g}, {hi[ax]:g}] m)")
+                    f"pedestrian {i} at ({self.positions[i, 0]:g}, {self.positions[i, 1]:g}) is outside the walls "
+                    f"({'xy'[ax]} must be within [{lo:g}, {hi:g}] m)")

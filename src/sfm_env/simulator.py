@@ -117,9 +117,11 @@ class Simulator:
 
     @property
     def forces(self) -> np.ndarray:
-        """(N, 2) total forces [N] of the current state."""
-        self._ensure_forces()
-        return self._f.copy()
+        """(N, 2) total forces F(x, v) [N] of the current positions and velocities (freshly
+        evaluated; the integrator's own force buffer is left untouched)."""
+        f = np.zeros_like(self._f)
+        self._evaluate_forces(f)
+        return f
 
     @property
     def active(self) -> np.ndarray:
@@ -219,16 +221,19 @@ class Simulator:
                                       self.skin, self._x_ref)
         self.rebuilds += 1
 
+    def _evaluate_forces(self, out: np.ndarray) -> None:
+        code, culprit = total_forces(
+            self._x, self._v, out, self._radius, self._mass, self._active, self.desired_speed,
+            self._heading_mode, self._heading_cos, self._heading_sin, *self._route, self._stage,
+            self.scene.walls, self._projection, self._period, self._model, self.min_distance_fraction,
+            self._lists)
+        if code:
+            self._raise_unstable(culprit, code)
+
     def _ensure_forces(self) -> None:
         if not self._forces_valid:
-            code, culprit = total_forces(
-                self._x, self._v, self._f, self._radius, self._mass, self._active, self.desired_speed,
-                self._heading_mode, self._heading_cos, self._heading_sin, *self._route, self._stage,
-                self.scene.walls, self._projection, self._period, self._model, self.min_distance_fraction,
-                self._lists)
+            self._evaluate_forces(self._f)
             self._forces_valid = True
-            if code:
-                self._raise_unstable(culprit, code)
 
     def _advance(self, n_steps: int, stop_on_exit: bool = False) -> None:
         want_exit_events = stop_on_exit or self.scene.reinjection is not None or len(self.scene.exits) > 0

@@ -85,5 +85,6 @@ def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians:
         exits=[((ROOM_SIZE, 0.0), (ROOM_SIZE, ROOM_SIZE))],
         removal_distance=None if reinject else removal_distance,
         reinjection=Reinjection(x_range=(0.0, 4.0), y_range=(0.0, ROOM_SIZE)) if reinject else None,
-        wall_model=wall_model, seed=int(rng.integers(2**63)), name="bottleneck",
+        wall_model=wall_model, bounds=((0.0, OUTSIDE_END), (0.0, ROOM_SIZE)),
+        seed=int(rng.integers(2**63)), name="bottleneck",
     )

@@ -49,4 +49,4 @@ def corridor(*, params: SFMParams | None = None, density: float = 1.0, seed: int
     return Scene(params=params, positions=positions, velocities=velocities,
                  walls=[((0.0, 0.0), (length, 0.0)), ((0.0, width), (length, width))],
                  targets=Direction(1.0, 0.0), periodic_x=length, wall_model=wall_model,
-                 max_initial_overlap=None, seed=seed, name="corridor")
+                 max_initial_overlap=None, bounds=((0.0, length), (0.0, width)), seed=seed, name="corridor")
