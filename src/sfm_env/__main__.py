@@ -1,0 +1,6 @@
+"""``python -m sfm_env`` is the ``sfm-env`` command."""
+import sys
+
+from .cli import main
+
+sys.exit(main())

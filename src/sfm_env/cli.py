@@ -1,0 +1,212 @@
+"""Command line: ``sfm-env run bottleneck|corridor ...`` (and the subcommands other modules add).
+
+    sfm-env run bottleneck --desired-speed 4 --k-n 1.2e5 --seed 0 --plot final.png
+    sfm-env run corridor --density 7 --duration 5 --out run.npz
+
+prints a one-line JSON summary (evacuation time, mean speed, wall time, steps, ...).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, scenarios
+from .errors import SFMError
+from .params import SFMParams
+
+#: help text and unit of every SFMParams field
+PARAM_HELP = {
+    "mass": "pedestrian mass m [kg]",
+    "radius": "pedestrian radius R [m]",
+    "tau": "relaxation time tau [s]",
+    "desired_speed": "desired speed v_d [m/s]",
+    "A": "social force intensity A [N]",
+    "B": "social force fall-off length B [m]",
+    "k_n": "body stiffness k_n [kg/s^2]",
+    "k_t": "sliding friction coefficient k_t [kg/(m s)]",
+    "cutoff": "interaction cut-off on centre distance [m]",
+}
+
+
+def _add_param_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("model parameters (SFMParams; paper defaults)")
+    for field in dataclasses.fields(SFMParams):
+        flag = "--" + field.name.replace("_", "-").lower()
+        if field.name in ("A", "B"):
+            flag = f"--{field.name}"
+        group.add_argument(flag, dest=field.name, type=float, default=None,
+                           help=f"{PARAM_HELP[field.name]} (default {field.default:g})")
+    group.add_argument("--reduced", nargs=3, type=float, metavar=("A", "K", "K_C"), default=None,
+                       help="set the reduced numbers (𝒜, 𝒦, 𝒦c) instead of A, k_t, k_n (paper: 14.3 137 68.6)")
+
+
+def _params_from_args(args) -> SFMParams:
+    fields = {f.name: getattr(args, f.name) for f in dataclasses.fields(SFMParams)
+              if getattr(args, f.name) is not None}
+    if args.reduced is not None:
+        clash = {"A", "k_n", "k_t"} & set(fields)
+        if clash:
+            raise SystemExit(f"sfm-env: --reduced sets A, k_t and k_n; do not also pass {sorted(clash)}")
+        a, k, kc = args.reduced
+        return SFMParams.from_reduced(A=a, K=k, K_c=kc, **fields)
+    return SFMParams(**fields)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="sfm-env", description="Social Force Model crowd simulator")
+    parser.add_argument("--version", action="version", version=f"sfm_env {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a built-in scene and print a JSON summary",
+                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    run.add_argument("scene", choices=["bottleneck", "corridor"], help="built-in scene")
+    run.add_argument("--seed", type=int, default=0, help="random seed (initial velocities, re-injection)")
+    run.add_argument("--dt", type=float, default=1e-4, help="time step [s]")
+    run.add_argument("--integrator", default="velocity_verlet", help="time integrator")
+    _add_param_arguments(run)
+    b = run.add_argument_group("bottleneck")
+    b.add_argument("--n-pedestrians", type=int, default=225, help="number of pedestrians")
+    b.add_argument("--fraction", type=float, default=0.8, help="evacuated fraction that ends the run (0.8 = 180 of 225)")
+    b.add_argument("--t-max", type=float, default=600.0, help="give up after this simulated time [s]")
+    b.add_argument("--reinject", action="store_true", help="re-inject evacuees at the rear; run --duration seconds")
+    b.add_argument("--door-width", type=float, default=0.92, help="door gap [m]")
+    b.add_argument("--wall-model", choices=["projection", "segment"], default="projection",
+                   help="walls by projection (paper) or point-to-segment (corners repel)")
+    c = run.add_argument_group("corridor")
+    c.add_argument("--density", type=float, default=7.0, help="global density [p/m^2]")
+    c.add_argument("--duration", type=float, default=None,
+                   help="simulated time [s] (corridor default 5; bottleneck: run to --fraction unless --reinject)")
+    o = run.add_argument_group("output")
+    o.add_argument("--out", type=Path, default=None,
+                   help="write the trajectory: .npz (arrays) or any other suffix as PedPy text (id frame x y z)")
+    o.add_argument("--record-interval", type=float, default=0.1, help="seconds between recorded frames [s]")
+    o.add_argument("--plot", type=Path, default=None, help="write a picture of the final state (PNG/PDF/SVG)")
+    o.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    run.set_defaults(handler=run_command)
+    return parser
+
+
+def _make_scene(args, params: SFMParams):
+    if args.scene == "bottleneck":
+        return scenarios.bottleneck(params=params, seed=args.seed, n_pedestrians=args.n_pedestrians,
+                                    reinject=args.reinject, door_width=args.door_width,
+                                    wall_model=args.wall_model)
+    return scenarios.corridor(params=params, density=args.density, seed=args.seed, wall_model=args.wall_model)
+
+
+def run_command(args) -> dict:
+    """Run one scene as the flags say; returns (and prints) the summary dict."""
+    from .simulator import Simulator
+    from .trajectories import TrajectoryRecorder
+
+    params = _params_from_args(args)
+    scene = _make_scene(args, params)
+    sim = Simulator(scene, dt=args.dt, integrator=args.integrator)
+    recorder = TrajectoryRecorder(frame_interval=args.record_interval) if args.out else None
+    progress = not args.no_progress
+    wall0 = time.perf_counter()
+    evacuation = None
+    if args.scene == "bottleneck" and not args.reinject:
+        if recorder is None:
+            evacuation = sim.run_until_evacuated(fraction=args.fraction, t_max=args.t_max, progress=progress)
+        else:
+            recorder.record(sim)
+            while True:
+                t_next = min(sim.time + recorder.frame_interval, args.t_max)
+                evacuation = sim.run_until_evacuated(fraction=args.fraction, t_max=t_next)
+                if math.isfinite(evacuation) or sim.time >= args.t_max - 0.5 * sim.dt:
+                    break
+                recorder.record(sim)
+            recorder.record(sim)
+    else:
+        duration = args.duration if args.duration is not None else 5.0
+        if recorder is None:
+            sim.run(duration, progress=progress)
+        else:
+            from .trajectories import run_recorded
+            run_recorded(sim, duration=duration, recorder=recorder)
+    wall = time.perf_counter() - wall0
+    v = sim.velocities[sim.active]
+    summary = {
+        "scene": args.scene,
+        "n_pedestrians": scene.n_pedestrians,
+        "params": dataclasses.asdict(params),
+        "reduced": params.reduced() if params.desired_speed > 0 else None,
+        "seed": args.seed,
+        "dt": sim.dt,
+        "integrator": sim.integrator,
+        "simulated_time": round(sim.time, 6),
+        "steps": sim.steps,
+        "wall_time": round(wall, 3),
+        "wall_seconds_per_simulated_second": round(wall / sim.time, 4) if sim.time else None,
+        "ns_per_pedestrian_step": round(wall / max(sim.steps, 1) / scene.n_pedestrians * 1e9, 1),
+        "mean_speed": float(np.hypot(*v.T).mean()) if len(v) else 0.0,
+        "mean_vx": float(v[:, 0].mean()) if len(v) else 0.0,
+        "n_evacuated": sim.n_evacuated,
+    }
+    if evacuation is not None:
+        summary["evacuation_fraction"] = args.fraction
+        summary["evacuation_time"] = evacuation if math.isfinite(evacuation) else None
+    if recorder is not None:
+        summary["trajectory"] = str(_write_trajectory(args.out, recorder, summary))
+    if args.plot:
+        summary["plot"] = str(_plot_final_state(args.plot, sim, scene, summary))
+    print(json.dumps(summary))
+    return summary
+
+
+def _write_trajectory(path: Path, recorder, summary: dict) -> Path:
+    if path.suffix == ".npz":
+        path.parent.mkdir(parents=True, exist_ok=True)
+        rows = recorder.rows()
+        np.savez_compressed(path, id=rows[:, 0].astype(np.int64), frame=rows[:, 1].astype(np.int64),
+                            x=rows[:, 2], y=rows[:, 3], frame_rate=recorder.frame_rate,
+                            summary=json.dumps(summary))
+        return path
+    return recorder.write(path)
+
+
+def _plot_final_state(path: Path, sim, scene, summary: dict) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .analysis import contact_graph
+    from .analysis.plotting import plot_contact_network
+
+    active = np.flatnonzero(sim.active)
+    positions = sim.positions[active]
+    radii = sim.radii[active]
+    graph = contact_graph(positions=positions, radii=radii, periodic_x=scene.periodic_x)
+    fig, ax = plt.subplots(figsize=(9, 5) if scene.name == "bottleneck" else (8, 6.5))
+    plot_contact_network(positions=positions, radii=radii, graph=graph, walls=scene.walls.tolist(), ax=ax)
+    title = f"{scene.name}: t = {sim.time:.1f} s, v_d = {scene.params.desired_speed:g} m/s, k_n = {scene.params.k_n:g}"
+    if summary.get("evacuation_time"):
+        title += f", t_e(80%) = {summary['evacuation_time']:.1f} s"
+    ax.set_title(title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        args.handler(args)
+    except SFMError as err:
+        print(f"sfm-env: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
