@@ -1,0 +1,119 @@
+"""Shared plumbing of the figure scripts: command line, sweep output folders, figure saving, cost estimate.
+
+Every ``fig_*.py`` script has three modes:
+
+- full (no flag): the paper's statistics (long: see the estimate each script prints);
+- ``--quick``: fewer seeds, points and seconds, minutes on 2 cores;
+- ``--quick --smoke``: tiny scenes, seconds (the CI smoke test), figures not meaningful.
+
+Sweeps go to ``<out>/sweeps/<name>-<mode>/`` and are resumable: scripts that share a sweep
+folder (the bottleneck and corridor groups) reuse each other's runs.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_OUT = REPO / "docs"
+
+# Measured single-thread cost on the 2-core dev machine (SPEC preamble, issue 4 note):
+BOTTLENECK_NS_PER_PED_STEP = 110.0  # 225 pedestrians, v_d = 2 (t_e 35.6 s in ~9 s wall)
+CORRIDOR_NS_PER_PED_STEP = 136.0  # rho = 7, 4312 pedestrians
+
+
+def parse_mode(description: str, argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--quick", action="store_true", help="reduced statistics (minutes)")
+    parser.add_argument("--smoke", action="store_true", help="with --quick: tiny scenes (seconds, CI)")
+    parser.add_argument("--out", default=str(DEFAULT_OUT), help="output root: figures/ and sweeps/ go below it")
+    parser.add_argument("--workers", type=int, default=1, help="parallel runs (default 1: shared machine)")
+    parser.add_argument("--backend", default="process", choices=("process", "dask"))
+    parser.add_argument("--scheduler", default=None, help="dask scheduler tcp://host:port")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    args.mode = "smoke" if args.smoke else ("quick" if args.quick else "full")
+    return args
+
+
+def sweep_dir(args, name: str) -> Path:
+    return Path(args.out) / "sweeps" / f"{name}-{args.mode}"
+
+
+def run_sweep(args, *, name: str, experiment: str, grid: dict, seeds, fixed: dict) -> list[dict]:
+    """The scripts' call into :func:`sfm_env.sweep.sweep` (timed, printed)."""
+    from sfm_env.sweep import sweep
+
+    start = time.perf_counter()
+    rows = sweep(experiment=experiment, grid=grid, seeds=seeds, fixed=fixed, out_dir=sweep_dir(args, name),
+                 backend=args.backend, scheduler=args.scheduler, workers=args.workers,
+                 progress=not args.no_progress)
+    failed = [r for r in rows if r["error"]]
+    print(f"{name} [{args.mode}]: {len(rows)} runs ({len(failed)} failed) in {time.perf_counter() - start:.0f} s wall "
+          f"(sum of run wall times {sum(r['wall_time_s'] for r in rows):.0f} s) -> {sweep_dir(args, name)}")
+    for row in failed:
+        print("  failed:", {k: row[k] for k in grid}, row["seed"], row["error"], file=sys.stderr)
+    return rows
+
+
+def estimate_cpu_hours(*, runs: int, simulated_seconds: float, pedestrians: float, ns_per_ped_step: float,
+                       dt: float = 1e-4) -> float:
+    """CPU hours = runs x (simulated_seconds / dt) steps x pedestrians x ns per pedestrian-step."""
+    return runs * simulated_seconds / dt * pedestrians * ns_per_ped_step * 1e-9 / 3600.0
+
+
+def print_estimate(label: str, hours: float) -> None:
+    print(f"full-mode estimate for {label}: {hours:.1f} CPU hours single thread "
+          f"({hours / 2:.1f} h on 2 cores, {hours / 64:.2f} h on 64 Dask workers)")
+
+
+def grouped(rows, *, by: str, x: str, y: str, where=None):
+    """{value of ``by``: (sorted xs, mean y, std y, count)} over finite y, seeds pooled."""
+    out = {}
+    for row in rows:
+        if row["error"] or (where and not where(row)):
+            continue
+        out.setdefault(row[by], {}).setdefault(row[x], []).append(row[y])
+    result = {}
+    for key, series in sorted(out.items()):
+        xs = sorted(series)
+        vals = [np.asarray([v for v in series[k] if isinstance(v, (int, float)) and math.isfinite(v)]) for k in xs]
+        result[key] = (np.asarray(xs, float), np.array([v.mean() if v.size else np.nan for v in vals]),
+                       np.array([v.std() if v.size else np.nan for v in vals]), np.array([v.size for v in vals]))
+    return result
+
+
+def new_figure(ncols: int = 1, width: float = 5.5, height: float = 4.2):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width * ncols, height))
+    axes = [fig.add_subplot(1, ncols, k + 1) for k in range(ncols)]
+    return fig, axes
+
+
+def save_figure(args, fig, name: str) -> Path:
+    folder = Path(args.out) / "figures"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}{'' if args.mode == 'full' else '-' + args.mode}.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print("figure:", path)
+    return path
+
+
+def kn_label(k_n: float) -> str:
+    return "$k_n$ = 0" if k_n == 0 else f"$k_n$ = {k_n:.3g}"
+
+
+def ensure_importable() -> None:
+    """Make ``import sfm_env`` work when the package is not installed (run from a checkout)."""
+    src = REPO / "src"
+    if src.is_dir() and str(src) not in sys.path:
+        sys.path.insert(0, str(src))
+    os.environ.setdefault("MPLBACKEND", "Agg")

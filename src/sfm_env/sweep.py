@@ -1,0 +1,332 @@
+"""Parameter sweeps: a grid of experiment arguments x seeds, run in parallel, one tidy table.
+
+    >>> from sfm_env.sweep import sweep
+    >>> table = sweep(experiment="evacuation", grid={"desired_speed": [2, 4], "k_n": [0, 1.2e5]},
+    ...               seeds=3, out_dir="runs/evac")          # -> list of row dicts, also runs/evac/results.csv
+
+Properties:
+
+- **Resumable.** Each finished run is written atomically (temporary file + ``os.replace``) to
+  ``out_dir/runs/<run_id>.json``, where ``run_id`` is a hash of the experiment name, its
+  arguments and the seed. A re-run skips every run whose file exists, so a killed sweep
+  loses at most the runs in flight and never duplicates one.
+- **Deterministic.** Rows are ordered by the grid (``itertools.product`` over the grid keys in
+  the given order, seeds innermost), not by completion; every metric depends only on the
+  arguments and the seed, so serial and parallel sweeps give the same table except for the
+  ``wall_time_s`` column.
+- **Progress.** A bar on stderr with runs done / total and an ETA.
+- **Backends.** ``backend="process"`` (default): a local process pool (``workers=1`` runs in
+  this process). ``backend="dask"``: ``dask.distributed`` (the ``[distributed]`` extra), on
+  the cluster at ``scheduler="tcp://host:port"`` or, without one, on a new ``LocalCluster``.
+  Workers only compute; this process writes every result file, so the workers need no shared
+  disk (except for trajectories, which the worker writes to ``out_dir/trajectories``).
+- **Trajectories** on request (``trajectories=True``): one PedPy text file per run.
+
+The table (``out_dir/results.csv``) has one row per run: ``experiment``, ``run_id``, every
+argument (grid and fixed), ``seed``, the metrics, ``error`` (empty, or the
+:class:`~sfm_env.SFMError` that stopped the run, whose metrics are then empty), ``wall_time_s``
+and ``sfm_env_version``.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import itertools
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+
+from .errors import InvalidParameter, SFMError, UnknownOption
+from .progress import ProgressBar
+
+RESULTS_FILE = "results.csv"
+RUNS_DIR = "runs"
+TRAJECTORIES_DIR = "trajectories"
+BACKENDS = ("process", "dask")
+WALL_TIME = "wall_time_s"
+VERSION = "sfm_env_version"
+ERROR = "error"
+
+
+def resolve_experiment(experiment: str | Callable) -> tuple[str, Callable]:
+    """(name, function) of an experiment given by name (see :data:`sfm_env.measure.EXPERIMENTS`) or as a function."""
+    from .measure import EXPERIMENTS
+
+    if callable(experiment):
+        return f"{experiment.__module__}.{experiment.__qualname__}", experiment
+    if experiment not in EXPERIMENTS:
+        raise UnknownOption(f"unknown experiment {experiment!r}; valid: {sorted(EXPERIMENTS)}")
+    return experiment, EXPERIMENTS[experiment]
+
+
+def expand_grid(*, grid: Mapping[str, Sequence], seeds: int | Iterable[int],
+                fixed: Mapping | None = None) -> list[tuple[dict, int]]:
+    """All (arguments, seed) pairs: the product of the grid values (keys in order), seeds innermost.
+
+    ``seeds`` is a count (seeds 0..n-1) or an explicit list; ``fixed`` arguments join every run.
+    """
+    seed_list = list(range(seeds)) if isinstance(seeds, int) else [int(s) for s in seeds]
+    if not seed_list:
+        raise InvalidParameter("seeds must be a positive count or a non-empty list of seeds")
+    fixed = dict(fixed or {})
+    overlap = set(fixed) & set(grid)
+    if overlap or "seed" in grid or "seed" in fixed:
+        raise InvalidParameter(f"argument(s) {sorted(overlap | ({'seed'} & (set(grid) | set(fixed))))} given "
+                               "twice (in grid and fixed, or 'seed' outside seeds=)")
+    keys = list(grid)
+    for key in keys:
+        if isinstance(grid[key], (str, bytes)) or len(grid[key]) == 0:
+            raise InvalidParameter(f"grid[{key!r}] must be a non-empty list of values, got {grid[key]!r}")
+    return [({**dict(zip(keys, values)), **fixed}, seed)
+            for values in itertools.product(*(grid[k] for k in keys)) for seed in seed_list]
+
+
+def run_id(*, experiment_name: str, arguments: Mapping, seed: int) -> str:
+    """Stable 16-hex-digit id of one run: sha256 of the experiment, sorted arguments and seed."""
+    text = json.dumps({"experiment": experiment_name, "arguments": dict(sorted(arguments.items())), "seed": seed},
+                      sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def execute_run(function: Callable, arguments: Mapping, seed: int, trajectory_path: str | None) -> dict:
+    """Run one experiment (in a worker) and return its result record (metrics, error, wall time)."""
+    from . import __version__
+
+    start = time.perf_counter()
+    extra = {} if trajectory_path is None else {"trajectory_path": trajectory_path}
+    try:
+        metrics, error = function(**arguments, seed=seed, **extra), ""
+    except SFMError as exc:
+        metrics, error = {}, f"{type(exc).__name__}: {exc}"
+    return {"metrics": metrics, ERROR: error, WALL_TIME: time.perf_counter() - start, VERSION: __version__}
+
+
+def write_json_atomically(path: Path, record: Mapping) -> None:
+    """Write ``record`` as JSON to ``path`` via a temporary file and ``os.replace`` (never half-written)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w") as handle:
+        json.dump(record, handle, allow_nan=True)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+
+
+def _run_files(out_dir: Path) -> Path:
+    runs = out_dir / RUNS_DIR
+    runs.mkdir(parents=True, exist_ok=True)
+    return runs
+
+
+def _record(*, experiment_name: str, rid: str, arguments: Mapping, seed: int, result: Mapping) -> dict:
+    return {"experiment": experiment_name, "run_id": rid, "arguments": dict(arguments), "seed": seed, **result}
+
+
+def _submit_process(function, jobs, workers):
+    """Yield (rid, result) as the process pool finishes them (in this process when workers == 1)."""
+    if workers == 1:
+        for rid, arguments, seed, trajectory in jobs:
+            yield rid, execute_run(function, arguments, seed, trajectory)
+        return
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(execute_run, function, a, s, t): rid for rid, a, s, t in jobs}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+
+
+def _submit_dask(function, jobs, scheduler, workers):
+    """Yield (rid, result) from a dask.distributed cluster (``scheduler`` address or a new LocalCluster)."""
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError as error:
+        raise ImportError("backend='dask' needs dask.distributed: pip install 'sfm_env[distributed]'") from error
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futures = {client.submit(execute_run, function, a, s, t, pure=False, key=f"sfm-run-{rid}"): rid
+                   for rid, a, s, t in jobs}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def sweep(*, experiment: str | Callable, grid: Mapping[str, Sequence], seeds: int | Iterable[int] = 1,
+          out_dir: str | os.PathLike, fixed: Mapping | None = None, backend: str = "process",
+          workers: int | None = None, scheduler: str | None = None, trajectories: bool = False,
+          progress: bool = True) -> list[dict]:
+    """Run ``experiment`` over ``grid`` x ``seeds`` and return the table rows (also written to CSV).
+
+    Parameters
+    ----------
+    experiment : a name of :data:`sfm_env.measure.EXPERIMENTS` (``"evacuation"``,
+        ``"stationary_bottleneck"``, ``"corridor"``) or a module-level function taking the
+        arguments and ``seed=`` as keywords and returning a dict of metrics.
+    grid : {argument: [values, ...]}; every combination is run.
+    seeds : a count n (seeds 0..n-1) or a list of seeds.
+    out_dir : directory of the per-run files, the trajectories and ``results.csv``.
+    fixed : arguments shared by every run (they are part of each run's id and row).
+    backend : ``"process"`` (default) or ``"dask"``.
+    workers : processes (default ``os.cpu_count()``); with dask and no scheduler, LocalCluster workers.
+    scheduler : dask scheduler address ``"tcp://host:port"`` (backend ``"dask"`` only).
+    trajectories : also write ``out_dir/trajectories/<run_id>.txt`` (PedPy text format).
+    progress : draw the progress bar on stderr.
+    """
+    if backend not in BACKENDS:
+        raise UnknownOption(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
+    if scheduler is not None and backend != "dask":
+        raise InvalidParameter(f"scheduler={scheduler!r} needs backend='dask' (got backend={backend!r})")
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    if workers < 1:
+        raise InvalidParameter(f"workers must be >= 1, got {workers!r}")
+    name, function = resolve_experiment(experiment)
+    out_dir = Path(out_dir)
+    runs_dir = _run_files(out_dir)
+    planned = [(run_id(experiment_name=name, arguments=a, seed=s), a, s)
+               for a, s in expand_grid(grid=grid, seeds=seeds, fixed=fixed)]
+    pending = []
+    for rid, arguments, seed in planned:
+        if not (runs_dir / f"{rid}.json").exists():
+            trajectory = str(out_dir / TRAJECTORIES_DIR / f"{rid}.txt") if trajectories else None
+            pending.append((rid, arguments, seed, trajectory))
+    bar = ProgressBar(total=len(planned), start=len(planned) - len(pending), enabled=progress, unit="runs")
+    if pending:
+        by_id = {rid: (arguments, seed) for rid, arguments, seed, _ in pending}
+        results = (_submit_process(function, pending, workers) if backend == "process"
+                   else _submit_dask(function, pending, scheduler, workers))
+        done = len(planned) - len(pending)
+        for rid, result in results:
+            arguments, seed = by_id[rid]
+            write_json_atomically(runs_dir / f"{rid}.json", _record(experiment_name=name, rid=rid,
+                                                                    arguments=arguments, seed=seed, result=result))
+            done += 1
+            bar.update(done)
+    bar.close()
+    rows = [load_row(runs_dir / f"{rid}.json") for rid, _, _ in planned]
+    write_table(out_dir / RESULTS_FILE, rows)
+    return rows
+
+
+def load_row(path: Path) -> dict:
+    """One flat table row from a per-run file: run id, arguments, seed, metrics, error, wall time, version."""
+    with open(path) as handle:
+        record = json.load(handle)
+    return {"experiment": record["experiment"], "run_id": record["run_id"], **record["arguments"],
+            "seed": record["seed"], **record["metrics"], ERROR: record[ERROR], WALL_TIME: record[WALL_TIME],
+            VERSION: record[VERSION]}
+
+
+def table_columns(rows: Sequence[Mapping]) -> list[str]:
+    """Columns in first-seen order, with error, wall time and version last."""
+    tail = [ERROR, WALL_TIME, VERSION]
+    columns: dict[str, None] = {}
+    for row in rows:
+        columns.update((key, None) for key in row if key not in tail)
+    return list(columns) + tail
+
+
+def write_table(path: Path, rows: Sequence[Mapping]) -> None:
+    """Write the tidy CSV atomically (missing values empty; floats with repr precision)."""
+    columns = table_columns(rows)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns, restval="")
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, path)
+
+
+def read_table(path: str | os.PathLike) -> list[dict]:
+    """Read ``results.csv`` back; numeric cells become floats (``inf``/``nan`` included), others stay strings."""
+    def convert(value: str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+
+    with open(path, newline="") as handle:
+        return [{k: convert(v) for k, v in row.items()} for row in csv.DictReader(handle)]
+
+
+# ---------------------------------------------------------------------------- command line
+def _parse_value(text: str):
+    """'2' -> 2, '1.2e5' -> 120000.0, 'inf' -> inf, 'true'/'false' -> bool, 'none' -> None, else the string."""
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    if lowered == "none":
+        return None
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def _parse_assignment(text: str, *, many: bool):
+    if "=" not in text:
+        raise InvalidParameter(f"expected NAME=VALUE{'[,VALUE...]' if many else ''}, got {text!r}")
+    key, values = text.split("=", 1)
+    parsed = [_parse_value(v) for v in values.split(",")] if many else _parse_value(values)
+    return key.strip(), parsed
+
+
+def add_sweep_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``sfm-env sweep`` options to ``parser`` (used by the CLI; see :func:`run_sweep_from_args`)."""
+    from .measure import EXPERIMENTS
+
+    parser.add_argument("--experiment", required=True, choices=sorted(EXPERIMENTS), help="what each run measures")
+    parser.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2,...",
+                        help="a swept argument and its values (repeat for a product grid), e.g. desired_speed=2,4,6")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="fixed",
+                        help="an argument fixed for every run, e.g. t_max=200")
+    parser.add_argument("--seeds", default="1", help="a count n (seeds 0..n-1) or a comma list, e.g. 0,5,7")
+    parser.add_argument("--out", required=True, help="output directory (per-run files and results.csv)")
+    parser.add_argument("--backend", choices=BACKENDS, default="process")
+    parser.add_argument("--scheduler", default=None, help="dask scheduler address tcp://host:port (backend dask)")
+    parser.add_argument("--workers", type=int, default=None, help="parallel workers (default: all cores)")
+    parser.add_argument("--trajectories", action="store_true", help="write PedPy trajectory files per run")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def run_sweep_from_args(args: argparse.Namespace) -> list[dict]:
+    """Run the sweep described by parsed :func:`add_sweep_arguments` options; prints where the table is."""
+    grid = dict(_parse_assignment(g, many=True) for g in args.grid)
+    fixed = dict(_parse_assignment(f, many=False) for f in args.fixed)
+    seeds = [int(s) for s in args.seeds.split(",")] if "," in args.seeds else int(args.seeds)
+    rows = sweep(experiment=args.experiment, grid=grid, seeds=seeds, out_dir=args.out, fixed=fixed,
+                 backend=args.backend, workers=args.workers, scheduler=args.scheduler,
+                 trajectories=args.trajectories, progress=not args.no_progress)
+    failed = sum(1 for r in rows if r[ERROR])
+    print(f"{len(rows)} runs ({failed} failed) -> {Path(args.out) / RESULTS_FILE}")
+    return rows
+
+
+def sweep_main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: ``python -m sfm_env.sweep --experiment evacuation --grid desired_speed=2,4 --out runs``."""
+    parser = add_sweep_arguments(argparse.ArgumentParser(prog="sfm-env sweep", description=__doc__.split("\n")[0]))
+    run_sweep_from_args(parser.parse_args(argv))
+    return 0
+
+
+def finite_mean(values: Iterable[float]) -> float:
+    """Mean of the finite values (NaN if none): evacuation times of runs that never finished are ``inf``."""
+    finite = [float(v) for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
+    return sum(finite) / len(finite) if finite else float("nan")
+
+
+if __name__ == "__main__":
+    raise SystemExit(sweep_main())
