@@ -9,6 +9,7 @@ from .analysis.evacuation import evacuated_needed, evacuation_time
 from .errors import InvalidParameter, SimulationUnstable, require_non_negative, require_positive
 from .geometry import TARGET_SEGMENT
 from .kernels import stepper
+from .kernels.parallel import force_scratch
 from .kernels.forces import HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, total_forces
 from .progress import ProgressBar
 from .scene import Scene
@@ -42,11 +43,15 @@ class Simulator:
         Two centres closer than this fraction of R_i + R_j are reported as unstable (as is a
         centre exactly on a wall).
     seed : seed of the re-injection random stream (default: the scene's seed).
+    parallel : bool or "auto"
+        Force kernel on all numba threads (:mod:`sfm_env.kernels.parallel`: equal to the serial
+        one to round-off, deterministic run to run). ``"auto"``: parallel from
+        ``parallel.BREAK_EVEN_PEDESTRIANS`` pedestrians on, when more than one thread is available.
     """
 
     def __init__(self, scene: Scene, dt: float = 1e-4, integrator: str = "velocity_verlet", *,
                  skin: float = 0.06, max_speed: float | None = None, min_distance_fraction: float = 0.1,
-                 seed: int | None = None):
+                 seed: int | None = None, parallel: bool | str = "auto"):
         if not isinstance(scene, Scene):
             raise InvalidParameter(f"scene must be a Scene, got {type(scene).__name__}")
         if integrator not in INTEGRATORS:
@@ -89,6 +94,7 @@ class Simulator:
         self._period = float(scene.periodic_x or 0.0)
         self._removal = -1.0 if scene.removal_distance is None else float(scene.removal_distance)
         self._x_ref = np.empty_like(self._x)
+        self._partial = force_scratch(parallel=parallel, n_pedestrians=n)
         self.time = 0.0
         self.steps = 0
         self.rebuilds = 0
@@ -226,7 +232,7 @@ class Simulator:
             self._x, self._v, out, self._radius, self._mass, self._active, self.desired_speed,
             self._heading_mode, self._heading_cos, self._heading_sin, *self._route, self._stage,
             self.scene.walls, self._projection, self._period, self._model, self.min_distance_fraction,
-            self._lists)
+            self._lists, self._partial)
         if code:
             self._raise_unstable(culprit, code)
 
@@ -247,7 +253,8 @@ class Simulator:
                 *self._route, self._stage, self._stage_side,
                 self.scene.walls, self._projection, self._period,
                 self.scene.exits, self._removal, self._evacuated, self._exit_time, self._exit_id, self._exit_side,
-                self._model, self.max_speed, self.min_distance_fraction, self.skin, self._x_ref, self._lists)
+                self._model, self.max_speed, self.min_distance_fraction, self.skin, self._x_ref, self._lists,
+                self._partial)
             self.time = t
             self.steps += done
             self.rebuilds += rebuilds

@@ -29,7 +29,15 @@ def desire_forces(x, v, f, mass, active, desired_speed, tau, heading_mode, headi
                   route_ptr, route_kind, route_a, route_b, stage):
     """Overwrite ``f`` with the desire force ``m (v_d e - v)/tau`` [N] (zero for inactive pedestrians
     and for those whose target is None)."""
-    for i in range(x.shape[0]):
+    desire_force_rows(0, x.shape[0], x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos,
+                      heading_sin, route_ptr, route_kind, route_a, route_b, stage)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def desire_force_rows(start, stop, x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos,
+                      heading_sin, route_ptr, route_kind, route_a, route_b, stage):
+    """:func:`desire_forces` for the pedestrians ``start <= i < stop`` only."""
+    for i in range(start, stop):
         if not active[i]:
             f[i, 0] = 0.0
             f[i, 1] = 0.0
@@ -61,11 +69,20 @@ def add_pair_forces(x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff, 
     Returns ``(code, pedestrian)``: ``UNSTABLE_OVERLAP`` if two centres came closer than
     ``min_distance_fraction * (R_i + R_j)`` (no stable step does that), else ``STABLE``.
     """
+    return add_pair_force_rows(0, x.shape[0], x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff,
+                               min_distance_fraction)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff,
+                        min_distance_fraction):
+    """:func:`add_pair_forces` for the list rows ``start <= i < stop`` only (their partners j > i
+    anywhere); the culprit is the lowest such i."""
     has_contact = k_n > 0.0 or k_t > 0.0
     rc2 = cutoff * cutoff
     code = STABLE
     culprit = -1
-    for i in range(x.shape[0]):
+    for i in range(start, stop):
         xi = x[i, 0]
         yi = x[i, 1]
         vxi = v[i, 0]
@@ -108,10 +125,18 @@ def add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, projection, pe
     is reported (under the projection rule a centre inside a door gap may legitimately slide up
     to a jamb's line and be kicked back - that is the paper's wall model, not an instability).
     """
+    return add_wall_force_rows(0, x.shape[0], x, v, f, radius, wall_ptr, wall_index, walls, projection, period,
+                               A, B, k_n, k_t, cutoff)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def add_wall_force_rows(start, stop, x, v, f, radius, wall_ptr, wall_index, walls, projection, period,
+                        A, B, k_n, k_t, cutoff):
+    """:func:`add_wall_forces` for the pedestrians ``start <= i < stop`` only."""
     has_contact = k_n > 0.0 or k_t > 0.0
     code = STABLE
     culprit = -1
-    for i in range(x.shape[0]):
+    for i in range(start, stop):
         px = x[i, 0]
         if period > 0.0:
             px -= period * math.floor(px / period)
@@ -136,8 +161,17 @@ def add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, projection, pe
 @njit(cache=True, fastmath=FASTMATH)
 def total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
                  route_ptr, route_kind, route_a, route_b, stage, walls, projection, period, model,
-                 min_distance_fraction, lists):
-    """F = desire + pairs + walls into ``f`` [N]; returns ``(code, pedestrian)`` of the overlap guard."""
+                 min_distance_fraction, lists, partial=None):
+    """F = desire + pairs + walls into ``f`` [N]; returns ``(code, pedestrian)`` of the overlap guard.
+
+    ``partial`` None: the serial kernel. ``partial`` a ``(blocks, N, 2)`` scratch array: the
+    parallel kernel :func:`sfm_env.kernels.parallel.total_forces_parallel` (equal to round-off).
+    """
+    if partial is not None:
+        return parallel.total_forces_parallel(x, v, f, radius, mass, active, desired_speed, heading_mode,
+                                              heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
+                                              stage, walls, projection, period, model, min_distance_fraction,
+                                              lists, partial)
     tau, A, B, k_n, k_t, cutoff = model
     ptr, index, shift, wall_ptr, wall_index = lists
     desire_forces(x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos, heading_sin,
@@ -151,3 +185,6 @@ def total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, hea
             code = wcode
             culprit = wculprit
     return code, culprit
+
+
+from . import parallel  # noqa: E402  (parallel.py builds on the row kernels above; resolved when compiled)

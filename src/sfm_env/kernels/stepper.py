@@ -85,11 +85,12 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             route_ptr, route_kind, route_a, route_b, stage, stage_side,
             walls, projection, period,
             exits, removal_distance, evacuated, exit_time, exit_id, exit_side,
-            model, max_speed, min_distance_fraction, skin, x_ref, lists):
+            model, max_speed, min_distance_fraction, skin, x_ref, lists, partial=None):
     """Integrate up to ``n_steps`` steps of ``dt`` [s] from time ``t`` [s].
 
     ``model = (tau, A, B, k_n, k_t, cutoff)``; ``lists`` is the neighbour-list tuple from
-    :func:`rebuild`. For velocity Verlet, ``f`` must hold the forces of the current state.
+    :func:`rebuild`. ``partial``: None for the serial force kernel, or the ``(blocks, N, 2)``
+    scratch of the parallel one (:mod:`.parallel`). For velocity Verlet, ``f`` must hold the forces of the current state.
     Returns ``(steps_done, t, event, pedestrian, instability_code, lists, rebuilds)``.
     """
     n = x.shape[0]
@@ -141,7 +142,7 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             need_rebuild = False
         code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
                                      heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
-                                     projection, period, model, min_distance_fraction, lists)
+                                     projection, period, model, min_distance_fraction, lists, partial)
         if integrator == 0:
             for i in range(n):
                 if not active[i]:

@@ -1,0 +1,82 @@
+"""The parallel force kernel equals the serial one to round-off, deterministically."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import sfm_env
+from sfm_env.kernels.parallel import force_scratch
+
+LENGTH = 20.0  # periodic corridor length [m] of the random scenes
+WIDTH = 16.0  # corridor width [m]
+
+
+def random_dense_scene(*, density: float, seed: int, periodic: bool, k_n: float = 1.2e5):
+    """Uniformly random (overlapping) pedestrians at ``density`` [p/m^2] between two walls,
+    heading +x (periodic) or to a point (open ends), random velocities (sigma 0.5 m/s)."""
+    rng = np.random.default_rng(seed)
+    n = int(density * LENGTH * WIDTH)
+    positions = np.c_[rng.uniform(0.0, LENGTH, n), rng.uniform(0.3, WIDTH - 0.3, n)]
+    target = sfm_env.geometry.Direction(1.0, 0.0) if periodic else (LENGTH + 5.0, WIDTH / 2)
+    return sfm_env.Scene(params=sfm_env.SFMParams(k_n=k_n), positions=positions,
+                         velocities=rng.normal(0.0, 0.5, (n, 2)),
+                         walls=[((0.0, 0.0), (LENGTH, 0.0)), ((0.0, WIDTH), (LENGTH, WIDTH))],
+                         targets=target, periodic_x=LENGTH if periodic else None, max_initial_overlap=None)
+
+
+def forces_of(scene, *, parallel):
+    # random positions may nearly coincide: the overlap guard is off here (tested separately)
+    return sfm_env.Simulator(scene, parallel=parallel, min_distance_fraction=0.0).forces
+
+
+def assert_round_off_equal(a, b):
+    """Equal to 1e-12 relative to the force scale (a net force can cancel to ~0 from large terms)."""
+    scale = np.abs(a).max()
+    assert scale > 1e3  # dense: contact forces of kN
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * scale)
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_parallel_forces_equal_serial_on_random_dense_scenes(periodic, seed):
+    scene = random_dense_scene(density=8.0, seed=seed, periodic=periodic)
+    serial = forces_of(scene, parallel=False)
+    assert_round_off_equal(serial, forces_of(scene, parallel=True))
+
+
+def test_parallel_forces_equal_serial_without_contact_forces():
+    scene = random_dense_scene(density=6.0, seed=3, periodic=True, k_n=0.0)
+    assert_round_off_equal(forces_of(scene, parallel=False), forces_of(scene, parallel=True))
+
+
+def test_parallel_trajectory_is_bitwise_deterministic_and_follows_serial():
+    scene = sfm_env.scenarios.corridor(density=7.0, seed=0, length=12.0, width=10.0)
+    runs = []
+    for parallel in (True, True, False):
+        sim = sfm_env.Simulator(scene, parallel=parallel)
+        sim.step(200)
+        runs.append(sim.positions)
+    assert np.array_equal(runs[0], runs[1])
+    np.testing.assert_allclose(runs[0], runs[2], rtol=0, atol=1e-10)
+
+
+def test_parallel_reports_the_same_overlapping_pedestrian():
+    scene = sfm_env.scenarios.corridor(density=4.0, seed=5, length=LENGTH, width=WIDTH)  # a lattice
+    positions = scene.positions.copy()
+    positions[900] = positions[300] + (0.01, 0.0)  # closer than 0.1 (R_i + R_j); row 300 lists it
+    crowded = sfm_env.Scene(params=scene.params, positions=positions, velocities=scene.velocities,
+                            walls=scene.walls.tolist(), targets=sfm_env.geometry.Direction(1.0, 0.0),
+                            periodic_x=LENGTH, max_initial_overlap=None)
+    culprits = []
+    for parallel in (False, True):
+        with pytest.raises(sfm_env.SimulationUnstable) as error:
+            sfm_env.Simulator(crowded, parallel=parallel).forces
+        culprits.append(error.value.pedestrian)
+    assert culprits[0] == culprits[1] == 300
+
+
+def test_parallel_auto_stays_serial_for_small_scenes_and_rejects_unknown_values():
+    assert force_scratch(parallel="auto", n_pedestrians=225) is None
+    assert force_scratch(parallel=True, n_pedestrians=225).shape[1:] == (225, 2)
+    with pytest.raises(sfm_env.errors.InvalidParameter, match="parallel"):
+        force_scratch(parallel="yes", n_pedestrians=225)
