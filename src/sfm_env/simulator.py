@@ -8,6 +8,7 @@ import numpy as np
 from .analysis.evacuation import evacuated_needed, evacuation_time
 from .errors import InvalidParameter, SimulationUnstable, require_non_negative, require_positive
 from .geometry import TARGET_SEGMENT
+from . import stability
 from .kernels import stepper
 from .kernels.parallel import force_scratch
 from .kernels.forces import HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, total_forces
@@ -17,6 +18,7 @@ from .scene import Scene
 INTEGRATORS = {
     "velocity_verlet": stepper.VELOCITY_VERLET,
     "semi_implicit_euler": stepper.SEMI_IMPLICIT_EULER,
+    "split": stepper.SPLIT,  # exact desire + friction flows around velocity Verlet (stiff friction)
 }
 HEADING_MODES = {"target": HEADING_TARGET, "relative": HEADING_RELATIVE, "absolute": HEADING_ABSOLUTE}
 
@@ -27,11 +29,15 @@ class Simulator:
     Parameters
     ----------
     scene : Scene
-    dt : float
-        Time step [s] (paper: 1e-4 with velocity Verlet).
+    dt : float or "auto"
+        Time step [s] (paper: 1e-4 with velocity Verlet). ``"auto"``: ``stability.SAFETY`` x the
+        stability limit of the current state for the chosen integrator (see
+        :mod:`sfm_env.stability`), re-evaluated every ``stability.AUTO_INTERVAL`` steps; the
+        step in use is ``sim.dt`` and ``sim.dt_history`` lists ``(time, dt)`` of every choice.
     integrator : str
         ``"velocity_verlet"`` (LAMMPS ``fix nve``: half kick, drift, forces, half kick) or
-        ``"semi_implicit_euler"``.
+        ``"semi_implicit_euler"``, or ``"split"`` (exact desire + friction flows around velocity
+        Verlet: stable at any step in the friction; see :mod:`sfm_env.kernels.stepper`).
     skin : float
         Verlet-list skin [m]: pairs within cutoff + skin are listed; the list is rebuilt when
         someone has moved skin/2.
@@ -49,7 +55,7 @@ class Simulator:
         ``parallel.BREAK_EVEN_PEDESTRIANS`` pedestrians on, when more than one thread is available.
     """
 
-    def __init__(self, scene: Scene, dt: float = 1e-4, integrator: str = "velocity_verlet", *,
+    def __init__(self, scene: Scene, dt: float | str = 1e-4, integrator: str = "velocity_verlet", *,
                  skin: float = 0.06, max_speed: float | None = None, min_distance_fraction: float = 0.1,
                  seed: int | None = None, parallel: bool | str = "auto"):
         if not isinstance(scene, Scene):
@@ -57,7 +63,11 @@ class Simulator:
         if integrator not in INTEGRATORS:
             raise InvalidParameter(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
         self.scene = scene
-        self.dt = require_positive("dt", dt, "s")
+        self.auto_dt = isinstance(dt, str)
+        if self.auto_dt and dt != "auto":
+            raise InvalidParameter(f"dt must be a positive number of seconds or 'auto', got {dt!r}")
+        self.dt = stability.DT_MAX if self.auto_dt else require_positive("dt", dt, "s")
+        self.dt_history: list[tuple[float, float]] = []
         self.integrator = integrator
         self._integrator_code = INTEGRATORS[integrator]
         self.skin = require_positive("skin", skin, "m")
@@ -102,6 +112,8 @@ class Simulator:
             self._restart_route(i)
         self._rebuild()
         self._forces_valid = False
+        if self.auto_dt:
+            self._choose_dt()
 
     # ------------------------------------------------------------------ state access
     @property
@@ -189,6 +201,9 @@ class Simulator:
     def run(self, duration: float, *, progress: bool = False) -> None:
         """Advance ``duration`` [s] of simulated time (rounded to whole steps)."""
         duration = require_non_negative("duration", duration, "s")
+        if self.auto_dt:
+            self._run_auto(duration)
+            return
         n = int(round(duration / self.dt))
         bar = ProgressBar(total=self.time + n * self.dt, start=self.time, enabled=progress, unit="s")
         chunk = max(1, int(round(0.5 / self.dt)))
@@ -241,7 +256,33 @@ class Simulator:
             self._evaluate_forces(self._f)
             self._forces_valid = True
 
+    def _choose_dt(self) -> None:
+        self.dt = stability.choose_dt(self)
+        self.dt_history.append((self.time, self.dt))
+
+    def _run_auto(self, duration: float) -> None:
+        """Advance exactly ``duration`` [s] with automatic steps (the last ones shortened to land on it)."""
+        end = self.time + duration
+        while self.time < end - 1e-12 * max(1.0, end):
+            self._choose_dt()
+            k = math.ceil((end - self.time) / self.dt - 1e-9)
+            if k <= stability.AUTO_INTERVAL:
+                self.dt = (end - self.time) / k
+            self._advance_fixed(min(k, stability.AUTO_INTERVAL))
+
     def _advance(self, n_steps: int, stop_on_exit: bool = False) -> None:
+        if not self.auto_dt:
+            self._advance_fixed(n_steps, stop_on_exit)
+            return
+        while n_steps > 0:
+            self._choose_dt()
+            k = min(n_steps, stability.AUTO_INTERVAL)
+            n_steps -= k
+            if self._advance_fixed(k, stop_on_exit):
+                return
+
+    def _advance_fixed(self, n_steps: int, stop_on_exit: bool = False) -> bool:
+        """``n_steps`` steps of ``self.dt``; True if it stopped early on an exit (``stop_on_exit``)."""
         want_exit_events = stop_on_exit or self.scene.reinjection is not None or len(self.scene.exits) > 0
         while n_steps > 0:
             if self._integrator_code == stepper.VELOCITY_VERLET:
@@ -265,7 +306,8 @@ class Simulator:
             if event == stepper.EVENT_EXIT:
                 self._handle_exits()
                 if stop_on_exit:
-                    return
+                    return True
+        return False
 
     def _handle_exits(self) -> None:
         new = np.flatnonzero(self._evacuated & (self._exit_time == self.time))
@@ -321,4 +363,4 @@ class Simulator:
         else:
             reason = f"speed {speed:.4g} m/s exceeds the physical limit {self.max_speed:.4g} m/s"
         raise SimulationUnstable(time=self.time, pedestrian=culprit, reason=reason, dt=self.dt,
-                                 suggested_dt=self.dt / 4.0)
+                                 suggested_dt=stability.suggest_dt(self, failed_dt=self.dt))

@@ -7,6 +7,16 @@ Integrators (``integrator`` code):
   ``v += dt/2 F/m``, drift ``x += dt v``, forces ``F(x, v_half)`` (the velocity-dependent
   friction and desire terms see the half-kicked velocity), half kick ``v += dt/2 F/m``.
 * ``SEMI_IMPLICIT_EULER`` (1) - forces ``F(x, v)``, kick ``v += dt F/m``, drift ``x += dt v``.
+* ``SPLIT`` (2) - Strang splitting for stiff friction: the two forces linear in the velocity
+  (desire relaxation and sliding friction) are advanced by their exact exponential flows
+  (:mod:`.friction_split`, contacts swept one by one), the position-only forces
+  (social + body spring, ``F_c``) by velocity Verlet::
+
+      D(dt/2, forward sweep) . [kick dt/2 F_c, drift dt, F_c(x), kick dt/2 F_c] . D(dt/2, backward sweep)
+
+  Second order in dt; unconditionally stable in the friction and desire terms, so its step is
+  limited only by the springs (``dt < 2/omega``). ``f`` holds ``F_c`` during the loop (it is
+  computed at the start of every call).
 
 Events returned to Python: ``EVENT_NONE`` (all steps done), ``EVENT_EXIT`` (someone crossed an
 exit in the last step and ``stop_on_exit``), ``EVENT_UNSTABLE`` (NaN/inf, a speed above
@@ -19,12 +29,14 @@ import math
 import numpy as np
 from numba import njit
 
-from .forces import STABLE, UNSTABLE_SPEED, total_forces
+from .forces import STABLE, UNSTABLE_SPEED, desire_forces, total_forces
+from .friction_split import collect_contacts, relax_velocities
 from .interactions import FASTMATH, side_of_line
 from .neighbors import build_neighbor_list, wrap_periodic
 
 VELOCITY_VERLET = 0
 SEMI_IMPLICIT_EULER = 1
+SPLIT = 2
 
 EVENT_NONE = 0
 EVENT_EXIT = 1
@@ -79,6 +91,18 @@ def _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, s
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def desire_targets(x, active, desired_speed, heading_mode, heading_cos, heading_sin,
+                   route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing):
+    """``target_velocity = v_d e(x)`` [m/s] (the desire force at v = 0 for unit mass and tau) and
+    ``relaxing`` = active and having a target (a target None exerts no desire force)."""
+    n = x.shape[0]
+    desire_forces(x, np.zeros((n, 2)), target_velocity, np.ones(n), active, desired_speed, 1.0, heading_mode,
+                  heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage)
+    for i in range(n):
+        relaxing[i] = active[i] and route_kind[route_ptr[i] + stage[i]] != 0
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def advance(n_steps, dt, t, integrator, stop_on_exit,
             x, v, f, radius, mass, active,
             desired_speed, heading_mode, heading_cos, heading_sin,
@@ -90,7 +114,8 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
 
     ``model = (tau, A, B, k_n, k_t, cutoff)``; ``lists`` is the neighbour-list tuple from
     :func:`rebuild`. ``partial``: None for the serial force kernel, or the ``(blocks, N, 2)``
-    scratch of the parallel one (:mod:`.parallel`). For velocity Verlet, ``f`` must hold the forces of the current state.
+    scratch of the parallel one (:mod:`.parallel`). For velocity Verlet, ``f`` must hold the
+    forces of the current state.
     Returns ``(steps_done, t, event, pedestrian, instability_code, lists, rebuilds)``.
     """
     n = x.shape[0]
@@ -103,12 +128,33 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     remove = removal_distance >= 0.0
     rebuilds = 0
     need_rebuild = False
+    split = integrator == SPLIT
+    if split:  # F_c: social + body force only (no desire: tau = inf, no friction: k_t = 0)
+        conservative = (math.inf, model[1], model[2], model[3], 0.0, cutoff)
+        tau = model[0]
+        k_t = model[4]
+        inv_mass = 1.0 / mass
+        target_velocity = np.zeros((n, 2))
+        relaxing = np.zeros(n, dtype=np.bool_)
+        desire_targets(x, active, desired_speed, heading_mode, heading_cos, heading_sin,
+                       route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing)
+        code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
+                                     heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
+                                     projection, period, conservative, min_distance_fraction, lists, partial)
+        if code != STABLE:
+            return 0, t, EVENT_UNSTABLE, culprit, code, lists, rebuilds
+        contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, projection, period,
+                                    model[2], k_t)
+    else:
+        conservative = model
     for step in range(n_steps):
         t_new = t + dt
         exited = 0
         code = STABLE
         culprit = -1
-        if integrator == 0:
+        if split:
+            relax_velocities(0.5 * dt, True, v, inv_mass, relaxing, target_velocity, tau, contacts)
+        if integrator != SEMI_IMPLICIT_EULER:
             for i in range(n):
                 if not active[i]:
                     continue
@@ -142,8 +188,25 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             need_rebuild = False
         code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
                                      heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
-                                     projection, period, model, min_distance_fraction, lists, partial)
-        if integrator == 0:
+                                     projection, period, conservative, min_distance_fraction, lists, partial)
+        if split:
+            for i in range(n):
+                if active[i]:
+                    im = 0.5 * dt / mass[i]
+                    v[i, 0] += im * f[i, 0]
+                    v[i, 1] += im * f[i, 1]
+            desire_targets(x, active, desired_speed, heading_mode, heading_cos, heading_sin,
+                           route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing)
+            contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, projection, period,
+                                        model[2], k_t)
+            relax_velocities(0.5 * dt, False, v, inv_mass, relaxing, target_velocity, tau, contacts)
+            for i in range(n):
+                if active[i] and code == STABLE:
+                    s2 = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+                    if not s2 <= max_speed2:
+                        code = UNSTABLE_SPEED
+                        culprit = i
+        elif integrator == VELOCITY_VERLET:
             for i in range(n):
                 if not active[i]:
                     continue

@@ -1,0 +1,141 @@
+"""Exact (exponential) velocity updates for the two linear damping terms of the model, used by
+the ``"split"`` integrator (see :mod:`sfm_env.kernels.stepper`).
+
+Both velocity-dependent forces are linear in the velocity, so each has an exact flow at fixed
+positions:
+
+* desire, per pedestrian: ``m dv/dt = m (w - v)/tau`` with ``w = v_d e(x)`` [m/s]::
+
+      v(h) = w + (v - w) exp(-h/tau)
+
+* sliding friction, per contact (Shardlow's splitting, as for DPD's dissipative force): the
+  relative tangential velocity ``u = (v_j - v_i) . t`` [m/s] obeys
+  ``du/dt = -gamma (1/m_i + 1/m_j) u`` with ``gamma = k_t g(R_ij - r_ij)`` [kg/s], so::
+
+      u(h) = u exp(-gamma (1/m_i + 1/m_j) h)
+      J = -(u(h) - u)/(1/m_i + 1/m_j)          impulse along t [N s]
+      v_i += J t/m_i,   v_j -= J t/m_j        (momentum kept to round-off)
+
+  A wall is a body at rest (``1/m_j = 0``). ``gamma`` is read from
+  :func:`interactions.interaction_force` (its friction term per unit tangential velocity),
+  so the friction law exists only there.
+
+The contacts (and their decay factors) are collected once per position (:func:`collect_contacts`)
+and swept one after the other; :func:`relax_velocities` sweeps them forward or backward so that ``relax(h/2, forward) ... relax(h/2, backward)`` is a symmetric (second-order)
+composition. Every update is a contraction of a relative velocity: unconditionally stable.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .interactions import FASTMATH, interaction_force, wall_offset
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _friction_rate(rx, ry, d, contact_distance, B, k_t):
+    """(gamma [kg/s], t_x, t_y) of one contact: the friction of interaction_force per unit
+    relative tangential velocity and the tangent t = (-n_y, n_x); gamma = 0 without overlap."""
+    tx = -ry / d
+    ty = rx / d
+    gx, gy = interaction_force(rx, ry, d, contact_distance, tx, ty, 0.0, B, 0.0, k_t, True)
+    return gx * tx + gy * ty, tx, ty
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def collect_contacts(h, x, radius, inv_mass, active, lists, walls, projection, period, B, k_t):
+    """Every touching pair and wall contact of the current positions, in sweep order, with its
+    tangent and its exact-flow factor over ``h`` [s]: ``expm1(-gamma w h)/w`` for a pair
+    (``w = 1/m_i + 1/m_j``; the impulse is ``-u`` times it), ``expm1(-gamma h/m_i)`` for a wall
+    (partner -1). Returns ``(count, first, second, tangent_x, tangent_y, factor)``."""
+    ptr, index, shift, wall_ptr, wall_index = lists
+    n = x.shape[0]
+    size = index.shape[0] + wall_index.shape[0]
+    first = np.empty(size, np.int64)
+    second = np.empty(size, np.int64)
+    tan_x = np.empty(size)
+    tan_y = np.empty(size)
+    factor = np.empty(size)
+    c = 0
+    for i in range(n):
+        if not active[i]:
+            continue
+        for k in range(ptr[i], ptr[i + 1]):
+            j = index[k]
+            rx = x[i, 0] - x[j, 0] + shift[k]
+            ry = x[i, 1] - x[j, 1]
+            d = math.sqrt(rx * rx + ry * ry)
+            contact_distance = radius[i] + radius[j]
+            if d >= contact_distance or d == 0.0:
+                continue
+            gamma, tx, ty = _friction_rate(rx, ry, d, contact_distance, B, k_t)
+            w = inv_mass[i] + inv_mass[j]
+            first[c] = i
+            second[c] = j
+            tan_x[c] = tx
+            tan_y[c] = ty
+            factor[c] = math.expm1(-gamma * w * h) / w
+            c += 1
+        px = x[i, 0]
+        if period > 0.0:
+            px -= period * math.floor(px / period)
+        for k in range(wall_ptr[i], wall_ptr[i + 1]):
+            wl = wall_index[k]
+            rx, ry, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0],
+                                    walls[wl, 1, 1], projection)
+            if d >= radius[i] or d == 0.0:
+                continue
+            gamma, tx, ty = _friction_rate(rx, ry, d, radius[i], B, k_t)
+            first[c] = i
+            second[c] = -1
+            tan_x[c] = tx
+            tan_y[c] = ty
+            factor[c] = math.expm1(-gamma * inv_mass[i] * h)
+            c += 1
+    return c, first, second, tan_x, tan_y, factor
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def friction_sweep(forward, v, inv_mass, contacts):
+    """Exact friction flow of every collected contact (see :func:`collect_contacts`), one after
+    the other: in collection order when ``forward``, in the exact reverse otherwise."""
+    count, first, second, tan_x, tan_y, factor = contacts
+    for q in range(count):
+        c = q if forward else count - 1 - q
+        i = first[c]
+        j = second[c]
+        tx = tan_x[c]
+        ty = tan_y[c]
+        if j < 0:  # wall at rest: the sliding speed u = v_i . t decays
+            du = (v[i, 0] * tx + v[i, 1] * ty) * factor[c]
+            v[i, 0] += du * tx
+            v[i, 1] += du * ty
+        else:
+            impulse = -((v[j, 0] - v[i, 0]) * tx + (v[j, 1] - v[i, 1]) * ty) * factor[c]
+            v[i, 0] += impulse * tx * inv_mass[i]
+            v[i, 1] += impulse * ty * inv_mass[i]
+            v[j, 0] -= impulse * tx * inv_mass[j]
+            v[j, 1] -= impulse * ty * inv_mass[j]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def desire_relax(h, v, target_velocity, relaxing, tau):
+    """Exact desire flow over ``h`` [s]: ``v <- w + (v - w) exp(-h/tau)`` for ``relaxing`` pedestrians."""
+    decay = math.exp(-h / tau)
+    for i in range(v.shape[0]):
+        if relaxing[i]:
+            v[i, 0] = target_velocity[i, 0] + (v[i, 0] - target_velocity[i, 0]) * decay
+            v[i, 1] = target_velocity[i, 1] + (v[i, 1] - target_velocity[i, 1]) * decay
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def relax_velocities(h, forward, v, inv_mass, relaxing, target_velocity, tau, contacts):
+    """Both damping flows over ``h`` [s] (the contacts collected for the same ``h``): desire then
+    friction (``forward``), or the reverse."""
+    if forward:
+        desire_relax(h, v, target_velocity, relaxing, tau)
+    friction_sweep(forward, v, inv_mass, contacts)
+    if not forward:
+        desire_relax(h, v, target_velocity, relaxing, tau)

@@ -1,0 +1,150 @@
+"""Stability limits of the time step, from the stiffest active terms of the current state.
+
+Per pedestrian i (Gershgorin bound of the linearised dynamics, masses m_i)::
+
+    omega_i^2  = sum_j K_ij (1/m_i + 1/m_j) + sum_W K_iW/m_i               [1/s^2]
+    lambda_i   = 1/tau + sum_j gamma_ij (1/m_i + 1/m_j) + sum_W gamma_iW/m_i   [1/s]
+
+with the normal stiffness ``K = -d f_n/d r = k_n + (A/B^2) exp((R_ij - r_ij)/B)`` [N/m]
+(k_n only in contact; read off :func:`interaction_force` by a finite difference, so the force
+law lives in one place) and the friction rate ``gamma = k_t g(R_ij - r_ij)`` [kg/s].
+Every overlap is taken ``lookahead`` [m] deeper than it is now (contacts that are about to
+form or deepen before the next re-evaluation count already).
+
+An explicit method (velocity Verlet, semi-implicit Euler) on the damped oscillator
+``x'' = -omega^2 x - lambda x'`` is stable for ``omega^2 dt^2 + 2 lambda dt < 4``, i.e.::
+
+    dt_i < 2 / (lambda_i/2 + sqrt(lambda_i^2/4 + omega_i^2))      (-> 2/omega, 2/lambda)
+
+The ``"split"`` integrator treats the desire and friction exactly: ``lambda = 0``, ``dt_i < 2/omega_i``.
+``dt="auto"`` takes ``SAFETY`` times the smallest ``dt_i``, capped by ``DT_MAX`` and by the
+neighbour-list skin (nobody may move more than a quarter skin in one step).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .kernels.friction_split import _friction_rate
+from .kernels.interactions import FASTMATH, interaction_force, wall_offset
+
+#: fraction of the estimated stability limit used by ``dt="auto"`` (measured margin: docs/accuracy.md)
+SAFETY = 0.5
+#: overlaps are estimated this much deeper than they are [m]
+LOOKAHEAD = 0.01
+#: largest automatic step [s] (tau/50 with the paper's tau = 0.5 s: keeps the desire relaxation accurate)
+DT_MAX = 0.01
+#: steps between two re-evaluations of the automatic step
+AUTO_INTERVAL = 10
+#: integrators whose friction and desire terms are unconditionally stable
+EXACT_DAMPING = ("split",)
+
+_FD = 1e-7  # finite-difference step of the normal stiffness [m]
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _normal_stiffness(d, contact_distance, A, B, k_n):
+    """-d f_n / d r [N/m] at centre distance d, from two evaluations of interaction_force."""
+    f_near, _ = interaction_force(d - _FD, 0.0, d - _FD, contact_distance, 0.0, 0.0, A, B, k_n, 0.0, True)
+    f_far, _ = interaction_force(d, 0.0, d, contact_distance, 0.0, 0.0, A, B, k_n, 0.0, True)
+    return (f_near - f_far) / _FD
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def contact_rates(x, radius, mass, active, lists, walls, projection, period, model, lookahead):
+    """Per-pedestrian ``(omega^2 [1/s^2], lambda [1/s])`` of the current state (see the module)."""
+    tau, A, B, k_n, k_t, cutoff = model
+    ptr, index, shift, wall_ptr, wall_index = lists
+    n = x.shape[0]
+    omega2 = np.zeros(n)
+    rate = np.zeros(n)
+    for i in range(n):
+        if not active[i]:
+            continue
+        rate[i] += 1.0 / tau
+        for k in range(ptr[i], ptr[i + 1]):
+            j = index[k]
+            rx = x[i, 0] - x[j, 0] + shift[k]
+            ry = x[i, 1] - x[j, 1]
+            d = math.sqrt(rx * rx + ry * ry)
+            if d >= cutoff or d == 0.0:
+                continue
+            de = max(d - lookahead, 1e-6)
+            cd = radius[i] + radius[j]
+            w = 1.0 / mass[i] + 1.0 / mass[j]
+            stiffness = _normal_stiffness(de, cd, A, B, k_n)
+            gamma, _, _ = _friction_rate(de, 0.0, de, cd, B, k_t)
+            omega2[i] += stiffness * w
+            omega2[j] += stiffness * w
+            rate[i] += gamma * w
+            rate[j] += gamma * w
+        px = x[i, 0]
+        if period > 0.0:
+            px -= period * math.floor(px / period)
+        for k in range(wall_ptr[i], wall_ptr[i + 1]):
+            wl = wall_index[k]
+            _, _, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0], walls[wl, 1, 1],
+                                  projection)
+            if d >= cutoff or d == 0.0:
+                continue
+            de = max(d - lookahead, 1e-6)
+            omega2[i] += _normal_stiffness(de, radius[i], A, B, k_n) / mass[i]
+            gamma, _, _ = _friction_rate(de, 0.0, de, radius[i], B, k_t)
+            rate[i] += gamma / mass[i]
+    return omega2, rate
+
+
+def stable_dt_limit(*, omega2, damping) -> float:
+    """Largest stable explicit step [s]: ``min_i 2/(lambda_i/2 + sqrt(lambda_i^2/4 + omega_i^2))``.
+
+    ``omega2`` [1/s^2] and ``damping`` [1/s] are arrays (or scalars); pass ``damping=0`` for
+    the split integrator. Returns ``inf`` when nothing acts.
+    """
+    omega2 = np.atleast_1d(np.asarray(omega2, float))
+    damping = np.broadcast_to(np.asarray(damping, float), omega2.shape)
+    inverse = damping / 2.0 + np.sqrt(damping * damping / 4.0 + np.maximum(omega2, 0.0))
+    peak = float(inverse.max(initial=0.0)) if np.isfinite(inverse).all() else math.inf
+    return 2.0 / peak if peak > 0.0 else math.inf
+
+
+def state_dt_limit(sim, *, integrator: str | None = None, lookahead: float = LOOKAHEAD) -> float:
+    """The stability limit [s] (no safety factor) of the simulator's current state for
+    ``integrator`` (default: the simulator's own)."""
+    omega2, rate = contact_rates(sim._x, sim._radius, sim._mass, sim._active, sim._lists, sim.scene.walls,
+                                 sim._projection, sim._period, sim._model, lookahead)
+    if not (np.isfinite(omega2).all() and np.isfinite(rate).all()):
+        return math.nan
+    exact = (integrator or sim.integrator) in EXACT_DAMPING
+    return stable_dt_limit(omega2=omega2, damping=0.0 if exact else rate)
+
+
+def choose_dt(sim, *, safety: float = SAFETY, dt_max: float = DT_MAX) -> float:
+    """The automatic step [s]: ``safety`` x the stability limit, at most ``dt_max`` and at most
+    a quarter skin per step at the current top speed (at least v_d)."""
+    limit = state_dt_limit(sim)
+    top = max(float(np.sqrt((sim._v[sim._active] ** 2).sum(axis=1)).max(initial=0.0)),
+              float(sim.desired_speed.max(initial=0.0)), 1e-9)
+    return min(safety * limit, dt_max, 0.25 * sim.skin / top)
+
+
+def suggest_dt(sim, *, failed_dt: float, safety: float = SAFETY) -> float:
+    """A step [s] that should be stable after a failure at ``failed_dt``: the estimate of the
+    current state (halved at most to a quarter of ``failed_dt`` when the state is no longer
+    finite), never above ``failed_dt/2``."""
+    limit = state_dt_limit(sim)
+    if not math.isfinite(limit):
+        return failed_dt / 4.0
+    return min(safety * limit, failed_dt / 2.0)
+
+
+def theoretical_dt_limit(*, params, integrator: str, overlap: float, contacts: int) -> float:
+    """A-priori stability limit [s] for a pedestrian of mass ``params.mass`` with ``contacts``
+    equal contacts of depth ``overlap`` [m] to equal pedestrians (e.g. 6 in a dense crowd)."""
+    d = 2.0 * params.radius - overlap
+    w = 2.0 / params.mass
+    stiffness = _normal_stiffness(d, 2.0 * params.radius, params.A, params.B, params.k_n)
+    gamma, _, _ = _friction_rate(d, 0.0, d, 2.0 * params.radius, params.B, params.k_t)
+    damping = 0.0 if integrator in EXACT_DAMPING else 1.0 / params.tau + contacts * gamma * w
+    return stable_dt_limit(omega2=contacts * stiffness * w, damping=damping)

@@ -1,0 +1,73 @@
+"""Integrators: convergence order (free relaxation, two-body contact), momentum of the split
+friction sweep, and a stiff case that only the split integrator survives."""
+import math
+
+import numpy as np
+import pytest
+
+from sfm_env import SFMParams, Scene, SimulationUnstable, Simulator
+from sfm_env.geometry import Direction
+from sfm_env.scenarios import corridor
+
+INTEGRATORS = ("velocity_verlet", "semi_implicit_euler", "split")
+
+
+def _free_walker(dt, integrator):
+    """One pedestrian from rest, desire v_d = 1 m/s along +x, tau = 0.5 s, run for 1 s."""
+    scene = Scene(params=SFMParams(), positions=[[0.0, 0.0]], targets=Direction(1.0, 0.0))
+    sim = Simulator(scene, dt=dt, integrator=integrator)
+    sim.run(1.0)
+    return sim.positions[0, 0], sim.velocities[0, 0]
+
+
+def _two_body(dt, integrator):
+    """Two overlapping pedestrians (no desire) sliding past each other for 8 ms (still in contact: the kink of g would spoil the order): spring, social force and friction."""
+    params = SFMParams(k_n=1.2e5, k_t=2.4e5)
+    scene = Scene(params=params, positions=[[0.0, 0.0], [0.44, 0.0]], velocities=[[0.0, 0.5], [0.0, -0.5]],
+                  targets=None, max_initial_overlap=0.05)
+    sim = Simulator(scene, dt=dt, integrator=integrator)
+    sim.run(0.008)
+    return np.r_[sim.positions.ravel(), sim.velocities.ravel()]
+
+
+def _observed_order(errors):
+    return math.log2(errors[0] / errors[1])
+
+
+@pytest.mark.parametrize("integrator, order", [("velocity_verlet", 1), ("semi_implicit_euler", 1), ("split", 2)])
+def test_free_relaxation_order(integrator, order):
+    tau = 0.5
+    exact_x = 1.0 - tau * (1.0 - math.exp(-1.0 / tau))
+    errors = [abs(_free_walker(dt, integrator)[0] - exact_x) for dt in (0.02, 0.01)]
+    assert abs(_observed_order(errors) - order) < 0.15
+
+
+def test_split_free_relaxation_velocity_is_exact():
+    _, vx = _free_walker(0.05, "split")
+    assert vx == pytest.approx(1.0 - math.exp(-2.0), abs=1e-12)
+
+
+@pytest.mark.parametrize("integrator, order", [("velocity_verlet", 1), ("semi_implicit_euler", 1), ("split", 2)])
+def test_two_body_order(integrator, order):
+    states = [_two_body(dt, integrator) for dt in (1e-3, 5e-4, 2.5e-4)]
+    errors = [np.abs(states[0] - states[1]).max(), np.abs(states[1] - states[2]).max()]
+    assert abs(_observed_order(errors) - order) < 0.25
+
+
+def test_split_keeps_momentum():
+    scene = Scene(params=SFMParams(k_t=2.4e6), positions=[[0.0, 0.0], [0.44, 0.0], [0.2, 0.4]],
+                  velocities=[[0.0, 0.5], [0.0, -0.5], [1.0, 0.0]], targets=None, max_initial_overlap=0.05)
+    sim = Simulator(scene, dt=2e-3, integrator="split")
+    sim.run(0.1)
+    assert np.abs(sim.velocities.sum(axis=0) - [1.0, 0.0]).max() < 1e-12
+
+
+def test_stiff_friction_breaks_verlet_not_split():
+    params = SFMParams(k_t=2.4e6)  # K = 1371
+    scene = corridor(params=params, density=7.0, length=12.0, width=4.0, seed=0)
+    with pytest.raises(SimulationUnstable) as failure:
+        Simulator(scene, dt=1e-3).run(0.1)
+    assert failure.value.suggested_dt < 1e-3
+    sim = Simulator(scene, dt=1e-3, integrator="split")
+    sim.run(0.2)
+    assert np.isfinite(sim.velocities).all() and np.abs(sim.velocities).max() < 10.0  # start overlaps relax at a few m/s

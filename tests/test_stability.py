@@ -1,0 +1,86 @@
+"""Stability estimates and dt="auto": the safety factor, the estimate against measured blow-ups,
+and automatic steps that stay stable on the stability-map grid (fast subset; full grid slow)."""
+import itertools
+
+import numpy as np
+import pytest
+
+from sfm_env import InvalidParameter, SFMParams, SimulationUnstable, Simulator
+from sfm_env import stability
+from sfm_env.scenarios import bottleneck, corridor
+
+K_N = (0.0, 1.2e4, 1.2e5, 1.2e6)
+K_T = (2.4e5, 1.2e6, 2.4e6)
+INTEGRATORS = ("velocity_verlet", "semi_implicit_euler", "split")
+
+
+def _stiff_corridor(**params):
+    return corridor(params=SFMParams(**params), density=7.0, length=12.0, width=4.0, seed=0)
+
+
+def test_auto_dt_is_safety_times_the_limit():
+    sim = Simulator(_stiff_corridor(k_t=2.4e6), dt="auto")
+    limit = stability.state_dt_limit(sim)
+    assert sim.dt == pytest.approx(stability.SAFETY * limit, rel=1e-12)
+    assert sim.dt_history == [(0.0, sim.dt)]
+
+
+def test_split_limit_ignores_friction():
+    sim = Simulator(_stiff_corridor(k_t=2.4e6), dt="auto", integrator="split")
+    assert stability.state_dt_limit(sim) > 5.0 * stability.state_dt_limit(sim, integrator="velocity_verlet")
+
+
+def test_estimate_brackets_the_measured_verlet_limit():
+    """Verlet is stable at SAFETY x the estimate and blows up at 8 x the estimate."""
+    scene = _stiff_corridor(k_t=2.4e6)
+    limit = stability.state_dt_limit(Simulator(scene, dt=1e-4))
+    Simulator(scene, dt=stability.SAFETY * limit).run(0.05)
+    with pytest.raises(SimulationUnstable):
+        Simulator(scene, dt=8.0 * limit).run(0.05)
+
+
+def test_theoretical_limit_limits():
+    p = SFMParams(A=0.0, k_t=0.0, tau=1e9)
+    # one spring k_n between two masses m: omega^2 = 2 k_n/m, dt < 2/omega
+    expected = 2.0 / np.sqrt(2.0 * p.k_n / p.mass)
+    assert stability.theoretical_dt_limit(params=p, integrator="velocity_verlet", overlap=0.01, contacts=1) == \
+        pytest.approx(expected, rel=1e-4)
+
+
+def test_dt_auto_rejects_other_strings():
+    with pytest.raises(InvalidParameter):
+        Simulator(_stiff_corridor(), dt="fast")
+
+
+def test_suggested_dt_is_below_the_failed_step():
+    with pytest.raises(SimulationUnstable) as failure:
+        Simulator(_stiff_corridor(k_t=2.4e6), dt=2e-3).run(0.05)
+    assert 0.0 < failure.value.suggested_dt <= 1e-3
+
+
+def test_run_auto_lands_on_duration():
+    sim = Simulator(_stiff_corridor(), dt="auto", integrator="split")
+    sim.run(0.1)
+    assert sim.time == pytest.approx(0.1, abs=1e-12)
+    assert len(sim.dt_history) >= sim.steps / stability.AUTO_INTERVAL
+
+
+def _auto_survives(scene, integrator, duration):
+    sim = Simulator(scene, dt="auto", integrator=integrator)
+    sim.run(duration)
+    assert np.isfinite(sim.velocities).all()
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("k_n, k_t", [(1.2e6, 2.4e6), (0.0, 2.4e5)])
+def test_auto_stable_fast_subset(integrator, k_n, k_t):
+    _auto_survives(_stiff_corridor(k_n=k_n, k_t=k_t), integrator, 0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("k_n, k_t", list(itertools.product(K_N, K_T)))
+def test_auto_stable_full_grid(integrator, k_n, k_t):
+    _auto_survives(corridor(params=SFMParams(k_n=k_n, k_t=k_t), density=7.0, length=28.0, width=8.0, seed=0),
+                   integrator, 1.0)
+    _auto_survives(bottleneck(params=SFMParams(k_n=k_n, k_t=k_t, desired_speed=6.0), seed=0), integrator, 3.0)
