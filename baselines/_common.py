@@ -46,14 +46,15 @@ def sweep_dir(args, name: str) -> Path:
     return Path(args.out) / "sweeps" / f"{name}-{args.mode}"
 
 
-def run_sweep(args, *, name: str, experiment: str, grid: dict, seeds, fixed: dict) -> list[dict]:
+def run_sweep(args, *, name: str, experiment: str, grid: dict, seeds, fixed: dict,
+              trajectories: bool = False) -> list[dict]:
     """The scripts' call into :func:`sfm_env.sweep.sweep` (timed, printed)."""
     from sfm_env.sweep import sweep
 
     start = time.perf_counter()
     rows = sweep(experiment=experiment, grid=grid, seeds=seeds, fixed=fixed, out_dir=sweep_dir(args, name),
                  backend=args.backend, scheduler=args.scheduler, workers=args.workers,
-                 progress=not args.no_progress)
+                 progress=not args.no_progress, trajectories=trajectories)
     failed = [r for r in rows if r["error"]]
     print(f"{name} [{args.mode}]: {len(rows)} runs ({len(failed)} failed) in {time.perf_counter() - start:.0f} s wall "
           f"(sum of run wall times {sum(r['wall_time_s'] for r in rows):.0f} s) -> {sweep_dir(args, name)}")
@@ -117,3 +118,69 @@ def ensure_importable() -> None:
     if src.is_dir() and str(src) not in sys.path:
         sys.path.insert(0, str(src))
     os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+# ---------------------------------------------------------------------------- shared sweeps
+KN_PAPER = [0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6]
+KN_QUICK = [0.0, 1.2e5, 1.2e6]
+
+STATIONARY_FIXED = {  # bottleneck with re-injection (paper: sampled every 5 s from t = 20 s to 1000 s)
+    "full": {"duration": 1000.0, "t_stationary": 20.0, "sample_interval": 5.0},
+    "quick": {"duration": 40.0, "t_stationary": 20.0, "sample_interval": 1.0},
+    "smoke": {"duration": 4.0, "t_stationary": 2.0, "sample_interval": 1.0, "n_pedestrians": 36},
+}
+STATIONARY_SEEDS = {"full": 10, "quick": 1, "smoke": 1}
+STATIONARY_VD = {"full": [1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0], "quick": [2.0, 6.0, 10.0], "smoke": [4.0]}
+
+CORRIDOR_FIXED = {  # periodic corridor, v_d = 1 (paper: 28 m x 22 m, sampled to t = 30-50 s)
+    "full": {"length": 28.0, "width": 22.0, "duration": 50.0, "t_stationary": 30.0, "sample_interval": 1.0},
+    "quick": {"length": 10.0, "width": 8.0, "duration": 20.0, "t_stationary": 10.0, "sample_interval": 1.0},
+    "smoke": {"length": 4.0, "width": 4.0, "duration": 1.0, "t_stationary": 0.5, "sample_interval": 0.5},
+}
+CORRIDOR_SEEDS = {"full": 3, "quick": 1, "smoke": 1}
+
+
+def stationary_bottleneck_sweep(args, grid: dict) -> list[dict]:
+    """The re-injection bottleneck sweep shared by fig_bottleneck_vx / _contacts / fig_blocking /
+    fig_contact_networks (same folder, so common points run once); trajectories are recorded."""
+    fixed = STATIONARY_FIXED[args.mode]
+    runs = int(np.prod([len(v) for v in grid.values()])) * STATIONARY_SEEDS[args.mode]
+    print(f"this mode: {runs} runs of {fixed['duration']} s")
+    return run_sweep(args, name="stationary_bottleneck", experiment="stationary_bottleneck", grid=grid,
+                     seeds=STATIONARY_SEEDS[args.mode], fixed=fixed, trajectories=True)
+
+
+def corridor_sweep(args, grid: dict, *, fixed_extra: dict | None = None) -> list[dict]:
+    """The corridor sweep shared by the corridor figure scripts (same folder; trajectories recorded)."""
+    fixed = {**CORRIDOR_FIXED[args.mode], **(fixed_extra or {})}
+    runs = int(np.prod([len(v) for v in grid.values()])) * CORRIDOR_SEEDS[args.mode]
+    print(f"this mode: {runs} runs of {fixed['duration']} s in a {fixed['length']} m x {fixed['width']} m corridor")
+    return run_sweep(args, name="corridor", experiment="corridor", grid=grid, seeds=CORRIDOR_SEEDS[args.mode],
+                     fixed=fixed, trajectories=True)
+
+
+def stationary_estimate(label: str, runs: int) -> None:
+    print_estimate(label, estimate_cpu_hours(runs=runs, simulated_seconds=1000.0, pedestrians=225,
+                                             ns_per_ped_step=BOTTLENECK_NS_PER_PED_STEP))
+
+
+def corridor_estimate(label: str, *, densities, runs_per_density: int) -> None:
+    hours = sum(estimate_cpu_hours(runs=runs_per_density, simulated_seconds=50.0, pedestrians=rho * 28 * 22,
+                                   ns_per_ped_step=CORRIDOR_NS_PER_PED_STEP) for rho in densities)
+    print_estimate(label, hours)
+
+
+def plot_series(ax, rows, *, by: str, x: str, y: str, label, where=None, logx_zero: float | None = None):
+    """Mean +- std over seeds of ``y`` vs ``x``, one curve per value of ``by``; returns the grouped data.
+
+    ``logx_zero``: draw x = 0 at this value (for a log k_n axis)."""
+    data = grouped(rows, by=by, x=x, y=y, where=where)
+    for key, (xs, mean, std, count) in data.items():
+        print(f"  {y} vs {x} at {by} = {key:g}: " + ", ".join(
+            f"{a:g}: {m:.4g}" + (f" +- {d:.2g}" if n > 1 else "") for a, m, d, n in zip(xs, mean, std, count)))
+        if logx_zero is not None:
+            xs = np.where(xs == 0, logx_zero, xs)
+        ax.errorbar(xs, mean, yerr=std, marker="o", capsize=3, label=label(key))
+    if logx_zero is not None:
+        ax.set_xscale("log")
+    return data

@@ -1,0 +1,54 @@
+"""Paper Fig. flow_density: flow J = rho_local <v_x> in a 1 m circle at the corridor centre vs global density,
+for K in {137, 685, 1371} (k_t x1, x5, x10) and K_c in {0, 68} (k_n = 0, ~1.2e5), v_d = 1.
+
+Claims: with K = 137 and K_c = 0 no slowing down at high density; with K_c = 68 a "U" shape above
+5 p/m^2; K = 685 slows the flux above 5 p/m^2 regardless of the body force; K = 1371 gives a
+plateau (rho > 5) before vanishing at very high densities. Compare with the Jamarat shape (peak
+~1.8 p/(m s) near 4 p/m^2, ~0.5 at 7-9 p/m^2).
+
+    python baselines/fig_fundamental_diagram.py --quick   # rho {1, 3, 5, 7, 9}, 10 m x 8 m, 20 s
+"""
+from _common import ensure_importable
+
+ensure_importable()
+
+from _common import corridor_estimate, corridor_sweep, new_figure, parse_mode, save_figure  # noqa: E402
+
+from sfm_env import SFMParams  # noqa: E402
+from sfm_env.analysis.plotting import plot_fundamental_diagram  # noqa: E402
+from _common import grouped  # noqa: E402
+
+K_VALUES = [137.0, 685.0, 1371.0]
+K_C_VALUES = [0.0, 68.0]
+DENSITIES = {"full": [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], "quick": [1.0, 3.0, 5.0, 7.0, 9.0],
+             "smoke": [2.0]}
+
+
+def raw_parameters(K: float, K_c: float) -> tuple[float, float]:
+    """(k_n, k_t) of the reduced numbers at the paper's A = 14.3, v_d = 1 (SFMParams.from_reduced)."""
+    p = SFMParams.from_reduced(A=SFMParams().reduced()["A"], K=K, K_c=K_c)
+    return p.k_n, p.k_t
+
+
+def main(argv=None):
+    args = parse_mode(__doc__.split("\n")[0], argv)
+    corridor_estimate("fundamental diagrams", densities=DENSITIES["full"], runs_per_density=6 * 3)
+    fig, axes = new_figure(ncols=2)
+    all_rows = []
+    for ax, K_c in zip(axes, K_C_VALUES if args.mode != "smoke" else K_C_VALUES[:1]):
+        for K in (K_VALUES if args.mode != "smoke" else K_VALUES[:1]):
+            k_n, k_t = raw_parameters(K, K_c)
+            rows = corridor_sweep(args, {"density": DENSITIES[args.mode]}, fixed_extra={"k_n": k_n, "k_t": k_t})
+            all_rows += rows
+            (density, flow, _, _), = grouped(rows, by="k_t", x="density", y="flow").values()
+            print(f"  K={K:g} K_c={K_c:g}: J(rho) = " + ", ".join(f"{d:g}: {j:.3g}" for d, j in zip(density, flow)))
+            plot_fundamental_diagram(density=density, flow=flow, ax=ax, label=f"$\\mathcal{{K}}$ = {K:g}",
+                                     reference=K == K_VALUES[-1])
+        ax.set_title(f"$\\mathcal{{K}}_c$ = {K_c:g} [{args.mode}]")
+        ax.set_xlabel(r"global density (p/m$^2$)")
+    save_figure(args, fig, "fundamental_diagram")
+    return all_rows
+
+
+if __name__ == "__main__":
+    main()

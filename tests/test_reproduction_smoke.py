@@ -1,0 +1,39 @@
+"""Smoke tests of the figure scripts (``baselines/fig_*.py --quick --smoke``): tiny scenes, seconds."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sfm_env.sweep import read_table
+
+BASELINES = Path(__file__).resolve().parents[1] / "baselines"
+
+
+def run_script(name: str, out: Path) -> str:
+    done = subprocess.run([sys.executable, str(BASELINES / name), "--quick", "--smoke", "--out", str(out),
+                           "--no-progress"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+def test_evacuation_figure_script_smoke(tmp_path):
+    stdout = run_script("fig_evacuation_time.py", tmp_path)
+    assert (tmp_path / "figures" / "evacuation_time_vs_vd-smoke.png").stat().st_size > 10_000
+    table = read_table(tmp_path / "sweeps" / "evacuation-smoke" / "results.csv")
+    assert len(table) == 4 and not any(r["error"] for r in table)
+    # 25 pedestrians: 20 out after roughly (farthest distance ~16 m) / v_d plus queueing
+    slow, fast = ([r["evacuation_time"] for r in table if r["desired_speed"] == v] for v in (2.0, 6.0))
+    assert all(6.0 < t < 30.0 and math.isfinite(t) for t in slow)
+    assert all(t < s for t, s in zip(fast, slow))
+    assert "CPU hours" in stdout  # the full-mode cost estimate is printed
+
+
+@pytest.mark.parametrize("script, figure", [("fig_velocity_profiles.py", "corridor_velocity_profile_strain_rate"),
+                                            ("fig_blocking.py", "blocking_probability_vs_vd")])
+def test_stationary_figure_scripts_smoke(tmp_path, script, figure):
+    run_script(script, tmp_path)
+    assert (tmp_path / "figures" / f"{figure}-smoke.png").stat().st_size > 10_000
