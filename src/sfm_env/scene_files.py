@@ -13,6 +13,7 @@ custom room with walls, exits, a route and a crowd rectangle. Format: docs/scene
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -91,6 +92,7 @@ def load_scene_file(path) -> SceneFile:
             if key not in scene:
                 raise InvalidParameter(f"scene file {path}: a custom [scene] needs {key!r}")
     params = data.get("params", {})
+    _reject_unknown(params, {f.name for f in dataclasses.fields(SFMParams)}, "[params]", path)
     SFMParams(**params)  # validates the names and values now
     return SceneFile(path=path, id=data.get("id"), description=data.get("description", ""), params=params,
                      env=data.get("env", {}), scene=scene)
