@@ -45,3 +45,26 @@ def test_help_documents_units():
     text = build_parser()._subparsers._group_actions[0].choices["run"].format_help()
     for phrase in ("[kg/s^2]", "[m/s]", "[s]", "[p/m^2]", "--plot", "--out"):
         assert phrase in text
+
+
+def test_run_writes_gif_video(tmp_path, capsys):
+    video = tmp_path / "run.gif"
+    assert main(["run", "corridor", "--density", "1", "--duration", "0.2", "--record-interval", "0.1",
+                 "--no-progress", "--video", str(video)]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["video"] == str(video)
+    import imageio.v2 as imageio
+    frames = imageio.mimread(video)
+    assert len(frames) == 3 and frames[0].ndim == 3
+
+
+def test_evaluate_and_sweep_subcommands_exist():
+    choices = build_parser()._subparsers._group_actions[0].choices
+    assert {"run", "evaluate", "sweep"} <= set(choices)
+
+
+def test_evaluate_subcommand_runs(capsys):
+    assert main(["evaluate", "sfm_env/Bottleneck-v0", "--seeds", "0", "--set", "n_pedestrians=9",
+                 "--set", "desired_speed=2", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert len(result["evacuation_times"]) == 1 and 1.0 < result["evacuation_times"][0] < 60.0

@@ -86,10 +86,26 @@ def build_parser() -> argparse.ArgumentParser:
     o = run.add_argument_group("output")
     o.add_argument("--out", type=Path, default=None,
                    help="write the trajectory: .npz (arrays) or any other suffix as PedPy text (id frame x y z)")
-    o.add_argument("--record-interval", type=float, default=0.1, help="seconds between recorded frames [s]")
+    o.add_argument("--record-interval", type=float, default=0.1,
+                   help="seconds between recorded trajectory/video frames [s]")
     o.add_argument("--plot", type=Path, default=None, help="write a picture of the final state (PNG/PDF/SVG)")
+    o.add_argument("--video", type=Path, default=None,
+                   help="write an animation (.gif, or .mp4 with imageio-ffmpeg; needs the [video] extra)")
+    o.add_argument("--color-by", choices=["speed", "contacts"], default="speed", help="video colouring")
     o.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     run.set_defaults(handler=run_command)
+
+    from .evaluation import add_evaluate_arguments, run_evaluate
+    evaluate = sub.add_parser("evaluate", help="score a policy on an environment by evacuation time",
+                              formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_evaluate_arguments(evaluate)
+    evaluate.set_defaults(handler=run_evaluate)
+
+    from .sweep import add_sweep_arguments, run_sweep_from_args
+    sweep = sub.add_parser("sweep", help="run a parameter grid x seeds (resumable) into one table",
+                           formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_sweep_arguments(sweep)
+    sweep.set_defaults(handler=run_sweep_from_args)
     return parser
 
 
@@ -110,28 +126,22 @@ def run_command(args) -> dict:
     scene = _make_scene(args, params)
     sim = Simulator(scene, dt=args.dt, integrator=args.integrator)
     recorder = TrajectoryRecorder(frame_interval=args.record_interval) if args.out else None
-    progress = not args.no_progress
+    frames: list = []
+    observers = []
+    if recorder is not None:
+        observers.append(recorder.record)
+    if args.video is not None:
+        from .rendering import render_frame
+        observers.append(lambda s: frames.append(render_frame(simulator=s, color_by=args.color_by)))
+    progress = not args.no_progress and not observers
     wall0 = time.perf_counter()
     evacuation = None
     if args.scene == "bottleneck" and not args.reinject:
-        if recorder is None:
-            evacuation = sim.run_until_evacuated(fraction=args.fraction, t_max=args.t_max, progress=progress)
-        else:
-            recorder.record(sim)
-            while True:
-                t_next = min(sim.time + recorder.frame_interval, args.t_max)
-                evacuation = sim.run_until_evacuated(fraction=args.fraction, t_max=t_next)
-                if math.isfinite(evacuation) or sim.time >= args.t_max - 0.5 * sim.dt:
-                    break
-                recorder.record(sim)
-            recorder.record(sim)
+        evacuation = _run_observed(sim, observers, args.record_interval,
+                                   until_evacuated=(args.fraction, args.t_max), progress=progress)
     else:
         duration = args.duration if args.duration is not None else 5.0
-        if recorder is None:
-            sim.run(duration, progress=progress)
-        else:
-            from .trajectories import run_recorded
-            run_recorded(sim, duration=duration, recorder=recorder)
+        _run_observed(sim, observers, args.record_interval, duration=duration, progress=progress)
     wall = time.perf_counter() - wall0
     v = sim.velocities[sim.active]
     summary = {
@@ -156,10 +166,43 @@ def run_command(args) -> dict:
         summary["evacuation_time"] = evacuation if math.isfinite(evacuation) else None
     if recorder is not None:
         summary["trajectory"] = str(_write_trajectory(args.out, recorder, summary))
+    if args.video is not None:
+        from .rendering import render_frames_to_video
+        render_frames_to_video(frames, args.video, fps=max(1, int(round(1.0 / args.record_interval))))
+        summary["video"] = str(args.video)
     if args.plot:
         summary["plot"] = str(_plot_final_state(args.plot, sim, scene, summary))
     print(json.dumps(summary))
     return summary
+
+
+def _run_observed(sim, observers, interval: float, *, duration: float | None = None,
+                  until_evacuated: tuple[float, float] | None = None, progress: bool = False):
+    """Run for ``duration`` [s] or until evacuated, calling each observer(sim) every ``interval`` [s]
+    (and at start and end). Returns the evacuation time when ``until_evacuated=(fraction, t_max)``."""
+    if not observers:
+        if until_evacuated is not None:
+            return sim.run_until_evacuated(fraction=until_evacuated[0], t_max=until_evacuated[1], progress=progress)
+        sim.run(duration, progress=progress)
+        return None
+
+    def observe():
+        for observer in observers:
+            observer(sim)
+
+    observe()
+    if until_evacuated is None:
+        for _ in range(int(round(duration / interval))):
+            sim.run(interval)
+            observe()
+        return None
+    fraction, t_max = until_evacuated
+    while True:
+        evacuation = sim.run_until_evacuated(fraction=fraction, t_max=min(sim.time + interval, t_max))
+        done = math.isfinite(evacuation) or sim.time >= t_max - 0.5 * sim.dt
+        observe()
+        if done:
+            return evacuation
 
 
 def _write_trajectory(path: Path, recorder, summary: dict) -> Path:
