@@ -1,0 +1,315 @@
+"""Batched scenes for RL: B independent scenes of the same geometry stepped in one compiled call.
+
+:class:`BatchedSimulator` stacks the state of B :class:`~sfm_env.Simulator` objects into
+``(B, N, ...)`` arrays (each simulator keeps views of its slice, so ``sims[b].positions`` etc.
+still work) and advances all of them with one call of :func:`advance_batch`, which runs the
+engine's own time loop (:func:`sfm_env.kernels.stepper.advance`) scene after scene: the
+physics is the engine's, and each scene evolves exactly as the same scene stepped alone.
+
+:class:`VectorEnv` is the array-in/array-out environment on top of it (auto-reset, no Python
+loop over agents):
+
+* action ``(B, N, 2)``: desired speed [m/s] (clipped to ``[0, max_speed]``) and heading [rad]
+  relative to the direction of the pedestrian's target (``set_desire(mode="relative")``).
+* observation ``(B, N, 5)``: x, y [m], vx, vy [m/s], active (1.0 / 0.0).
+* reward ``(B, N)``: velocity along the direction of the target ``v . e`` [m/s] after the
+  action's steps (0 for inactive pedestrians).
+* ``terminated (B,)``: every pedestrian evacuated or removed; ``truncated (B,)``: the episode
+  reached ``max_episode_steps`` actions or the scene became unstable (``infos["unstable"]``).
+  An ended scene is replaced at once by a fresh one (next seed from the env's generator);
+  the returned observation is the new scene's and ``infos["final_observation"]`` the old one's.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from numba import njit
+from numba.typed import List
+
+from .errors import InvalidParameter, require_positive
+from .kernels import stepper
+from .kernels.forces import HEADING_TARGET, desire_force_rows
+from .scene import Scene
+from .simulator import HEADING_MODES, Simulator
+
+#: Simulator arrays stacked into (B, ...) batch arrays; each simulator keeps a view of its slice
+STACKED = ("_x", "_v", "_f", "_radius", "_mass", "_active", "desired_speed", "_heading_cos", "_heading_sin",
+           "_stage", "_stage_side", "_evacuated", "_exit_time", "_exit_id", "_exit_side", "_x_ref")
+OBSERVATION_SIZE = 5  # x, y, vx, vy, active
+
+
+@njit(cache=True)
+def advance_batch(n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed, heading_mode,
+                  heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage, stage_side,
+                  walls, projection, period, exits, removal_distance, evacuated, exit_time, exit_id, exit_side,
+                  model, max_speed, min_distance_fraction, skin, x_ref, lists, steps_done, events, culprits, codes):
+    """``n_steps`` steps of every scene b (state arrays ``(B, ...)``, ``model`` (B, 6), per-scene
+    ``times``, ``heading_mode``, ``removal_distance``, ``max_speed``; ``lists`` a typed list of the
+    scenes' neighbour lists, replaced in place). A scene stops early only if it became unstable;
+    ``steps_done``, ``events``, ``culprits``, ``codes`` receive what :func:`stepper.advance` returned.
+    Returns the number of neighbour-list rebuilds per scene (``(B,)``)."""
+    n_scenes = x.shape[0]
+    rebuilds = np.zeros(n_scenes, np.int64)
+    for b in range(n_scenes):
+        m = model[b]
+        done, t, event, culprit, code, new_lists, r = stepper.advance(
+            n_steps, dt, times[b], integrator, False, x[b], v[b], f[b], radius[b], mass[b], active[b],
+            desired_speed[b], heading_mode[b], heading_cos[b], heading_sin[b],
+            route_ptr[b], route_kind[b], route_a[b], route_b[b], stage[b], stage_side[b],
+            walls, projection, period, exits, removal_distance[b], evacuated[b], exit_time[b], exit_id[b],
+            exit_side[b], (m[0], m[1], m[2], m[3], m[4], m[5]), max_speed[b], min_distance_fraction, skin,
+            x_ref[b], lists[b])
+        lists[b] = new_lists
+        times[b] = t
+        steps_done[b] = done
+        events[b] = event
+        culprits[b] = culprit
+        codes[b] = code
+        rebuilds[b] = r
+    return rebuilds
+
+
+class BatchedSimulator:
+    """B scenes with the same geometry (walls, exits, period, N), stepped in one compiled call.
+
+    Parameters: ``scenes`` (a sequence of :class:`Scene`), ``dt`` [s] (a number: ``"auto"`` is
+    per scene and not batched), ``integrator`` and ``skin`` as for :class:`Simulator`. Scenes
+    with re-injection are refused (re-injection is done in Python between compiled calls).
+    ``sims[b]`` is the simulator of scene b: read its state as usual; step only the batch.
+    """
+
+    def __init__(self, scenes, dt: float = 1e-4, integrator: str = "velocity_verlet", *, skin: float = 0.06):
+        scenes = list(scenes)
+        if not scenes:
+            raise InvalidParameter("BatchedSimulator needs at least one scene, got none")
+        self.dt = require_positive("dt", dt, "s")
+        self.sims = [Simulator(scene, dt=self.dt, integrator=integrator, skin=skin, parallel=False)
+                     for scene in scenes]
+        self._check_same_geometry(scenes)
+        first = self.sims[0]
+        self._integrator_code = first._integrator_code
+        self._shared = (first.scene.walls, first._projection, first._period, first.scene.exits)
+        self._batch = {name: np.stack([getattr(sim, name) for sim in self.sims]) for name in STACKED}
+        self._routes = [np.stack([sim._route[k] for sim in self.sims]) for k in range(4)]
+        self._lists = List([sim._lists for sim in self.sims])
+        for b, sim in enumerate(self.sims):
+            self._bind(b, sim)
+
+    @property
+    def n_scenes(self) -> int:
+        return len(self.sims)
+
+    @property
+    def n_pedestrians(self) -> int:
+        """Pedestrians per scene."""
+        return self.sims[0].n_pedestrians
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(B, N, 2) positions [m] (x wrapped into [0, period) when periodic)."""
+        return np.stack([sim.positions for sim in self.sims])
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(B, N, 2) velocities [m/s]."""
+        return self._batch["_v"].copy()
+
+    @property
+    def active(self) -> np.ndarray:
+        """(B, N) bool: pedestrians still simulated."""
+        return self._batch["_active"].copy()
+
+    @property
+    def evacuated(self) -> np.ndarray:
+        """(B, N) bool: pedestrians that crossed an exit."""
+        return self._batch["_evacuated"].copy()
+
+    @property
+    def times(self) -> np.ndarray:
+        """(B,) simulated time [s] of each scene."""
+        return np.array([sim.time for sim in self.sims])
+
+    def replace(self, b: int, scene: Scene) -> None:
+        """Start scene slot ``b`` afresh with ``scene`` (same geometry; used by auto-reset)."""
+        self._check_same_geometry([scene])
+        first = self.sims[0]
+        sim = Simulator(scene, dt=self.dt, integrator=first.integrator, skin=first.skin, parallel=False)
+        for name in STACKED:
+            self._batch[name][b] = getattr(sim, name)
+        for k in range(4):
+            self._routes[k][b] = sim._route[k]
+        self._lists[b] = sim._lists
+        self.sims[b] = sim
+        self._bind(b, sim)
+
+    def step(self, n: int = 1, *, raise_unstable: bool = True) -> np.ndarray:
+        """Advance every scene ``n`` steps in one compiled call.
+
+        Returns ``(B,)`` bool: the scenes that became unstable (they stopped at that step). With
+        ``raise_unstable`` the first one raises :class:`SimulationUnstable` instead, after every
+        other scene has been advanced and booked.
+        """
+        if int(n) != n or n < 0:
+            raise InvalidParameter(f"n must be a non-negative integer, got {n!r}")
+        n_scenes = self.n_scenes
+        if self._integrator_code == stepper.VELOCITY_VERLET:
+            for sim in self.sims:
+                sim._ensure_forces()
+        start = self.times
+        times = start.copy()
+        steps_done = np.zeros(n_scenes, np.int64)
+        events = np.zeros(n_scenes, np.int64)
+        culprits = np.zeros(n_scenes, np.int64)
+        codes = np.zeros(n_scenes, np.int64)
+        walls, projection, period, exits = self._shared
+        s = self._batch
+        rebuilds = advance_batch(
+            int(n), self.dt, times, self._integrator_code, s["_x"], s["_v"], s["_f"], s["_radius"], s["_mass"],
+            s["_active"], s["desired_speed"], np.array([sim._heading_mode for sim in self.sims], np.int64),
+            s["_heading_cos"], s["_heading_sin"], *self._routes, s["_stage"], s["_stage_side"],
+            walls, projection, period, exits, np.array([sim._removal for sim in self.sims]),
+            s["_evacuated"], s["_exit_time"], s["_exit_id"], s["_exit_side"],
+            np.array([sim._model for sim in self.sims]), np.array([sim.max_speed for sim in self.sims]),
+            self.sims[0].min_distance_fraction, self.sims[0].skin, s["_x_ref"], self._lists,
+            steps_done, events, culprits, codes)
+        unstable = events == stepper.EVENT_UNSTABLE
+        for b, sim in enumerate(self.sims):
+            sim.time = float(times[b])
+            sim.steps += int(steps_done[b])
+            sim.rebuilds += int(rebuilds[b])
+            sim._lists = self._lists[b]
+            sim._forces_valid = self._integrator_code == stepper.VELOCITY_VERLET
+            new = np.flatnonzero(sim._evacuated & (sim._exit_time > start[b]))
+            for i in new[np.argsort(sim._exit_time[new], kind="stable")]:
+                sim.exit_events.append((float(sim._exit_time[i]), int(i)))
+        if raise_unstable and unstable.any():
+            b = int(np.argmax(unstable))
+            self.sims[b]._raise_unstable(int(culprits[b]), int(codes[b]))
+        return unstable
+
+    def _bind(self, b: int, sim: Simulator) -> None:
+        for name in STACKED:
+            setattr(sim, name, self._batch[name][b])
+        sim._route = tuple(self._routes[k][b] for k in range(4))
+
+    def _check_same_geometry(self, scenes) -> None:
+        ref = self.sims[0].scene
+        for scene in scenes:
+            if scene.reinjection is not None:
+                raise InvalidParameter("BatchedSimulator does not batch scenes with re-injection "
+                                       "(it runs in Python between compiled calls); use reinject=False")
+            same = (scene.n_pedestrians == ref.n_pedestrians and np.array_equal(scene.walls, ref.walls)
+                    and np.array_equal(scene.exits, ref.exits) and scene.periodic_x == ref.periodic_x
+                    and scene.wall_model == ref.wall_model and scene.route_kind.shape == ref.route_kind.shape)
+            if not same:
+                raise InvalidParameter(f"scene {scene.name!r} differs in geometry from the batch's first scene "
+                                       f"{ref.name!r} (N, walls, exits, period, wall model and route length "
+                                       f"must be equal)")
+
+
+class VectorEnv:
+    """B scenes as one array-in/array-out RL environment with auto-reset (see the module doc).
+
+    Parameters
+    ----------
+    scene_factory : callable ``scene_factory(seed=int) -> Scene`` (e.g.
+        ``functools.partial(sfm_env.scenarios.bottleneck, n_pedestrians=225)``).
+    n_scenes : B.
+    seed : seeds the generator of the scene seeds (same seed, same episodes).
+    dt : time step [s]; ``steps_per_action`` steps are integrated per :meth:`step`.
+    max_episode_steps : actions after which an episode is truncated.
+    max_speed : largest desired speed an action may ask [m/s].
+    """
+
+    def __init__(self, scene_factory: Callable[..., Scene], n_scenes: int, *, seed: int = 0, dt: float = 1e-4,
+                 integrator: str = "velocity_verlet", steps_per_action: int = 500, max_episode_steps: int = 1000,
+                 max_speed: float = 6.0):
+        if int(n_scenes) != n_scenes or n_scenes < 1:
+            raise InvalidParameter(f"n_scenes must be a positive integer, got {n_scenes!r}")
+        for name, value in (("steps_per_action", steps_per_action), ("max_episode_steps", max_episode_steps)):
+            if int(value) != value or value < 1:
+                raise InvalidParameter(f"{name} must be a positive integer, got {value!r}")
+        self.scene_factory = scene_factory
+        self.n_scenes = int(n_scenes)
+        self.steps_per_action = int(steps_per_action)
+        self.max_episode_steps = int(max_episode_steps)
+        self.max_speed = require_positive("max_speed", max_speed, "m/s")
+        self._dt = dt
+        self._integrator = integrator
+        self._rng = np.random.default_rng(seed)
+        self.batch: BatchedSimulator | None = None
+        self.episode_steps = np.zeros(self.n_scenes, np.int64)
+
+    def reset(self, *, seed: int | None = None):
+        """Start B fresh scenes; returns ``(observation (B, N, 5), infos)``."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        seeds = self._next_seeds(self.n_scenes)
+        self.batch = BatchedSimulator([self.scene_factory(seed=s) for s in seeds], dt=self._dt,
+                                      integrator=self._integrator)
+        self.episode_steps[:] = 0
+        return self.observe(), {"seeds": seeds}
+
+    def step(self, actions):
+        """Apply ``actions`` (B, N, 2), integrate ``steps_per_action`` steps of every scene.
+
+        Returns ``(observation, reward (B, N), terminated (B,), truncated (B,), infos)``.
+        """
+        if self.batch is None:
+            raise InvalidParameter("call reset() before step()")
+        batch = self.batch
+        actions = np.asarray(actions, dtype=float)
+        shape = (self.n_scenes, batch.n_pedestrians, 2)
+        if actions.shape != shape or not np.isfinite(actions).all():
+            raise InvalidParameter(f"actions must be a finite {shape} array (speed [m/s], heading [rad]), "
+                                   f"got shape {actions.shape}")
+        relative = HEADING_MODES["relative"]
+        speed = np.clip(actions[..., 0], 0.0, self.max_speed)
+        batch._batch["desired_speed"][:] = np.where(batch._batch["_active"], speed, 0.0)
+        np.cos(actions[..., 1], out=batch._batch["_heading_cos"])
+        np.sin(actions[..., 1], out=batch._batch["_heading_sin"])
+        for sim in batch.sims:
+            sim._heading_mode = relative
+            sim._forces_valid = False  # the desire changed
+        unstable = batch.step(self.steps_per_action, raise_unstable=False)
+        self.episode_steps += 1
+        observation = self.observe()
+        reward = self.rewards()
+        active = batch._batch["_active"]
+        terminated = ~(active & ~batch._batch["_evacuated"]).any(axis=1)
+        truncated = (self.episode_steps >= self.max_episode_steps) | unstable
+        ended = np.flatnonzero(terminated | truncated)
+        infos = {"unstable": unstable, "final_observation": {int(b): observation[b].copy() for b in ended}}
+        if len(ended):
+            for b, s in zip(ended, self._next_seeds(len(ended))):
+                batch.replace(int(b), self.scene_factory(seed=s))
+                self.episode_steps[b] = 0
+            observation = self.observe()
+        return observation, reward, terminated, truncated & ~terminated, infos
+
+    def observe(self) -> np.ndarray:
+        """(B, N, 5) observation: x, y [m], vx, vy [m/s], active."""
+        batch = self.batch
+        out = np.empty((self.n_scenes, batch.n_pedestrians, OBSERVATION_SIZE))
+        out[..., 0:2] = batch.positions
+        out[..., 2:4] = batch._batch["_v"]
+        out[..., 4] = batch._batch["_active"]
+        return out
+
+    def rewards(self) -> np.ndarray:
+        """(B, N) velocity along the direction of each pedestrian's target ``v . e`` [m/s]."""
+        batch = self.batch
+        n = batch.n_pedestrians
+        out = np.zeros((self.n_scenes, n))
+        direction = np.empty((n, 2))
+        for b, sim in enumerate(batch.sims):
+            # e = the desire force at v = 0 for unit mass, speed and tau (the engine's own direction)
+            desire_force_rows(0, n, sim._x, np.zeros((n, 2)), direction, np.ones(n), sim._active, np.ones(n), 1.0,
+                              HEADING_TARGET, sim._heading_cos, sim._heading_sin, *sim._route, sim._stage)
+            out[b] = np.einsum("ij,ij->i", sim._v, direction) * sim._active
+        return out
+
+    def _next_seeds(self, count: int) -> list[int]:
+        return [int(s) for s in self._rng.integers(0, 2**31 - 1, size=count)]
+

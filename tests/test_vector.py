@@ -1,0 +1,98 @@
+"""Batched scenes evolve exactly as the same scenes stepped one by one; the vector env's API."""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import sfm_env
+from sfm_env.vector import BatchedSimulator, VectorEnv
+
+
+def bottlenecks(*speeds):
+    return [sfm_env.scenarios.bottleneck(seed=seed, params=sfm_env.SFMParams(desired_speed=speed))
+            for seed, speed in enumerate(speeds)]
+
+
+def step_one_by_one(scenes, chunks):
+    sims = [sfm_env.Simulator(scene, parallel=False) for scene in scenes]
+    for sim in sims:
+        for n in chunks:
+            sim.step(n)
+    return sims
+
+
+@pytest.mark.parametrize("make_scenes", [
+    lambda: bottlenecks(1.0, 2.0, 4.0),
+    lambda: [sfm_env.scenarios.corridor(density=3.0, seed=seed, length=12.0, width=10.0) for seed in range(3)],
+])
+def test_batched_scenes_equal_the_same_scenes_one_by_one(make_scenes):
+    chunks = (10, 1500, 1500)
+    scenes = make_scenes()
+    batch = BatchedSimulator(scenes)
+    for n in chunks:
+        batch.step(n)
+    for b, sim in enumerate(step_one_by_one(scenes, chunks)):
+        assert np.array_equal(batch.sims[b].positions, sim.positions)
+        assert np.array_equal(batch.sims[b].velocities, sim.velocities)
+        assert batch.sims[b].time == sim.time
+    assert batch.positions.shape == (3, scenes[0].n_pedestrians, 2)
+    assert not np.array_equal(batch.positions[0], batch.positions[1])  # the scenes are independent
+
+
+def test_batched_exits_are_booked_like_one_by_one():
+    scenes = bottlenecks(4.0, 4.0)
+    batch = BatchedSimulator(scenes)
+    batch.step(25000)  # 2.5 s: the first pedestrians are out
+    for b, sim in enumerate(step_one_by_one(scenes, (25000,))):
+        assert sim.n_evacuated > 0
+        # the one-by-one run returns to Python at each exit (an extra list rebuild: round-off only)
+        assert [i for _, i in batch.sims[b].exit_events] == [i for _, i in sim.exit_events]
+        np.testing.assert_allclose([t for t, _ in batch.sims[b].exit_events], [t for t, _ in sim.exit_events],
+                                   atol=1e-3)
+
+
+def test_batch_refuses_scenes_of_other_geometry():
+    with pytest.raises(sfm_env.InvalidParameter, match="geometry"):
+        BatchedSimulator([sfm_env.scenarios.bottleneck(seed=0), sfm_env.scenarios.bottleneck(seed=0, door_width=1.2)])
+    with pytest.raises(sfm_env.InvalidParameter, match="re-injection"):
+        BatchedSimulator([sfm_env.scenarios.bottleneck(seed=0, reinject=True)])
+
+
+def make_env(**options):
+    return VectorEnv(functools.partial(sfm_env.scenarios.bottleneck, n_pedestrians=36), 4, seed=7,
+                     steps_per_action=200, **options)
+
+
+def test_vector_env_arrays_rewards_and_determinism():
+    env, twin = make_env(), make_env()
+    obs, info = env.reset()
+    assert obs.shape == (4, 36, 5) and np.all(obs[..., 4] == 1.0)
+    assert twin.reset()[1]["seeds"] == info["seeds"]
+    actions = np.zeros((4, 36, 2))
+    actions[..., 0] = 2.0  # 2 m/s straight to the target
+    for _ in range(3):
+        obs, reward, terminated, truncated, _ = env.step(actions)
+        assert np.array_equal(obs, twin.step(actions)[0])
+    assert reward.shape == (4, 36) and not terminated.any() and not truncated.any()
+    # walking toward the door at up to 2 m/s: the mean velocity along the target direction is positive
+    assert 0.2 < reward.mean() < 2.0
+    actions[..., 1] = np.pi  # heading away from the target
+    for _ in range(3):
+        _, reward, *_ = env.step(actions)
+    assert reward.mean() < 0.0
+
+
+def test_vector_env_auto_resets_ended_scenes():
+    env = make_env(max_episode_steps=2)
+    first, _ = env.reset()
+    actions = np.zeros((4, 36, 2))
+    env.step(actions)
+    obs, _, terminated, truncated, info = env.step(actions)
+    assert truncated.all() and not terminated.any()
+    assert sorted(info["final_observation"]) == [0, 1, 2, 3]
+    assert np.all(env.episode_steps == 0) and np.all(env.batch.times == 0.0)
+    assert not np.array_equal(obs[..., :2], info["final_observation"][0][..., :2])
+    with pytest.raises(sfm_env.InvalidParameter, match="actions"):
+        env.step(np.zeros((4, 35, 2)))
