@@ -162,6 +162,11 @@ class Simulator:
         return self._exit_time.copy()
 
     @property
+    def route_stage(self) -> np.ndarray:
+        """(N,) index of each pedestrian's current target in its route (0 until it passes the first segment)."""
+        return self._stage.copy()
+
+    @property
     def radii(self) -> np.ndarray:
         return self._radius.copy()
 

@@ -267,7 +267,7 @@ class SFMParallelEnv(ParallelEnv):
     def _current_targets(self, idx: np.ndarray):
         sim = self.sim
         scene = sim.scene
-        t = scene.route_ptr[idx] + sim._stage[idx]  # the simulator's current route stage
+        t = scene.route_ptr[idx] + sim.route_stage[idx]  # the simulator's current route stage
         return scene.route_kind[t], scene.route_a[t], scene.route_b[t]
 
     def _target_directions(self, idx: np.ndarray) -> np.ndarray:
