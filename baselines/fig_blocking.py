@@ -1,5 +1,8 @@
 """Paper Fig. pbc_vs_vd_multi_kn: blocking-cluster probability vs v_d per k_n, re-injection bottleneck.
 
+Dashed grey: the same snapshots with the jambs cut to 0.5 m beside the gap (default: the whole
+door wall, 9.54 m each side), to test how much the definition matters.
+
 Claims: "The blocking clusters become more probable for high desired velocity"; "increasing the body
 stiffness reduces the blocking cluster probability for any fixed value of v_d".
 
@@ -9,8 +12,29 @@ from _common import ensure_importable
 
 ensure_importable()
 
-from _common import (KN_PAPER, KN_QUICK, STATIONARY_VD, grouped, kn_label, new_figure, parse_mode,  # noqa: E402
-                     plot_series, save_figure, stationary_bottleneck_sweep, stationary_estimate)
+import numpy as np  # noqa: E402
+from _common import (label_axes, KN_PAPER, KN_QUICK, STATIONARY_VD, grouped, kn_label, new_figure, parse_mode,  # noqa: E402
+                     plot_series, save_figure, stationary_bottleneck_sweep, stationary_estimate, sweep_dir)
+
+from sfm_env import SFMParams  # noqa: E402
+from sfm_env.analysis import blocking_cluster  # noqa: E402
+from sfm_env.trajectories import read_trajectories  # noqa: E402
+
+
+NEAR_DOOR_JAMB = 0.5  # [m]
+
+
+def near_door_blocking(args, row, *, jamb_length: float) -> float:
+    """Blocking probability recomputed from the run's recorded trajectory, at the run's sampling
+    instants, with jambs only ``jamb_length`` long (an arch must touch the wall next to the gap)."""
+    frames, frame_rate = read_trajectories(sweep_dir(args, "stationary_bottleneck") / "trajectories"
+                                           / f"{row['run_id']}.txt")
+    times = np.arange(row["t_stationary"], row["duration"] + 1e-9, row["sample_interval"])
+    blocked = []
+    for t in times:
+        x = frames[frames[:, 1] == round(t * frame_rate)][:, 2:]
+        blocked.append(blocking_cluster(positions=x, radii=SFMParams().radius, jamb_length=jamb_length) is not None)
+    return float(np.mean(blocked))
 
 
 def main(argv=None):
@@ -23,11 +47,20 @@ def main(argv=None):
     grouped_outflow = grouped(rows, by="k_n", x="desired_speed", y="outflow")
     for k_n_value, (vd, mean, _, _) in grouped_outflow.items():
         print(f"  outflow (p/s) vs v_d at k_n = {k_n_value:g}: " + ", ".join(f"{a:g}: {m:.3g}" for a, m in zip(vd, mean)))
-    ax.set_xlabel("desired speed $v_d$ (m/s)")
-    ax.set_ylabel("blocking probability")
+    near_door = {}
+    for row in rows:  # the same snapshots with contacts counted only within 0.5 m of the door edges
+        if not row["error"]:
+            near_door.setdefault(row["k_n"], {}).setdefault(row["desired_speed"], []).append(
+                near_door_blocking(args, row, jamb_length=NEAR_DOOR_JAMB))
+    for k_n_value, series in sorted(near_door.items()):
+        vd = sorted(series)
+        values = [float(np.mean(series[v])) for v in vd]
+        print(f"  blocking probability (jambs {NEAR_DOOR_JAMB} m) vs v_d at k_n = {k_n_value:g}: "
+              + ", ".join(f"{a:g}: {b:.3g}" for a, b in zip(vd, values)))
+        ax.plot(vd, values, linestyle="--", marker="x", color="0.5" if k_n_value else "0.2")
     ax.set_ylim(-0.02, 1.02)
-    ax.set_title(f"bottleneck with re-injection [{args.mode}]")
-    ax.legend()
+    label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="blocking probability",
+               title=f"bottleneck with re-injection [{args.mode}]")
     save_figure(args, fig, "blocking_probability_vs_vd")
     return rows
 

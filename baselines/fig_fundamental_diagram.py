@@ -25,9 +25,12 @@ DENSITIES = {"full": [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], "quick"
 
 
 def raw_parameters(K: float, K_c: float) -> tuple[float, float]:
-    """(k_n, k_t) of the reduced numbers at the paper's A = 14.3, v_d = 1 (SFMParams.from_reduced)."""
-    p = SFMParams.from_reduced(A=SFMParams().reduced()["A"], K=K, K_c=K_c)
-    return p.k_n, p.k_t
+    """(k_n, k_t) for the paper's reduced numbers at v_d = 1: K = 137, 685, 1371 are k_t x1, x5, x10 of
+    2.4e5 and K_c = 68 is k_n = 1.2e5 (K = k_t B tau / m, K_c = k_n B tau / (m v_d); the exact values
+    are 137.1 x factor and 68.6). Using the raw values lets the K = 137 curves reuse the corridor runs."""
+    default = SFMParams()
+    k_t_factor = round(K / default.reduced()["K"])
+    return (0.0 if K_c == 0 else default.k_n), k_t_factor * default.k_t
 
 
 def main(argv=None):
@@ -38,9 +41,10 @@ def main(argv=None):
     for ax, K_c in zip(axes, K_C_VALUES if args.mode != "smoke" else K_C_VALUES[:1]):
         for K in (K_VALUES if args.mode != "smoke" else K_VALUES[:1]):
             k_n, k_t = raw_parameters(K, K_c)
-            rows = corridor_sweep(args, {"density": DENSITIES[args.mode]}, fixed_extra={"k_n": k_n, "k_t": k_t})
+            extra = {"k_n": k_n} if k_t == SFMParams().k_t else {"k_n": k_n, "k_t": k_t}  # same ids as other corridor runs
+            rows = corridor_sweep(args, {"density": DENSITIES[args.mode]}, fixed_extra=extra)
             all_rows += rows
-            (density, flow, _, _), = grouped(rows, by="k_t", x="density", y="flow").values()
+            (density, flow, _, _), = grouped(rows, by="experiment", x="density", y="flow").values()
             print(f"  K={K:g} K_c={K_c:g}: J(rho) = " + ", ".join(f"{d:g}: {j:.3g}" for d, j in zip(density, flow)))
             plot_fundamental_diagram(density=density, flow=flow, ax=ax, label=f"$\\mathcal{{K}}$ = {K:g}",
                                      reference=K == K_VALUES[-1])
