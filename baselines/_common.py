@@ -98,6 +98,15 @@ def new_figure(ncols: int = 1, width: float = 5.5, height: float = 4.2):
     return fig, axes
 
 
+def label_axes(ax, *, xlabel: str, ylabel: str, title: str | None = None, legend: bool = True) -> None:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    if legend:
+        ax.legend()
+
+
 def save_figure(args, fig, name: str) -> Path:
     folder = Path(args.out) / "figures"
     folder.mkdir(parents=True, exist_ok=True)

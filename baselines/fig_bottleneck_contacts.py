@@ -10,7 +10,7 @@ from _common import ensure_importable
 
 ensure_importable()
 
-from _common import (KN_PAPER, KN_QUICK, STATIONARY_VD, kn_label, new_figure, parse_mode,  # noqa: E402
+from _common import (label_axes, KN_PAPER, KN_QUICK, STATIONARY_VD, kn_label, new_figure, parse_mode,  # noqa: E402
                      plot_series, save_figure, stationary_bottleneck_sweep, stationary_estimate)
 
 
@@ -23,12 +23,9 @@ def main(argv=None):
     fig, (left, right) = new_figure(ncols=2)
     plot_series(left, rows, by="k_n", x="desired_speed", y="mean_degree", label=kn_label)
     plot_series(right, rows, by="k_n", x="desired_speed", y="mean_overlap", label=kn_label)
-    left.set_ylabel("mean degree")
-    right.set_ylabel("mean overlap $R_{ij} - r_{ij}$ (m)")
-    for ax in (left, right):
-        ax.set_xlabel("desired speed $v_d$ (m/s)")
-        ax.legend()
-    left.set_title(f"bottleneck with re-injection [{args.mode}]")
+    label_axes(left, xlabel="desired speed $v_d$ (m/s)", ylabel="mean degree",
+               title=f"bottleneck with re-injection [{args.mode}]")
+    label_axes(right, xlabel="desired speed $v_d$ (m/s)", ylabel="mean overlap $R_{ij} - r_{ij}$ (m)")
     save_figure(args, fig, "bottleneck_degree_overlap_vs_vd")
     return rows
 

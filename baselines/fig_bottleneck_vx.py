@@ -9,7 +9,7 @@ from _common import ensure_importable
 
 ensure_importable()
 
-from _common import (KN_PAPER, KN_QUICK, STATIONARY_VD, new_figure, parse_mode, plot_series,  # noqa: E402
+from _common import (label_axes, KN_PAPER, KN_QUICK, STATIONARY_VD, new_figure, parse_mode, plot_series,  # noqa: E402
                      save_figure, stationary_bottleneck_sweep, stationary_estimate)
 
 
@@ -22,10 +22,8 @@ def main(argv=None):
     fig, (ax,) = new_figure()
     plot_series(ax, rows, by="desired_speed", x="k_n", y="mean_vx", label=lambda v: f"$v_d$ = {v:g} m/s",
                 logx_zero=3e3)
-    ax.set_xlabel("$k_n$ (kg/s$^2$)  [k_n = 0 drawn at 3e3]")
-    ax.set_ylabel(r"$\langle v_x \rangle$ (m/s)")
-    ax.set_title(f"bottleneck with re-injection [{args.mode}]")
-    ax.legend()
+    label_axes(ax, xlabel="$k_n$ (kg/s$^2$)  [k_n = 0 drawn at 3e3]", ylabel=r"$\langle v_x \rangle$ (m/s)",
+               title=f"bottleneck with re-injection [{args.mode}]")
     save_figure(args, fig, "bottleneck_vx_vs_kn")
     return rows
 

@@ -10,7 +10,7 @@ from _common import ensure_importable
 
 ensure_importable()
 
-from _common import (corridor_estimate, corridor_sweep, kn_label, new_figure, parse_mode,  # noqa: E402
+from _common import (label_axes, corridor_estimate, corridor_sweep, kn_label, new_figure, parse_mode,  # noqa: E402
                      plot_series, save_figure)
 
 KN = [0.0, 1.2e4, 1.2e5, 1.2e6]
@@ -28,9 +28,7 @@ def main(argv=None):
     for ax, metric, label in zip(axes, ("mean_degree", "triangles_per_node", "mean_overlap"),
                                  ("mean degree", "triangles per node", "mean overlap (m)")):
         plot_series(ax, rows, by="k_n", x="density", y=metric, label=kn_label)
-        ax.set_xlabel(r"global density (p/m$^2$)")
-        ax.set_ylabel(label)
-        ax.legend()
+        label_axes(ax, xlabel=r"global density (p/m$^2$)", ylabel=label)
     axes[0].set_title(f"corridor [{args.mode}]")
     save_figure(args, fig, "corridor_contacts_vs_density")
     return rows

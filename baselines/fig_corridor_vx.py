@@ -9,7 +9,7 @@ from _common import ensure_importable
 
 ensure_importable()
 
-from _common import (corridor_estimate, corridor_sweep, new_figure, parse_mode, plot_series,  # noqa: E402
+from _common import (label_axes, corridor_estimate, corridor_sweep, new_figure, parse_mode, plot_series,  # noqa: E402
                      save_figure)
 
 KN = [0.0, 1.2e3, 1.2e4, 1.2e5, 6e5, 1.2e6]
@@ -24,10 +24,8 @@ def main(argv=None):
     fig, (ax,) = new_figure()
     plot_series(ax, rows, by="density", x="k_n", y="mean_vx", label=lambda r: f"$\\rho$ = {r:g} p/m$^2$",
                 logx_zero=3e2)
-    ax.set_xlabel("$k_n$ (kg/s$^2$)  [k_n = 0 drawn at 3e2]")
-    ax.set_ylabel(r"$\langle v_x \rangle$ (m/s)")
-    ax.set_title(f"periodic corridor, $v_d$ = 1 m/s [{args.mode}]")
-    ax.legend()
+    label_axes(ax, xlabel="$k_n$ (kg/s$^2$)  [k_n = 0 drawn at 3e2]", ylabel=r"$\langle v_x \rangle$ (m/s)",
+               title=f"periodic corridor, $v_d$ = 1 m/s [{args.mode}]")
     save_figure(args, fig, "corridor_vx_vs_kn")
     return rows
 

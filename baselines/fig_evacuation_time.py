@@ -11,7 +11,7 @@ from _common import ensure_importable
 
 ensure_importable()
 
-from _common import (BOTTLENECK_NS_PER_PED_STEP, estimate_cpu_hours, grouped, kn_label, new_figure,  # noqa: E402
+from _common import (label_axes, BOTTLENECK_NS_PER_PED_STEP, estimate_cpu_hours, grouped, kn_label, new_figure,  # noqa: E402
                      parse_mode, print_estimate, run_sweep, save_figure)
 
 FULL_KN = [0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6]
@@ -39,10 +39,8 @@ def main(argv=None):
     fig, (ax,) = new_figure()
     for k_n, (vd, mean, std, count) in grouped(rows, by="k_n", x="desired_speed", y="evacuation_time").items():
         ax.errorbar(vd, mean, yerr=std, marker="o", capsize=3, label=kn_label(k_n))
-    ax.set_xlabel("desired speed $v_d$ (m/s)")
-    ax.set_ylabel("evacuation time (s), 80 % out")
-    ax.set_title(f"bottleneck, 225 peds, {s['seeds']} seed(s) per point [{args.mode}]")
-    ax.legend()
+    label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="evacuation time (s), 80 % out",
+               title=f"bottleneck, 225 peds, {s['seeds']} seed(s) per point [{args.mode}]")
     save_figure(args, fig, "evacuation_time_vs_vd")
     return rows
 

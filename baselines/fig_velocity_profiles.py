@@ -12,7 +12,7 @@ from _common import ensure_importable
 ensure_importable()
 
 import numpy as np  # noqa: E402
-from _common import (corridor_estimate, corridor_sweep, kn_label, new_figure, parse_mode,  # noqa: E402
+from _common import (label_axes, corridor_estimate, corridor_sweep, kn_label, new_figure, parse_mode,  # noqa: E402
                      plot_series, save_figure)
 
 from sfm_env.analysis.plotting import plot_velocity_profile  # noqa: E402
@@ -38,9 +38,7 @@ def main(argv=None):
     left.set_title(f"$\\rho$ = 7 p/m$^2$ [{args.mode}]")
     plot_series(right, rows, by="density", x="k_n", y="strain_rate", label=lambda r: f"$\\rho$ = {r:g}",
                 logx_zero=3e2)
-    right.set_xlabel("$k_n$ (kg/s$^2$)  [k_n = 0 drawn at 3e2]")
-    right.set_ylabel(r"strain rate $\dot\gamma$ (1/s)")
-    right.legend()
+    label_axes(right, xlabel="$k_n$ (kg/s$^2$)  [k_n = 0 drawn at 3e2]", ylabel=r"strain rate $\dot\gamma$ (1/s)")
     save_figure(args, fig, "corridor_velocity_profile_strain_rate")
     return rows
 
