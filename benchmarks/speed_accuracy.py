@@ -1,22 +1,32 @@
 """Speed vs accuracy: wall seconds per simulated second against the error of the observables,
-per integrator and dt, relative to a reference (velocity Verlet at a small dt).
+per integrator and dt, relative to a reference (velocity Verlet at the smallest dt run).
 
-Corridor (28 x 8 m, rho = 7): mean v_x and mean contact degree averaged over the second half
-of the run. Bottleneck (``--bottleneck``, v_d = 2): time to evacuate 80 %. Each observable is
-averaged over the seeds; the noise floor is the seed-to-seed standard error of the reference
-mean (std/sqrt(seeds)); a point is "accurate" when |mean - reference mean| <= 2 x noise floor
-(the difference of two seed means with the same seeds would be smaller still: the floor is generous
-only when trajectories decorrelate). Unstable points are recorded as such.
+Scenes (``--scene``):
 
-Quick (default, < 5 min on 2 cores): corridor only, 2 seeds, 0.5 s, reference dt 2.5e-5.
-``--full``: 10 seeds, 2 s, reference dt 1e-5, with ``--bottleneck`` (225 pedestrians).
+* ``corridor``: 28 x 8 m, rho = 7 (1568 pedestrians), defaults (k_t = 2.4e5): mean v_x [m/s]
+  and mean contact degree [-], sampled 10 times over the second half of ``--duration``.
+* ``corridor_stiff``: the same at k_t = 2.4e6 (K = 1371), where explicit methods need < 125 us.
+* ``bottleneck``: 225 pedestrians, v_d = 4 m/s, k_n = 1.2e5: time to evacuate 80 % [s].
 
-    nice -n 10 python benchmarks/speed_accuracy.py [--full] [--bottleneck] [--out FILE.json]
+One run = one (scene, integrator, dt, seed); runs are appended as JSON lines to ``--runs``
+and skipped when already there, so the benchmark can be run in slices (``--integrator``,
+``--dts``, ``--seeds``) and resumed. Wall time counts only the simulation calls (not the
+measurements) and is single-threaded (``parallel=False``).
+
+``--report`` reads the runs and writes the table (stdout) and the chart
+``docs/figures/speed_accuracy_<scene>.png``: per observable, |mean - reference mean| against
+wall s per simulated s, one curve per integrator, the noise floor = std/sqrt(n_seeds) of the
+reference runs drawn as a band. A point is "inside the noise" when
+|mean - reference mean| <= 2 x noise floor; unstable points are marked.
+
+    nice -n 10 python benchmarks/speed_accuracy.py --scene bottleneck --integrator velocity_verlet --dts 2.5e-5 --seeds 0-9
+    nice -n 10 python benchmarks/speed_accuracy.py --scene bottleneck --report
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import numpy as np
@@ -25,86 +35,198 @@ from sfm_env import SFMParams, SimulationUnstable, Simulator
 from sfm_env.analysis.contacts import contact_pairs
 from sfm_env.scenarios import bottleneck, corridor
 
-CANDIDATES = {
-    "velocity_verlet": (1e-4, 2e-4, 5e-4, 1e-3),
-    "semi_implicit_euler": (1e-4, 5e-4, 1e-3),
-    "split": (2e-4, 5e-4, 1e-3, 2e-3, 4e-3),
+RUNS = "docs/figures/speed_accuracy_runs.jsonl"
+SCENES = {
+    "corridor": dict(params=SFMParams(), duration=2.0),
+    "corridor_stiff": dict(params=SFMParams(k_t=2.4e6), duration=2.0),
+    "bottleneck": dict(params=SFMParams(desired_speed=4.0, k_n=1.2e5), duration=None),
 }
+PAPER = ("velocity_verlet", 1e-4)  # the setup the speed-up is measured against
 
 
-def corridor_observables(dt, integrator, seed, duration):
-    """(mean v_x [m/s], mean degree [-]) over the second half of ``duration`` [s]; wall seconds."""
-    scene = corridor(params=SFMParams(), density=7.0, length=28.0, width=8.0, seed=seed)
-    sim = Simulator(scene, dt=dt, integrator=integrator)
+def _skin(text: str):
+    return text if text == "auto" else float(text)
+
+
+def observe_corridor(sim: Simulator, duration: float):
+    """(observables, wall [s], simulated [s]) of a corridor run: mean v_x [m/s] and mean degree
+    [-] averaged over 10 snapshots in the second half of ``duration`` [s]."""
     t0 = time.perf_counter()
     sim.run(duration / 2)
+    wall = time.perf_counter() - t0
     vx, degree = [], []
     for _ in range(10):
+        t0 = time.perf_counter()
         sim.run(duration / 20)
+        wall += time.perf_counter() - t0
         vx.append(sim.velocities[:, 0].mean())
-        i, _, _ = contact_pairs(positions=sim.positions, radii=sim.radii, periodic_x=scene.periodic_x)
+        i, _, _ = contact_pairs(positions=sim.positions, radii=sim.radii, periodic_x=sim.scene.periodic_x)
         degree.append(2.0 * len(i) / sim.n_pedestrians)
-    return {"mean_vx": float(np.mean(vx)), "mean_degree": float(np.mean(degree))}, time.perf_counter() - t0
+    return {"mean_vx": float(np.mean(vx)), "mean_degree": float(np.mean(degree))}, wall, sim.time
 
 
-def bottleneck_observables(dt, integrator, seed, duration):
-    sim = Simulator(bottleneck(params=SFMParams(desired_speed=2.0), seed=seed), dt=dt, integrator=integrator)
+def observe_bottleneck(sim: Simulator, duration: float):
+    """(observables, wall [s], simulated [s]) of an evacuation: the 80 % evacuation time [s]."""
     t0 = time.perf_counter()
-    t_e = sim.run_until_evacuated(0.8, t_max=120.0)
-    return {"evacuation_time": float(t_e)}, time.perf_counter() - t0
+    t_e = sim.run_until_evacuated(0.8, t_max=300.0)
+    return {"evacuation_time": float(t_e)}, time.perf_counter() - t0, sim.time
 
 
-def measure(observe, dt, integrator, seeds, duration):
-    values, wall = [], 0.0
-    for seed in seeds:
-        try:
-            v, w = observe(dt, integrator, seed, duration)
-        except SimulationUnstable:
-            return None
-        values.append(v)
-        wall += w
-    sim_seconds = duration * len(seeds) if observe is corridor_observables else \
-        sum(v["evacuation_time"] for v in values)
-    keys = values[0]
-    return {"wall_per_sim_s": wall / sim_seconds,
-            **{k: float(np.mean([v[k] for v in values])) for k in keys},
-            **{k + "_sem": float(np.std([v[k] for v in values], ddof=1) / np.sqrt(len(values))) for k in keys}}
+def make_simulator(scene_name: str, seed: int, dt, integrator: str, skin) -> Simulator:
+    spec = SCENES[scene_name]
+    if scene_name == "bottleneck":
+        scene = bottleneck(params=spec["params"], seed=seed)
+    else:
+        scene = corridor(params=spec["params"], density=7.0, length=28.0, width=8.0, seed=seed)
+    return Simulator(scene, dt=dt, integrator=integrator, skin=skin, parallel=False)
+
+
+def run_one(scene_name: str, integrator: str, dt, seed: int, skin) -> dict:
+    sim = make_simulator(scene_name, seed, dt, integrator, skin)
+    observe = observe_bottleneck if scene_name == "bottleneck" else observe_corridor
+    row = dict(scene=scene_name, integrator=integrator, dt=dt, seed=seed, skin=skin)
+    try:
+        values, wall, simulated = observe(sim, SCENES[scene_name]["duration"])
+    except SimulationUnstable as failure:
+        return {**row, "unstable": True, "time": failure.time}
+    return {**row, "unstable": False, "values": values, "wall": wall, "simulated": simulated,
+            "steps": sim.steps, "rebuilds": sim.rebuilds}
+
+
+def read_runs(path: str) -> list[dict]:
+    if not os.path.exists(path):
+        return []
+    with open(path) as fh:
+        return [json.loads(line) for line in fh if line.strip()]
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        a, b = text.split("-")
+        return list(range(int(a), int(b) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def summarise(runs: list[dict], scene_name: str) -> tuple[dict, list[dict]]:
+    """(reference, rows): per (integrator, dt, skin) the seed means, wall s per simulated s and
+    the error against the reference = velocity Verlet at its smallest dt (noise floor: its SEM)."""
+    runs = [r for r in runs if r["scene"] == scene_name]
+    groups: dict[tuple, list[dict]] = {}
+    for r in runs:
+        groups.setdefault((r["integrator"], r["dt"], str(r.get("skin", 0.06))), []).append(r)
+    ref_dt = min(dt for (integ, dt, _) in groups if integ == "velocity_verlet")
+    ref_runs = next(g for (integ, dt, _), g in groups.items() if integ == "velocity_verlet" and dt == ref_dt)
+    keys = list(ref_runs[0]["values"])
+    seeds = sorted(r["seed"] for r in ref_runs)
+
+    def stats(group):
+        good = [r for r in group if not r["unstable"]]
+        if len(good) < len(group):
+            return {"unstable": True, "n": len(group)}
+        out = {"unstable": False, "n": len(good),
+               "wall_per_sim_s": sum(r["wall"] for r in good) / sum(r["simulated"] for r in good),
+               "steps_per_rebuild": sum(r["steps"] for r in good) / max(1, sum(r["rebuilds"] for r in good))}
+        for k in keys:
+            vals = np.array([r["values"][k] for r in good])
+            out[k] = float(vals.mean())
+            out[k + "_sem"] = float(vals.std(ddof=1) / np.sqrt(len(vals))) if len(vals) > 1 else float("nan")
+        return out
+
+    reference = {"dt": ref_dt, "seeds": seeds, **stats(ref_runs)}
+    rows = []
+    for (integ, dt, skin), group in sorted(groups.items()):
+        if sorted(r["seed"] for r in group) != seeds:
+            continue  # compare only over the reference's seeds
+        s = stats(group)
+        if not s["unstable"]:
+            for k in keys:
+                s[k + "_error"] = s[k] - reference[k]
+            s["inside_noise"] = all(abs(s[k + "_error"]) <= 2.0 * reference[k + "_sem"] for k in keys)
+        rows.append({"integrator": integ, "dt": dt, "skin": skin, **s})
+    return reference, rows
+
+
+def report(runs: list[dict], scene_name: str, figure_dir: str) -> None:
+    reference, rows = summarise(runs, scene_name)
+    keys = [k for k in reference if k + "_sem" in reference]
+    paper = next((r for r in rows if (r["integrator"], r["dt"]) == PAPER and r["skin"] == "0.06"), None)
+    print(f"### {scene_name}: reference velocity Verlet dt = {reference['dt']:g} s, seeds {reference['seeds']}")
+    print(", ".join(f"{k} = {reference[k]:.4f} (noise floor {reference[k + '_sem']:.4f})" for k in keys))
+    print()
+    print("| integrator | dt [s] | skin [m] | wall s / sim s | speed-up vs VV 1e-4 | steps/rebuild | "
+          + " | ".join(f"error {k}" for k in keys) + " | inside noise |")
+    print("|---" * (6 + len(keys) + 1) + "|")
+    for r in rows:
+        if r["unstable"]:
+            print(f"| {r['integrator']} | {r['dt']:g} | {r['skin']} | unstable |" + " |" * (len(keys) + 3))
+            continue
+        speedup = paper["wall_per_sim_s"] / r["wall_per_sim_s"] if paper else float("nan")
+        print(f"| {r['integrator']} | {r['dt']:g} | {r['skin']} | {r['wall_per_sim_s']:.3g} | {speedup:.1f}x | "
+              f"{r['steps_per_rebuild']:.1f} | " + " | ".join(f"{r[k + '_error']:+.4f}" for k in keys)
+              + f" | {'yes' if r['inside_noise'] else 'no'} |")
+    plot(reference, rows, keys, scene_name, figure_dir)
+
+
+def plot(reference, rows, keys, scene_name, figure_dir):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(keys), figsize=(5.5 * len(keys), 4.2), squeeze=False)
+    curves = sorted({(r["integrator"], r["skin"]) for r in rows})
+    for ax, k in zip(axes[0], keys):
+        floor = reference[k + "_sem"]
+        for c, (integ, skin) in enumerate(curves):
+            pts = sorted((r for r in rows if (r["integrator"], r["skin"]) == (integ, skin)), key=lambda r: r["dt"])
+            ok = [r for r in pts if not r["unstable"]]
+            label = integ + ("" if skin == "0.06" else f" (skin {skin})")
+            if ok:
+                x = [r["wall_per_sim_s"] for r in ok]
+                y = [max(abs(r[k + "_error"]), 1e-3 * floor) for r in ok]
+                line, = ax.loglog(x, y, "o-", label=label, color=f"C{c}")
+                for r, xi, yi in zip(ok, x, y):
+                    ax.annotate(f"{r['dt'] * 1e3:g}", (xi, yi), textcoords="offset points", xytext=(3, 3), fontsize=7)
+            for r in pts:
+                if r["unstable"]:
+                    ax.plot([], [], "x", color=f"C{c}", label=f"{label} unstable at {r['dt'] * 1e3:g} ms")
+        ax.axhspan(1e-3 * floor, 2.0 * floor, color="0.85", zorder=0, label="inside noise (2 x std/sqrt(n))")
+        ax.axhline(floor, color="0.4", ls="--", lw=0.8, label=f"noise floor {floor:.3g}")
+        ax.set_xlabel("wall s per simulated s (1 thread)")
+        ax.set_ylabel(f"|error| of mean {k}")
+        ax.set_title(f"{scene_name}: {k} (ref VV {reference['dt']:g} s, {len(reference['seeds'])} seeds)", fontsize=9)
+        ax.legend(fontsize=7)
+    fig.text(0.01, 0.01, "labels: dt [ms]", fontsize=7)
+    fig.tight_layout()
+    path = os.path.join(figure_dir, f"speed_accuracy_{scene_name}.png")
+    fig.savefig(path, dpi=110)
+    print(f"\nchart: {path}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--full", action="store_true")
-    parser.add_argument("--bottleneck", action="store_true")
-    parser.add_argument("--out", default="docs/figures/speed_accuracy.json")
+    parser.add_argument("--scene", choices=sorted(SCENES), required=True)
+    parser.add_argument("--integrator", default="velocity_verlet")
+    parser.add_argument("--dts", default="1e-4", help="comma-separated steps [s]")
+    parser.add_argument("--seeds", default="0-9", help="e.g. 0-9 or 0,1,2")
+    parser.add_argument("--skin", default="0.06", type=_skin, help="neighbour-list skin [m] or 'auto'")
+    parser.add_argument("--runs", default=RUNS)
+    parser.add_argument("--report", action="store_true")
+    parser.add_argument("--figures", default="docs/figures")
     args = parser.parse_args()
-    seeds = range(10) if args.full else range(2)
-    duration = 2.0 if args.full else 0.5
-    ref_dt = 1e-5 if args.full else 2.5e-5
-    scenes = {"corridor": corridor_observables}
-    if args.bottleneck:
-        scenes["bottleneck"] = bottleneck_observables
-    results = {}
-    for name, observe in scenes.items():
-        ref = measure(observe, ref_dt, "velocity_verlet", seeds, duration)
-        keys = [k for k in ref if k != "wall_per_sim_s" and not k.endswith("_sem")]
-        print(f"{name} reference VV dt={ref_dt:g}: " + ", ".join(f"{k}={ref[k]:.4f} ± {ref[k + '_sem']:.4f}" for k in keys),
-              f"wall/sim-s {ref['wall_per_sim_s']:.2f}", flush=True)
-        rows = [{"integrator": "reference", "dt": ref_dt, **ref}]
-        for integrator, dts in CANDIDATES.items():
-            for dt in dts:
-                r = measure(observe, dt, integrator, seeds, duration)
-                if r is None:
-                    rows.append({"integrator": integrator, "dt": dt, "unstable": True})
-                    print(f"  {integrator:20s} dt={dt:<8g} UNSTABLE", flush=True)
-                    continue
-                errors = {k + "_error": r[k] - ref[k] for k in keys}
-                inside = all(abs(errors[k + "_error"]) <= 2.0 * ref[k + "_sem"] for k in keys)
-                rows.append({"integrator": integrator, "dt": dt, **r, **errors, "inside_noise": inside})
-                print(f"  {integrator:20s} dt={dt:<8g} wall/sim-s {r['wall_per_sim_s']:.3f} " +
-                      " ".join(f"d{k}={errors[k + '_error']:+.4f}" for k in keys) + f" inside={inside}", flush=True)
-        results[name] = rows
-    with open(args.out, "w") as fh:
-        json.dump(results, fh, indent=1)
+    if args.report:
+        report(read_runs(args.runs), args.scene, args.figures)
+        return
+    done = {(r["scene"], r["integrator"], r["dt"], r["seed"], str(r.get("skin"))) for r in read_runs(args.runs)}
+    for dt in (float(d) for d in args.dts.split(",")):
+        for seed in _seeds(args.seeds):
+            if (args.scene, args.integrator, dt, seed, str(args.skin)) in done:
+                continue
+            row = run_one(args.scene, args.integrator, dt, seed, args.skin)
+            with open(args.runs, "a") as fh:
+                fh.write(json.dumps(row) + "\n")
+            print(json.dumps(row), flush=True)
+            if row["unstable"]:
+                break  # one unstable seed makes the point unstable
 
 
 if __name__ == "__main__":

@@ -7,6 +7,9 @@ Integrators (``integrator`` code):
   ``v += dt/2 F/m``, drift ``x += dt v``, forces ``F(x, v_half)`` (the velocity-dependent
   friction and desire terms see the half-kicked velocity), half kick ``v += dt/2 F/m``.
 * ``SEMI_IMPLICIT_EULER`` (1) - forces ``F(x, v)``, kick ``v += dt F/m``, drift ``x += dt v``.
+  Written as the same loop as Verlet: opening kick dt (instead of dt/2), drift, forces (those
+  of the next step's start), no closing kick; ``F(x, v)`` is evaluated afresh at the start of
+  every call.
 * ``SPLIT`` (2) - Strang splitting for stiff friction: the two forces linear in the velocity
   (desire relaxation and sliding friction) are advanced by their exact exponential flows
   (:mod:`.friction_split`, contacts swept one by one), the position-only forces
@@ -90,15 +93,28 @@ def _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, s
     return 0
 
 
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _kicked(vx, vy, fx, fy, h_over_m):
+    """One kick ``v + (h/m) F`` [m/s] (h [s]: dt/2 for the Verlet half kicks, dt for Euler).
+    Scalars in and out: a helper taking the arrays would cost reference counting per pedestrian."""
+    return vx + h_over_m * fx, vy + h_over_m * fy
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def _too_fast(vx, vy, max_speed2):
+    """|v|^2 above ``max_speed2`` [m^2/s^2], or not a number."""
+    return not vx * vx + vy * vy <= max_speed2
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def desire_targets(x, active, desired_speed, heading_mode, heading_cos, heading_sin,
-                   route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing):
+                   route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing, at_rest, unit_mass):
     """``target_velocity = v_d e(x)`` [m/s] (the desire force at v = 0 for unit mass and tau) and
-    ``relaxing`` = active and having a target (a target None exerts no desire force)."""
-    n = x.shape[0]
-    desire_forces(x, np.zeros((n, 2)), target_velocity, np.ones(n), active, desired_speed, 1.0, heading_mode,
+    ``relaxing`` = active and having a target (a target None exerts no desire force).
+    ``at_rest`` (N, 2) zeros and ``unit_mass`` (N,) ones are the caller's scratch (allocated once)."""
+    desire_forces(x, at_rest, target_velocity, unit_mass, active, desired_speed, 1.0, heading_mode,
                   heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage)
-    for i in range(n):
+    for i in range(x.shape[0]):
         relaxing[i] = active[i] and route_kind[route_ptr[i] + stage[i]] != 0
 
 
@@ -129,6 +145,7 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     rebuilds = 0
     need_rebuild = False
     split = integrator == SPLIT
+    euler = integrator == SEMI_IMPLICIT_EULER
     if split:  # F_c: social + body force only (no desire: tau = inf, no friction: k_t = 0)
         conservative = (math.inf, model[1], model[2], model[3], 0.0, cutoff)
         tau = model[0]
@@ -136,17 +153,22 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
         inv_mass = 1.0 / mass
         target_velocity = np.zeros((n, 2))
         relaxing = np.zeros(n, dtype=np.bool_)
+        at_rest = np.zeros((n, 2))
+        unit_mass = np.ones(n)
         desire_targets(x, active, desired_speed, heading_mode, heading_cos, heading_sin,
-                       route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing)
+                       route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing, at_rest, unit_mass)
+    else:
+        conservative = model
+    if integrator != VELOCITY_VERLET:  # split: F_c; Euler: F(x, v) (again every call: the desire may have changed)
         code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
                                      heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
                                      projection, period, conservative, min_distance_fraction, lists, partial)
         if code != STABLE:
             return 0, t, EVENT_UNSTABLE, culprit, code, lists, rebuilds
+    if split:
         contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, projection, period,
                                     model[2], k_t)
-    else:
-        conservative = model
+    opening_kick = dt if euler else 0.5 * dt
     for step in range(n_steps):
         t_new = t + dt
         exited = 0
@@ -154,24 +176,25 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
         culprit = -1
         if split:
             relax_velocities(0.5 * dt, True, v, inv_mass, relaxing, target_velocity, tau, contacts)
-        if integrator != SEMI_IMPLICIT_EULER:
-            for i in range(n):
-                if not active[i]:
-                    continue
-                im = 0.5 * dt / mass[i]
-                v[i, 0] += im * f[i, 0]
-                v[i, 1] += im * f[i, 1]
-                xo = x[i, 0]
-                yo = x[i, 1]
-                x[i, 0] = xo + dt * v[i, 0]
-                x[i, 1] = yo + dt * v[i, 1]
-                if bookkeeping:
-                    exited += _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, stage,
-                                           stage_side, exits, evacuated, exit_time, exit_id, exit_side)
-                dx = x[i, 0] - x_ref[i, 0]
-                dy = x[i, 1] - x_ref[i, 1]
-                if dx * dx + dy * dy > half_skin2:
-                    need_rebuild = True
+        # opening kick (Verlet, split: dt/2 with the forces of the step start; Euler: dt), drift, bookkeeping
+        for i in range(n):
+            if not active[i]:
+                continue
+            v[i, 0], v[i, 1] = _kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], opening_kick / mass[i])
+            if euler and code == STABLE and _too_fast(v[i, 0], v[i, 1], max_speed2):
+                code = UNSTABLE_SPEED
+                culprit = i
+            xo = x[i, 0]
+            yo = x[i, 1]
+            x[i, 0] = xo + dt * v[i, 0]
+            x[i, 1] = yo + dt * v[i, 1]
+            if bookkeeping:
+                exited += _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, stage,
+                                       stage_side, exits, evacuated, exit_time, exit_id, exit_side)
+            dx = x[i, 0] - x_ref[i, 0]
+            dy = x[i, 1] - x_ref[i, 1]
+            if dx * dx + dy * dy > half_skin2:
+                need_rebuild = True
         if has_exits and remove:
             for i in range(n):
                 if active[i] and evacuated[i]:
@@ -186,59 +209,33 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             lists = rebuild(x, active, walls, period, cutoff, skin, x_ref)
             rebuilds += 1
             need_rebuild = False
-        code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
-                                     heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
-                                     projection, period, conservative, min_distance_fraction, lists, partial)
-        if split:
+        # forces of the new positions (Euler: of the next step's start)
+        force_code, force_culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode,
+                                                 heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
+                                                 stage, walls, projection, period, conservative,
+                                                 min_distance_fraction, lists, partial)
+        if code == STABLE:
+            code = force_code
+            culprit = force_culprit
+        if not euler:  # closing half kick (split: speeds checked after its damping flows)
             for i in range(n):
-                if active[i]:
-                    im = 0.5 * dt / mass[i]
-                    v[i, 0] += im * f[i, 0]
-                    v[i, 1] += im * f[i, 1]
+                if not active[i]:
+                    continue
+                v[i, 0], v[i, 1] = _kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], 0.5 * dt / mass[i])
+                if not split and code == STABLE and _too_fast(v[i, 0], v[i, 1], max_speed2):
+                    code = UNSTABLE_SPEED
+                    culprit = i
+        if split:
             desire_targets(x, active, desired_speed, heading_mode, heading_cos, heading_sin,
-                           route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing)
+                           route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing, at_rest,
+                           unit_mass)
             contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, projection, period,
                                         model[2], k_t)
             relax_velocities(0.5 * dt, False, v, inv_mass, relaxing, target_velocity, tau, contacts)
             for i in range(n):
-                if active[i] and code == STABLE:
-                    s2 = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
-                    if not s2 <= max_speed2:
-                        code = UNSTABLE_SPEED
-                        culprit = i
-        elif integrator == VELOCITY_VERLET:
-            for i in range(n):
-                if not active[i]:
-                    continue
-                im = 0.5 * dt / mass[i]
-                v[i, 0] += im * f[i, 0]
-                v[i, 1] += im * f[i, 1]
-                s2 = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
-                if not s2 <= max_speed2 and code == STABLE:
+                if active[i] and code == STABLE and _too_fast(v[i, 0], v[i, 1], max_speed2):
                     code = UNSTABLE_SPEED
                     culprit = i
-        else:
-            for i in range(n):
-                if not active[i]:
-                    continue
-                im = dt / mass[i]
-                v[i, 0] += im * f[i, 0]
-                v[i, 1] += im * f[i, 1]
-                s2 = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
-                if not s2 <= max_speed2 and code == STABLE:
-                    code = UNSTABLE_SPEED
-                    culprit = i
-                xo = x[i, 0]
-                yo = x[i, 1]
-                x[i, 0] = xo + dt * v[i, 0]
-                x[i, 1] = yo + dt * v[i, 1]
-                if bookkeeping:
-                    exited += _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, stage,
-                                           stage_side, exits, evacuated, exit_time, exit_id, exit_side)
-                dx = x[i, 0] - x_ref[i, 0]
-                dy = x[i, 1] - x_ref[i, 1]
-                if dx * dx + dy * dy > half_skin2:
-                    need_rebuild = True
         t = t_new
         if code != STABLE or (exited > 0 and stop_on_exit) or step == n_steps - 1:
             if need_rebuild:  # leave lists valid for the next call
