@@ -37,8 +37,8 @@ from sfm_env.scenarios import bottleneck, corridor
 
 RUNS = "docs/figures/speed_accuracy_runs.jsonl"
 SCENES = {
-    "corridor": dict(params=SFMParams(), duration=2.0),
-    "corridor_stiff": dict(params=SFMParams(k_t=2.4e6), duration=2.0),
+    "corridor": dict(params=SFMParams(), duration=1.0),
+    "corridor_stiff": dict(params=SFMParams(k_t=2.4e6), duration=1.0),
     "bottleneck": dict(params=SFMParams(desired_speed=4.0, k_n=1.2e5), duration=None),
 }
 PAPER = ("velocity_verlet", 1e-4)  # the setup the speed-up is measured against

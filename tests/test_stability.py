@@ -84,3 +84,27 @@ def test_auto_stable_full_grid(integrator, k_n, k_t):
     _auto_survives(corridor(params=SFMParams(k_n=k_n, k_t=k_t), density=7.0, length=28.0, width=8.0, seed=0),
                    integrator, 1.0)
     _auto_survives(bottleneck(params=SFMParams(k_n=k_n, k_t=k_t, desired_speed=6.0), seed=0), integrator, 3.0)
+
+
+def test_auto_skin_grows_with_the_step_within_its_range():
+    low, high = stability.AUTO_SKIN_RANGE
+    assert stability.auto_skin(dt=1e-4, desired_speed=1.0) == low  # the paper's step keeps the paper's skin
+    # 2 x 25 steps x 5e-4 s x 4 m/s = 0.1 m
+    assert stability.auto_skin(dt=5e-4, desired_speed=1.0) == pytest.approx(0.1, rel=1e-12)
+    assert stability.auto_skin(dt=1e-2, desired_speed=6.0) == high
+    sim = Simulator(_stiff_corridor(), dt=5e-4, skin="auto")
+    assert sim.skin == pytest.approx(0.1, rel=1e-12)
+    with pytest.raises(InvalidParameter):
+        Simulator(_stiff_corridor(), dt=5e-4, skin="large")
+
+
+def test_auto_skin_rebuilds_less_and_keeps_the_physics():
+    """A larger skin lists more far pairs but the same interacting ones: equal up to round-off
+    (summation order), with fewer rebuilds."""
+    scene = _stiff_corridor()
+    fixed = Simulator(scene, dt=1e-3)
+    auto = Simulator(scene, dt=1e-3, skin="auto")
+    fixed.run(0.05)
+    auto.run(0.05)
+    assert auto.rebuilds < fixed.rebuilds / 2
+    np.testing.assert_allclose(auto.positions, fixed.positions, atol=1e-9)

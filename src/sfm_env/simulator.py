@@ -38,9 +38,10 @@ class Simulator:
         ``"velocity_verlet"`` (LAMMPS ``fix nve``: half kick, drift, forces, half kick) or
         ``"semi_implicit_euler"``, or ``"split"`` (exact desire + friction flows around velocity
         Verlet: stable at any step in the friction; see :mod:`sfm_env.kernels.stepper`).
-    skin : float
+    skin : float or "auto"
         Verlet-list skin [m]: pairs within cutoff + skin are listed; the list is rebuilt when
-        someone has moved skin/2.
+        someone has moved skin/2. ``"auto"``: :func:`sfm_env.stability.auto_skin` of the step
+        (grows with dt so that a list lasts ~25 steps at large steps; 0.06 m at the paper's 1e-4 s).
     max_speed : float or None
         A speed [m/s] no stable step produces; exceeding it raises :class:`SimulationUnstable`
         (default ``max(50, 10 max v_d)``: the paper's projection walls can kick a pedestrian
@@ -56,7 +57,7 @@ class Simulator:
     """
 
     def __init__(self, scene: Scene, dt: float | str = 1e-4, integrator: str = "velocity_verlet", *,
-                 skin: float = 0.06, max_speed: float | None = None, min_distance_fraction: float = 0.1,
+                 skin: float | str = 0.06, max_speed: float | None = None, min_distance_fraction: float = 0.1,
                  seed: int | None = None, parallel: bool | str = "auto"):
         if not isinstance(scene, Scene):
             raise InvalidParameter(f"scene must be a Scene, got {type(scene).__name__}")
@@ -70,6 +71,11 @@ class Simulator:
         self.dt_history: list[tuple[float, float]] = []
         self.integrator = integrator
         self._integrator_code = INTEGRATORS[integrator]
+        if skin == "auto":
+            skin = stability.auto_skin(dt=stability.DT_MAX if self.auto_dt else self.dt,
+                                       desired_speed=float(scene.desired_speeds.max(initial=0.0)))
+        elif isinstance(skin, str):
+            raise InvalidParameter(f"skin must be a positive length in m or 'auto', got {skin!r}")
         self.skin = require_positive("skin", skin, "m")
         p = scene.params
         if scene.periodic_x is not None and scene.periodic_x < 3.0 * (p.cutoff + self.skin):

@@ -38,6 +38,10 @@ LOOKAHEAD = 0.01
 DT_MAX = 0.01
 #: steps between two re-evaluations of the automatic step
 AUTO_INTERVAL = 10
+#: ``skin="auto"``: the neighbour list should last this many steps at 4 v_d (speeds seen in dense crowds)
+AUTO_SKIN_STEPS = 25
+#: bounds of ``skin="auto"`` [m] (below: the paper's skin; above: the list grows faster than rebuilds shrink)
+AUTO_SKIN_RANGE = (0.06, 0.2)
 #: integrators whose friction and desire terms are unconditionally stable
 EXACT_DAMPING = ("split",)
 
@@ -127,6 +131,16 @@ def choose_dt(sim, *, safety: float = SAFETY, dt_max: float = DT_MAX) -> float:
     top = max(float(np.sqrt((sim._v[sim._active] ** 2).sum(axis=1)).max(initial=0.0)),
               float(sim.desired_speed.max(initial=0.0)), 1e-9)
     return min(safety * limit, dt_max, 0.25 * sim.skin / top)
+
+
+def auto_skin(*, dt: float, desired_speed: float) -> float:
+    """The neighbour-list skin [m] for ``skin="auto"``: a list is rebuilt when someone moved skin/2,
+    so lasting ``AUTO_SKIN_STEPS`` steps at 4 v_d needs ``skin = 2 AUTO_SKIN_STEPS dt 4 v_d``
+    (v_d at least 1 m/s), clipped to ``AUTO_SKIN_RANGE``. Measured (docs/accuracy.md): a rebuild
+    costs about as much as 5-10 force evaluations, so with the fixed 0.06 m skin the rebuilds per
+    simulated second do not fall with dt and cap the speed-up of large steps."""
+    low, high = AUTO_SKIN_RANGE
+    return float(min(max(8.0 * AUTO_SKIN_STEPS * dt * max(desired_speed, 1.0), low), high))
 
 
 def suggest_dt(sim, *, failed_dt: float, safety: float = SAFETY) -> float:
