@@ -56,7 +56,7 @@ def plot(rows, *, density: float, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5, 3.6))
-    for parallel, label in ((False, "serial"), (True, "parallel (2 cores)")):
+    for parallel, label in ((False, "serial"), (True, "parallel (2 threads)")):
         sel = [r for r in rows if r["parallel"] == parallel]
         if sel:
             ax.loglog([r["n"] for r in sel], [r["ns_per_ped_step"] for r in sel], "o-", label=label)

@@ -54,11 +54,13 @@ class Simulator:
         Force kernel on all numba threads (:mod:`sfm_env.kernels.parallel`: equal to the serial
         one to round-off, deterministic run to run). ``"auto"``: parallel from
         ``parallel.BREAK_EVEN_PEDESTRIANS`` pedestrians on, when more than one thread is available.
+        Default False: on a shared machine busy threads make the parallel kernel slower than
+        the serial one (docs/performance.md).
     """
 
     def __init__(self, scene: Scene, dt: float | str = 1e-4, integrator: str = "velocity_verlet", *,
                  skin: float | str = 0.06, max_speed: float | None = None, min_distance_fraction: float = 0.1,
-                 seed: int | None = None, parallel: bool | str = "auto"):
+                 seed: int | None = None, parallel: bool | str = False):
         if not isinstance(scene, Scene):
             raise InvalidParameter(f"scene must be a Scene, got {type(scene).__name__}")
         if integrator not in INTEGRATORS:

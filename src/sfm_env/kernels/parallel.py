@@ -71,8 +71,9 @@ def scratch_for(n_pedestrians: int, blocks: int) -> np.ndarray:
     return np.zeros((blocks, n_pedestrians, 2))
 
 
-#: below this many pedestrians the serial kernel is faster on 2 cores (measured with
-#: benchmarks/kernel.py --parallel; see docs/performance.md)
+#: below this many pedestrians ``parallel="auto"`` uses the serial kernel (the issue's N >= 2000;
+#: benchmarks/scaling.py --parallel measures the break-even on a given machine, see
+#: docs/performance.md)
 BREAK_EVEN_PEDESTRIANS = 2000
 #: scratch blocks per thread: a few blocks each keep the threads busy when rows differ in length
 BLOCKS_PER_THREAD = 2
