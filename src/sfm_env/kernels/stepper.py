@@ -55,42 +55,52 @@ def rebuild(x, active, walls, period, cutoff, skin, x_ref):
     return lists
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, stage, stage_side,
-                 exits, evacuated, exit_time, exit_id, exit_side):
-    """Route stage and exit bookkeeping for pedestrian i after it moved from (xo, yo); returns 1 if it exited."""
-    px = x[i, 0]
-    py = x[i, 1]
-    last = route_ptr[i + 1] - route_ptr[i] - 1
-    if stage[i] < last:
-        t = route_ptr[i] + stage[i]
-        s = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
-        if s * stage_side[i] < 0.0:
-            stage[i] += 1
-            t += 1
-            if route_kind[t] == 2:
-                s2 = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
-                stage_side[i] = 1.0 if s2 >= 0.0 else -1.0
-    if evacuated[i]:
-        return 0
-    for e in range(exits.shape[0]):
-        ax = exits[e, 0, 0]
-        ay = exits[e, 0, 1]
-        bx = exits[e, 1, 0]
-        by = exits[e, 1, 1]
-        s_new = side_of_line(px, py, ax, ay, bx, by)
-        s_old = side_of_line(xo, yo, ax, ay, bx, by)
-        if (s_old < 0.0 <= s_new) or (s_new < 0.0 <= s_old):
-            abx = bx - ax
-            aby = by - ay
-            u = ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
-            if 0.0 <= u <= 1.0:
-                evacuated[i] = True
-                exit_time[i] = t_new
-                exit_id[i] = e
-                exit_side[i] = 1.0 if s_new >= 0.0 else -1.0
-                return 1
-    return 0
+@njit(cache=True, fastmath=FASTMATH)
+def route_and_exit_bookkeeping(x, x_old, active, t_new, route_ptr, route_kind, route_a, route_b, stage,
+                               stage_side, exits, evacuated, exit_time, exit_id, exit_side):
+    """After a drift from ``x_old`` to ``x``: advance route stages (a pedestrian that crossed the
+    line through its current segment target heads for the next one) and record exit crossings
+    (time ``t_new`` [s]). Returns the number of pedestrians that exited in this step.
+
+    One call per step, looping inside: calling a function with array arguments once per
+    pedestrian costs reference counting that dominated the step (~150 ns/pedestrian)."""
+    exited = 0
+    for i in range(x.shape[0]):
+        if not active[i]:
+            continue
+        px = x[i, 0]
+        py = x[i, 1]
+        last = route_ptr[i + 1] - route_ptr[i] - 1
+        if stage[i] < last:
+            t = route_ptr[i] + stage[i]
+            s = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
+            if s * stage_side[i] < 0.0:
+                stage[i] += 1
+                t += 1
+                if route_kind[t] == 2:
+                    s2 = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
+                    stage_side[i] = 1.0 if s2 >= 0.0 else -1.0
+        if evacuated[i]:
+            continue
+        for e in range(exits.shape[0]):
+            ax = exits[e, 0, 0]
+            ay = exits[e, 0, 1]
+            bx = exits[e, 1, 0]
+            by = exits[e, 1, 1]
+            s_new = side_of_line(px, py, ax, ay, bx, by)
+            s_old = side_of_line(x_old[i, 0], x_old[i, 1], ax, ay, bx, by)
+            if (s_old < 0.0 <= s_new) or (s_new < 0.0 <= s_old):
+                abx = bx - ax
+                aby = by - ay
+                u = ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
+                if 0.0 <= u <= 1.0:
+                    evacuated[i] = True
+                    exit_time[i] = t_new
+                    exit_id[i] = e
+                    exit_side[i] = 1.0 if s_new >= 0.0 else -1.0
+                    exited += 1
+                    break
+    return exited
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -169,11 +179,11 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
         contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, projection, period,
                                     model[2], k_t)
     opening_kick = dt if euler else 0.5 * dt
+    x_old = np.empty((n, 2) if bookkeeping else (0, 2))
     for step in range(n_steps):
         t_new = t + dt
         exited = 0
-        code = STABLE
-        culprit = -1
+        too_fast = -1  # first pedestrian too fast after Euler's kick
         if split:
             relax_velocities(0.5 * dt, True, v, inv_mass, relaxing, target_velocity, tau, contacts)
         # opening kick (Verlet, split: dt/2 with the forces of the step start; Euler: dt), drift, bookkeeping
@@ -181,20 +191,22 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             if not active[i]:
                 continue
             v[i, 0], v[i, 1] = _kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], opening_kick / mass[i])
-            if euler and code == STABLE and _too_fast(v[i, 0], v[i, 1], max_speed2):
-                code = UNSTABLE_SPEED
-                culprit = i
+            if euler and too_fast < 0 and _too_fast(v[i, 0], v[i, 1], max_speed2):
+                too_fast = i
             xo = x[i, 0]
             yo = x[i, 1]
             x[i, 0] = xo + dt * v[i, 0]
             x[i, 1] = yo + dt * v[i, 1]
             if bookkeeping:
-                exited += _after_drift(i, x, xo, yo, t_new, route_ptr, route_kind, route_a, route_b, stage,
-                                       stage_side, exits, evacuated, exit_time, exit_id, exit_side)
+                x_old[i, 0] = xo
+                x_old[i, 1] = yo
             dx = x[i, 0] - x_ref[i, 0]
             dy = x[i, 1] - x_ref[i, 1]
             if dx * dx + dy * dy > half_skin2:
                 need_rebuild = True
+        if bookkeeping:
+            exited = route_and_exit_bookkeeping(x, x_old, active, t_new, route_ptr, route_kind, route_a, route_b,
+                                                stage, stage_side, exits, evacuated, exit_time, exit_id, exit_side)
         if has_exits and remove:
             for i in range(n):
                 if active[i] and evacuated[i]:
@@ -209,14 +221,13 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             lists = rebuild(x, active, walls, period, cutoff, skin, x_ref)
             rebuilds += 1
             need_rebuild = False
-        # forces of the new positions (Euler: of the next step's start)
-        force_code, force_culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode,
-                                                 heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
-                                                 stage, walls, projection, period, conservative,
-                                                 min_distance_fraction, lists, partial)
-        if code == STABLE:
-            code = force_code
-            culprit = force_culprit
+        # forces of the new positions (Euler: of the next step's start), then Euler's speed verdict
+        code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
+                                     heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
+                                     projection, period, conservative, min_distance_fraction, lists, partial)
+        if too_fast >= 0:
+            code = UNSTABLE_SPEED
+            culprit = too_fast
         if not euler:  # closing half kick (split: speeds checked after its damping flows)
             for i in range(n):
                 if not active[i]:
