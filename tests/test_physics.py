@@ -275,3 +275,11 @@ def test_dimensionless_scaling_law():
     x2 = sim2.positions / p2.B
     assert np.abs(x1 - x2).max() < 1e-8
     assert np.abs(sim1.velocities / p1.desired_speed - sim2.velocities / p2.desired_speed).max() < 1e-8
+
+
+def test_table_exp_matches_libm():
+    from sfm_env.kernels.interactions import table_exp
+
+    xs = np.concatenate([np.linspace(-45, 45, 20001), np.random.default_rng(0).uniform(-6, 3, 20000)])
+    ours = np.array([table_exp(x) for x in xs])
+    assert np.max(np.abs(ours / np.exp(xs) - 1.0)) < 1e-15
