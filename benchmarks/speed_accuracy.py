@@ -107,14 +107,15 @@ def _seeds(text: str) -> list[int]:
     return [int(s) for s in text.split(",")]
 
 
-def summarise(runs: list[dict], scene_name: str) -> tuple[dict, list[dict]]:
+def summarise(runs: list[dict], scene_name: str, reference_dt: float | None = None) -> tuple[dict, list[dict]]:
     """(reference, rows): per (integrator, dt, skin) the seed means, wall s per simulated s and
-    the error against the reference = velocity Verlet at its smallest dt (noise floor: its SEM)."""
+    the error against the reference = velocity Verlet at ``reference_dt`` (default: its smallest
+    dt run; noise floor: the SEM of the reference runs)."""
     runs = [r for r in runs if r["scene"] == scene_name]
     groups: dict[tuple, list[dict]] = {}
     for r in runs:
         groups.setdefault((r["integrator"], r["dt"], str(r.get("skin", 0.06))), []).append(r)
-    ref_dt = min(dt for (integ, dt, _) in groups if integ == "velocity_verlet")
+    ref_dt = reference_dt or min(dt for (integ, dt, _) in groups if integ == "velocity_verlet")
     ref_runs = next(g for (integ, dt, _), g in groups.items() if integ == "velocity_verlet" and dt == ref_dt)
     keys = list(ref_runs[0]["values"])
     seeds = sorted(r["seed"] for r in ref_runs)
@@ -146,8 +147,8 @@ def summarise(runs: list[dict], scene_name: str) -> tuple[dict, list[dict]]:
     return reference, rows
 
 
-def report(runs: list[dict], scene_name: str, figure_dir: str) -> None:
-    reference, rows = summarise(runs, scene_name)
+def report(runs: list[dict], scene_name: str, figure_dir: str, reference_dt: float | None = None) -> None:
+    reference, rows = summarise(runs, scene_name, reference_dt)
     keys = [k for k in reference if k + "_sem" in reference]
     paper = next((r for r in rows if (r["integrator"], r["dt"]) == PAPER and r["skin"] == "0.06"), None)
     print(f"### {scene_name}: reference velocity Verlet dt = {reference['dt']:g} s, seeds {reference['seeds']}")
@@ -211,10 +212,11 @@ def main() -> None:
     parser.add_argument("--skin", default="0.06", type=_skin, help="neighbour-list skin [m] or 'auto'")
     parser.add_argument("--runs", default=RUNS)
     parser.add_argument("--report", action="store_true")
+    parser.add_argument("--reference-dt", type=float, default=None, help="report: velocity Verlet dt of the reference")
     parser.add_argument("--figures", default="docs/figures")
     args = parser.parse_args()
     if args.report:
-        report(read_runs(args.runs), args.scene, args.figures)
+        report(read_runs(args.runs), args.scene, args.figures, args.reference_dt)
         return
     done = {(r["scene"], r["integrator"], r["dt"], r["seed"], str(r.get("skin"))) for r in read_runs(args.runs)}
     for dt in (float(d) for d in args.dts.split(",")):
