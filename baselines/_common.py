@@ -138,7 +138,7 @@ STATIONARY_FIXED = {  # bottleneck with re-injection (paper: sampled every 5 s f
     "quick": {"duration": 40.0, "t_stationary": 20.0, "sample_interval": 1.0},
     "smoke": {"duration": 4.0, "t_stationary": 2.0, "sample_interval": 1.0, "n_pedestrians": 36},
 }
-STATIONARY_SEEDS = {"full": 10, "quick": 1, "smoke": 1}
+STATIONARY_SEEDS = {"full": 10, "quick": 2, "smoke": 1}
 STATIONARY_VD = {"full": [1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0], "quick": [2.0, 6.0, 10.0], "smoke": [4.0]}
 
 CORRIDOR_FIXED = {  # periodic corridor, v_d = 1 (paper: 28 m x 22 m, sampled to t = 30-50 s)

@@ -1,6 +1,6 @@
 """Paper Fig. pbc_vs_vd_multi_kn: blocking-cluster probability vs v_d per k_n, re-injection bottleneck.
 
-Dashed grey: the same snapshots with the jambs cut to 0.5 m beside the gap (default: the whole
+Dashed (same colours): the same snapshots with the jambs cut to 0.5 m beside the gap (default: the whole
 door wall, 9.54 m each side), to test how much the definition matters.
 
 Claims: "The blocking clusters become more probable for high desired velocity"; "increasing the body
@@ -52,12 +52,12 @@ def main(argv=None):
         if not row["error"]:
             near_door.setdefault(row["k_n"], {}).setdefault(row["desired_speed"], []).append(
                 near_door_blocking(args, row, jamb_length=NEAR_DOOR_JAMB))
-    for k_n_value, series in sorted(near_door.items()):
+    for index, (k_n_value, series) in enumerate(sorted(near_door.items())):
         vd = sorted(series)
         values = [float(np.mean(series[v])) for v in vd]
         print(f"  blocking probability (jambs {NEAR_DOOR_JAMB} m) vs v_d at k_n = {k_n_value:g}: "
               + ", ".join(f"{a:g}: {b:.3g}" for a, b in zip(vd, values)))
-        ax.plot(vd, values, linestyle="--", marker="x", color="0.5" if k_n_value else "0.2")
+        ax.plot(vd, values, linestyle="--", marker="x", color=f"C{index}")  # same colour as the solid curve
     ax.set_ylim(-0.02, 1.02)
     label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="blocking probability",
                title=f"bottleneck with re-injection [{args.mode}]")

@@ -2,10 +2,11 @@
 
 Claim (bottleneck, v_d = 10): "it can hardly be found pedestrians with degree 6 when k_n = 1.2E6, while a
 lot of them are present for k_n = 0"; stiffer pedestrians widen the occupied region. Corridor: stiff
-pedestrians form a more connected network spanning the corridor.
+pedestrians (k_n = 1.2e5) form "an almost completely ordered lattice", soft ones (k_n = 0) "a somewhat
+disordered network" (rho = 6).
 
 Snapshots are the last recorded frame of the shared re-injection bottleneck sweep (v_d = 10) and of
-the corridor sweep (rho = 7), so this script reuses fig_blocking / fig_corridor_vx runs.
+the corridor sweep (rho = 6), so this script reuses fig_blocking / fig_corridor_vx runs.
 
     python baselines/fig_contact_networks.py --quick
 """
@@ -23,7 +24,8 @@ from sfm_env.analysis.plotting import plot_contact_network  # noqa: E402
 from sfm_env.scenarios.bottleneck import bottleneck_walls  # noqa: E402
 from sfm_env.trajectories import read_trajectories  # noqa: E402
 
-K_N = [0.0, 1.2e6]
+K_N = [0.0, 1.2e6]  # bottleneck panels (paper: v_d = 10)
+CORRIDOR_K_N = [0.0, 1.2e5]  # corridor panels (paper: rho = 6, t = 50 s)
 
 
 def last_frame(args, sweep_name: str, row) -> np.ndarray:
@@ -37,9 +39,9 @@ def main(argv=None):
     radius = SFMParams().radius
     fig, axes = new_figure(ncols=4, width=4.6)
     bottleneck_rows = stationary_bottleneck_sweep(args, {"desired_speed": [vd], "k_n": K_N})
-    corridor_rows = corridor_sweep(args, {"density": [7.0], "k_n": K_N})
-    panels = [("stationary_bottleneck", r, f"bottleneck $v_d$ = {vd:g}") for r in bottleneck_rows] + \
-             [("corridor", r, r"corridor $\rho$ = 7") for r in corridor_rows]
+    corridor_rows = corridor_sweep(args, {"density": [6.0], "k_n": CORRIDOR_K_N})
+    panels = [("stationary_bottleneck", r, f"bottleneck $v_d$ = {vd:g}") for r in bottleneck_rows if r["seed"] == 0] + \
+             [("corridor", r, r"corridor $\rho$ = 6") for r in corridor_rows if r["seed"] == 0]
     for ax, (name, row, title) in zip(axes, panels):
         positions = last_frame(args, name, row)
         periodic = row.get("length") if name == "corridor" else None

@@ -4,15 +4,15 @@ Paper: 10 runs per point, v_d from 0.5 to 10 m/s, k_n in {0, 1.2e4, 2.62e4, 6e4,
 Claim: at fixed v_d, t_e decreases with k_n; soft crowds (k_n <= 1.2e5) show faster-is-slower
 then faster-is-faster (FIS+FIF); k_n = 1.2e6 shows no FIS at all.
 
-    python baselines/fig_evacuation_time.py --quick     # v_d 2..10, k_n {0, 1.2e5, 1.2e6}, 1 seed
+    python baselines/fig_evacuation_time.py --quick     # v_d 2..10, k_n {0, 1.2e5, 1.2e6}, 2 seeds
     python baselines/fig_evacuation_time.py             # the paper's grid, 10 seeds
 """
 from _common import ensure_importable
 
 ensure_importable()
 
-from _common import (label_axes, BOTTLENECK_NS_PER_PED_STEP, estimate_cpu_hours, grouped, kn_label, new_figure,  # noqa: E402
-                     parse_mode, print_estimate, run_sweep, save_figure)
+from _common import (label_axes, BOTTLENECK_NS_PER_PED_STEP, estimate_cpu_hours, kn_label, new_figure,  # noqa: E402
+                     parse_mode, plot_series, print_estimate, run_sweep, save_figure)
 
 FULL_KN = [0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6]
 FULL_VD = [0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
@@ -23,7 +23,7 @@ def settings(mode: str):
         return dict(grid={"desired_speed": [2.0, 6.0], "k_n": [0.0, 1.2e6]}, seeds=1,
                     fixed={"n_pedestrians": 25, "t_max": 60.0})
     if mode == "quick":
-        return dict(grid={"desired_speed": [2.0, 4.0, 6.0, 10.0], "k_n": [0.0, 1.2e5, 1.2e6]}, seeds=1,
+        return dict(grid={"desired_speed": [2.0, 4.0, 6.0, 10.0], "k_n": [0.0, 1.2e5, 1.2e6]}, seeds=2,
                     fixed={"t_max": 300.0})
     return dict(grid={"desired_speed": FULL_VD, "k_n": FULL_KN}, seeds=10, fixed={"t_max": 600.0})
 
@@ -37,8 +37,7 @@ def main(argv=None):
     print(f"this mode: {n_runs} runs")
     rows = run_sweep(args, name="evacuation", experiment="evacuation", **s)
     fig, (ax,) = new_figure()
-    for k_n, (vd, mean, std, count) in grouped(rows, by="k_n", x="desired_speed", y="evacuation_time").items():
-        ax.errorbar(vd, mean, yerr=std, marker="o", capsize=3, label=kn_label(k_n))
+    plot_series(ax, rows, by="k_n", x="desired_speed", y="evacuation_time", label=kn_label)
     label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="evacuation time (s), 80 % out",
                title=f"bottleneck, 225 peds, {s['seeds']} seed(s) per point [{args.mode}]")
     save_figure(args, fig, "evacuation_time_vs_vd")

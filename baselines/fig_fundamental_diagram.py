@@ -19,6 +19,7 @@ from sfm_env.analysis.plotting import plot_fundamental_diagram  # noqa: E402
 from _common import grouped  # noqa: E402
 
 K_VALUES = [137.0, 685.0, 1371.0]
+FINE_DT = 2.5e-5  # [s] retry step for runs SimulationUnstable at the paper's 1e-4 (no displacement cap here)
 K_C_VALUES = [0.0, 68.0]
 DENSITIES = {"full": [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], "quick": [1.0, 3.0, 5.0, 7.0, 9.0],
              "smoke": [2.0]}
@@ -43,12 +44,18 @@ def main(argv=None):
             k_n, k_t = raw_parameters(K, K_c)
             extra = {"k_n": k_n} if k_t == SFMParams().k_t else {"k_n": k_n, "k_t": k_t}  # same ids as other corridor runs
             rows = corridor_sweep(args, {"density": DENSITIES[args.mode]}, fixed_extra=extra)
+            unstable = [r["density"] for r in rows if r["error"]]
+            if unstable:  # dt = 1e-4 blows up for the stiffest friction at the highest densities: retry finer
+                print(f"  K={K:g} K_c={K_c:g}: unstable at dt = 1e-4 for rho = {unstable}; rerun with dt = {FINE_DT}")
+                rows = [r for r in rows if not r["error"]] + corridor_sweep(
+                    args, {"density": unstable}, fixed_extra={**extra, "dt": FINE_DT})
             all_rows += rows
             (density, flow, _, _), = grouped(rows, by="experiment", x="density", y="flow").values()
             print(f"  K={K:g} K_c={K_c:g}: J(rho) = " + ", ".join(f"{d:g}: {j:.3g}" for d, j in zip(density, flow)))
             plot_fundamental_diagram(density=density, flow=flow, ax=ax, label=f"$\\mathcal{{K}}$ = {K:g}",
                                      reference=K == K_VALUES[-1])
         ax.set_title(f"$\\mathcal{{K}}_c$ = {K_c:g} [{args.mode}]")
+        ax.legend(fontsize=7, loc="upper right")
         ax.set_xlabel(r"global density (p/m$^2$)")
     save_figure(args, fig, "fundamental_diagram")
     return all_rows
