@@ -174,6 +174,8 @@ def plot(reference, rows, keys, scene_name, figure_dir):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(keys), figsize=(5.5 * len(keys), 4.2), squeeze=False)
+    rows = [r for r in rows if not (r["integrator"] == "velocity_verlet" and r["dt"] == reference["dt"]
+                                    and r["skin"] == "0.06")]  # the reference itself
     curves = sorted({(r["integrator"], r["skin"]) for r in rows})
     for ax, k in zip(axes[0], keys):
         floor = reference[k + "_sem"]
@@ -190,7 +192,9 @@ def plot(reference, rows, keys, scene_name, figure_dir):
             for r in pts:
                 if r["unstable"]:
                     ax.plot([], [], "x", color=f"C{c}", label=f"{label} unstable at {r['dt'] * 1e3:g} ms")
-        ax.axhspan(1e-3 * floor, 2.0 * floor, color="0.85", zorder=0, label="inside noise (2 x std/sqrt(n))")
+        ax.axhspan(1e-6 * floor, 2.0 * floor, color="0.85", zorder=0, label="inside noise (2 x std/sqrt(n))")
+        errors = [abs(r[k + "_error"]) for r in rows if not r["unstable"]]
+        ax.set_ylim(bottom=max(min(errors, default=floor) / 3.0, 1e-3 * floor))
         ax.axhline(floor, color="0.4", ls="--", lw=0.8, label=f"noise floor {floor:.3g}")
         ax.set_xlabel("wall s per simulated s (1 thread)")
         ax.set_ylabel(f"|error| of mean {k}")
