@@ -18,11 +18,33 @@ def _stiff_corridor(**params):
     return corridor(params=SFMParams(**params), density=7.0, length=12.0, width=4.0, seed=0)
 
 
-def test_auto_dt_is_safety_times_the_limit():
+def test_auto_dt_is_safety_times_the_limit_with_its_own_lookahead():
     sim = Simulator(_stiff_corridor(k_t=2.4e6), dt="auto")
-    limit = stability.state_dt_limit(sim)
-    assert sim.dt == pytest.approx(stability.SAFETY * limit, rel=1e-12)
+    top = max(np.hypot(*sim.velocities.T).max(), sim.desired_speed.max())
+    lookahead = stability.auto_lookahead(dt=sim.dt, top_speed=top)
+    limit = stability.state_dt_limit(sim, lookahead=lookahead)
+    assert sim.dt <= stability.SAFETY * limit  # consistent: safe for the approach it allows
+    # and not much below it (6 log-bisections of the bracket [allowed(cap), cap])
+    assert sim.dt > 0.8 * stability.SAFETY * limit
     assert sim.dt_history == [(0.0, sim.dt)]
+
+
+def test_auto_lookahead_covers_the_approach_between_evaluations():
+    assert stability.auto_lookahead(dt=1e-5, top_speed=1.0) == stability.LOOKAHEAD
+    # two pedestrians at 6 m/s closing for AUTO_INTERVAL steps of 2.5 ms
+    assert stability.auto_lookahead(dt=2.5e-3, top_speed=6.0) == pytest.approx(2 * 6.0 * 2.5e-3 * stability.AUTO_INTERVAL)
+
+
+def test_auto_survives_the_stiffest_bottleneck_start():
+    """Found by the slow grid: the lattice start has no contact, so a fixed 1 cm look-ahead let
+    Euler pick 2.5 ms and blow up at the first collisions (k_n = 1.2e6, k_t = 2.4e6, v_d = 6)."""
+    scene = bottleneck(params=SFMParams(k_n=1.2e6, k_t=2.4e6, desired_speed=6.0), seed=0)
+    sim = Simulator(scene, dt="auto", integrator="semi_implicit_euler")
+    sim.run(1.0)
+    steps = [dt for _, dt in sim.dt_history]
+    assert np.isfinite(sim.velocities).all()
+    assert max(steps) == pytest.approx(0.25 * sim.skin / 6.0)  # free walking: the skin cap
+    assert min(steps) < 2e-4  # the collisions at k_n = 1.2e6, k_t = 2.4e6
 
 
 def test_split_limit_ignores_friction():

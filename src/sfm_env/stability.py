@@ -9,7 +9,8 @@ with the normal stiffness ``K = -d f_n/d r = k_n + (A/B^2) exp((R_ij - r_ij)/B)`
 (k_n only in contact; read off :func:`interaction_force` by a finite difference, so the force
 law lives in one place) and the friction rate ``gamma = k_t g(R_ij - r_ij)`` [kg/s].
 Every overlap is taken ``lookahead`` [m] deeper than it is now (contacts that are about to
-form or deepen before the next re-evaluation count already).
+form or deepen before the next re-evaluation count already; ``dt="auto"`` uses the approach
+distance of two pedestrians at the top speed over ``AUTO_INTERVAL`` steps, at least ``LOOKAHEAD``).
 
 An explicit method (velocity Verlet, semi-implicit Euler) on the damped oscillator
 ``x'' = -omega^2 x - lambda x'`` is stable for ``omega^2 dt^2 + 2 lambda dt < 4``, i.e.::
@@ -17,8 +18,9 @@ An explicit method (velocity Verlet, semi-implicit Euler) on the damped oscillat
     dt_i < 2 / (lambda_i/2 + sqrt(lambda_i^2/4 + omega_i^2))      (-> 2/omega, 2/lambda)
 
 The ``"split"`` integrator treats the desire and friction exactly: ``lambda = 0``, ``dt_i < 2/omega_i``.
-``dt="auto"`` takes ``SAFETY`` times the smallest ``dt_i``, capped by ``DT_MAX`` and by the
-neighbour-list skin (nobody may move more than a quarter skin in one step).
+``dt="auto"`` takes the largest dt not above ``SAFETY`` times the smallest ``dt_i`` evaluated
+with the look-ahead of that dt, capped by ``DT_MAX`` and by the neighbour-list skin (nobody may
+move more than a quarter skin in one step).
 """
 from __future__ import annotations
 
@@ -124,13 +126,35 @@ def state_dt_limit(sim, *, integrator: str | None = None, lookahead: float = LOO
     return stable_dt_limit(omega2=omega2, damping=0.0 if exact else rate)
 
 
+def auto_lookahead(*, dt: float, top_speed: float) -> float:
+    """Overlap look-ahead [m] for a step ``dt`` [s]: at least ``LOOKAHEAD``, and the closest
+    approach of two pedestrians at ``top_speed`` [m/s] before the next re-evaluation
+    (``2 top_speed dt AUTO_INTERVAL``: contacts that form and deepen in between count already)."""
+    return max(LOOKAHEAD, 2.0 * top_speed * dt * AUTO_INTERVAL)
+
+
 def choose_dt(sim, *, safety: float = SAFETY, dt_max: float = DT_MAX) -> float:
-    """The automatic step [s]: ``safety`` x the stability limit, at most ``dt_max`` and at most
-    a quarter skin per step at the current top speed (at least v_d)."""
-    limit = state_dt_limit(sim)
+    """The automatic step [s]: the largest ``dt`` with ``dt <= safety x`` the stability limit
+    with the look-ahead :func:`auto_lookahead` of ``dt`` itself (the limit falls as dt grows,
+    so there is one crossing: found by 6 log-bisections, returning the safe end), at most
+    ``dt_max`` and a quarter skin per step at the current top speed (at least v_d)."""
     top = max(float(np.sqrt((sim._v[sim._active] ** 2).sum(axis=1)).max(initial=0.0)),
               float(sim.desired_speed.max(initial=0.0)), 1e-9)
-    return min(safety * limit, dt_max, 0.25 * sim.skin / top)
+
+    def allowed(dt):
+        return safety * state_dt_limit(sim, lookahead=auto_lookahead(dt=dt, top_speed=top))
+
+    high = min(dt_max, 0.25 * sim.skin / top)
+    low = allowed(high)
+    if not low < high:  # the cap is consistent (or the state is not finite: the step will report it)
+        return high
+    for _ in range(6):
+        mid = math.sqrt(low * high)
+        if allowed(mid) >= mid:
+            low = mid
+        else:
+            high = mid
+    return low
 
 
 def auto_skin(*, dt: float, desired_speed: float) -> float:
