@@ -6,6 +6,7 @@ and a PettingZoo parallel environment around it.
     >>> sim = sfm_env.Simulator(scene, dt=1e-4)
     >>> t_e = sim.run_until_evacuated(fraction=0.8)
 """
+from . import _numba_cache  # noqa: F401  (first: keys the kernel cache by the package source)
 from . import scenarios
 from .errors import InvalidParameter, SFMError, SimulationUnstable, UnknownOption
 from .geometry import Direction, Route
