@@ -134,21 +134,28 @@ def auto_lookahead(*, dt: float, top_speed: float) -> float:
 
 
 def choose_dt(sim, *, safety: float = SAFETY, dt_max: float = DT_MAX) -> float:
-    """The automatic step [s]: the largest ``dt`` with ``dt <= safety x`` the stability limit
-    with the look-ahead :func:`auto_lookahead` of ``dt`` itself (the limit falls as dt grows,
-    so there is one crossing: found by 6 log-bisections, returning the safe end), at most
-    ``dt_max`` and a quarter skin per step at the current top speed (at least v_d)."""
+    """The automatic step [s]: a ``dt`` with ``dt <= safety x`` the stability limit evaluated
+    with the look-ahead :func:`auto_lookahead` of ``dt`` itself ("consistent"), at most
+    ``dt_max`` and a quarter skin per step at the current top speed (at least v_d).
+
+    The limit falls as dt grows, so the consistent steps are ``dt <= dt*``. Warm start from the
+    step in use: if it is consistent, grow it to the limit it allows when that is consistent
+    too (2 evaluations); if not, ``allowed(dt)`` is consistent and 3 log-bisections between it
+    and ``dt`` return the safe end (5 evaluations)."""
     top = max(float(np.sqrt((sim._v[sim._active] ** 2).sum(axis=1)).max(initial=0.0)),
               float(sim.desired_speed.max(initial=0.0)), 1e-9)
 
     def allowed(dt):
         return safety * state_dt_limit(sim, lookahead=auto_lookahead(dt=dt, top_speed=top))
 
-    high = min(dt_max, 0.25 * sim.skin / top)
-    low = allowed(high)
-    if not low < high:  # the cap is consistent (or the state is not finite: the step will report it)
-        return high
-    for _ in range(6):
+    cap = min(dt_max, 0.25 * sim.skin / top)
+    start = min(cap, sim.dt)
+    limit = allowed(start)
+    if not limit < start:  # consistent (or a non-finite state: the step will report it)
+        grown = min(cap, limit)
+        return grown if grown > start and allowed(grown) >= grown else start
+    low, high = limit, start
+    for _ in range(3):
         mid = math.sqrt(low * high)
         if allowed(mid) >= mid:
             low = mid
