@@ -3,6 +3,8 @@
 Every ``fig_*.py`` script has three modes:
 
 - full (no flag): the paper's statistics (long: see the estimate each script prints);
+- ``--medium``: real error bars on the headline points (>= 5 seeds, the paper's time step), tens of
+  minutes on one core;
 - ``--quick``: fewer seeds, points and seconds, minutes on 2 cores;
 - ``--quick --smoke``: tiny scenes, seconds (the CI smoke test), figures not meaningful.
 
@@ -31,6 +33,7 @@ CORRIDOR_NS_PER_PED_STEP = 136.0  # rho = 7, 4312 pedestrians
 def parse_mode(description: str, argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--quick", action="store_true", help="reduced statistics (minutes)")
+    parser.add_argument("--medium", action="store_true", help=">= 5 seeds on the headline points (tens of minutes)")
     parser.add_argument("--smoke", action="store_true", help="with --quick: tiny scenes (seconds, CI)")
     parser.add_argument("--out", default=str(DEFAULT_OUT), help="output root: figures/ and sweeps/ go below it")
     parser.add_argument("--workers", type=int, default=1, help="parallel runs (default 1: shared machine)")
@@ -38,7 +41,7 @@ def parse_mode(description: str, argv=None) -> argparse.Namespace:
     parser.add_argument("--scheduler", default=None, help="dask scheduler tcp://host:port")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
-    args.mode = "smoke" if args.smoke else ("quick" if args.quick else "full")
+    args.mode = "smoke" if args.smoke else ("quick" if args.quick else ("medium" if args.medium else "full"))
     return args
 
 
@@ -138,15 +141,24 @@ STATIONARY_FIXED = {  # bottleneck with re-injection (paper: sampled every 5 s f
     "quick": {"duration": 40.0, "t_stationary": 20.0, "sample_interval": 1.0},
     "smoke": {"duration": 4.0, "t_stationary": 2.0, "sample_interval": 1.0, "n_pedestrians": 36},
 }
-STATIONARY_SEEDS = {"full": 10, "quick": 2, "smoke": 1}
-STATIONARY_VD = {"full": [1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0], "quick": [2.0, 6.0, 10.0], "smoke": [4.0]}
+STATIONARY_FIXED["medium"] = {"duration": 120.0, "t_stationary": 20.0, "sample_interval": 2.0}
+STATIONARY_SEEDS = {"full": 10, "medium": 2, "quick": 2, "smoke": 1}
+STATIONARY_VD = {"full": [1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0], "medium": [2.0, 4.0, 6.0, 8.0, 10.0],
+                 "quick": [2.0, 6.0, 10.0], "smoke": [4.0]}
+STATIONARY_KN = {"full": KN_PAPER, "medium": KN_QUICK, "quick": KN_QUICK, "smoke": [0.0, 1.2e6]}
 
 CORRIDOR_FIXED = {  # periodic corridor, v_d = 1 (paper: 28 m x 22 m, sampled to t = 30-50 s)
     "full": {"length": 28.0, "width": 22.0, "duration": 50.0, "t_stationary": 30.0, "sample_interval": 1.0},
     "quick": {"length": 10.0, "width": 8.0, "duration": 20.0, "t_stationary": 10.0, "sample_interval": 1.0},
     "smoke": {"length": 4.0, "width": 4.0, "duration": 1.0, "t_stationary": 0.5, "sample_interval": 0.5},
 }
-CORRIDOR_SEEDS = {"full": 3, "quick": 1, "smoke": 1}
+# medium: the paper's 28 m x 22 m at velocity Verlet dt = 1 ms with skin "auto", inside the seed
+# noise for the default k_t (docs/accuracy.md); stiffer friction or unstable runs fall back to
+# CORRIDOR_FINE_DT (see corridor_sweep).
+CORRIDOR_FIXED["medium"] = {"length": 28.0, "width": 22.0, "duration": 40.0, "t_stationary": 20.0,
+                            "sample_interval": 1.0, "dt": 1e-3, "skin": "auto"}
+CORRIDOR_SEEDS = {"full": 3, "medium": 1, "quick": 1, "smoke": 1}
+CORRIDOR_FINE_DT = 2.5e-4  # [s] medium-mode retry step after SimulationUnstable at 1 ms
 
 
 def stationary_bottleneck_sweep(args, grid: dict) -> list[dict]:
@@ -163,9 +175,19 @@ def corridor_sweep(args, grid: dict, *, fixed_extra: dict | None = None) -> list
     """The corridor sweep shared by the corridor figure scripts (same folder; trajectories recorded)."""
     fixed = {**CORRIDOR_FIXED[args.mode], **(fixed_extra or {})}
     runs = int(np.prod([len(v) for v in grid.values()])) * CORRIDOR_SEEDS[args.mode]
-    print(f"this mode: {runs} runs of {fixed['duration']} s in a {fixed['length']} m x {fixed['width']} m corridor")
-    return run_sweep(args, name="corridor", experiment="corridor", grid=grid, seeds=CORRIDOR_SEEDS[args.mode],
+    print(f"this mode: {runs} runs of {fixed['duration']} s in a {fixed['length']} m x {fixed['width']} m corridor"
+          f" (dt = {fixed.get('dt', 1e-4):g} s)")
+    rows = run_sweep(args, name="corridor", experiment="corridor", grid=grid, seeds=CORRIDOR_SEEDS[args.mode],
                      fixed=fixed, trajectories=True)
+    if args.mode != "medium" or fixed.get("dt", 1e-4) <= CORRIDOR_FINE_DT:
+        return rows
+    unstable = [r for r in rows if r["error"].startswith("SimulationUnstable")]
+    for row in unstable:  # rerun each point that blew up at the large step with the fine one
+        point = {key: [row[key]] for key in grid}
+        print(f"  unstable at dt = {fixed['dt']:g}: {point}; rerun at dt = {CORRIDOR_FINE_DT:g}")
+        rows += run_sweep(args, name="corridor", experiment="corridor", grid=point, seeds=[row["seed"]],
+                          fixed={**fixed, "dt": CORRIDOR_FINE_DT}, trajectories=True)
+    return [r for r in rows if r not in unstable]
 
 
 def stationary_estimate(label: str, runs: int) -> None:
@@ -180,16 +202,18 @@ def corridor_estimate(label: str, *, densities, runs_per_density: int) -> None:
 
 
 def plot_series(ax, rows, *, by: str, x: str, y: str, label, where=None, logx_zero: float | None = None):
-    """Mean +- std over seeds of ``y`` vs ``x``, one curve per value of ``by``; returns the grouped data.
+    """Mean over seeds of ``y`` vs ``x`` with error bars std / sqrt(n) (standard error of the mean,
+    population std), one curve per value of ``by``; returns the grouped data (with the std).
 
     ``logx_zero``: draw x = 0 at this value (for a log k_n axis)."""
     data = grouped(rows, by=by, x=x, y=y, where=where)
     for key, (xs, mean, std, count) in data.items():
-        print(f"  {y} vs {x} at {by} = {key:g}: " + ", ".join(
-            f"{a:g}: {m:.4g}" + (f" +- {d:.2g}" if n > 1 else "") for a, m, d, n in zip(xs, mean, std, count)))
+        sem = std / np.sqrt(np.maximum(count, 1))
+        print(f"  {y} vs {x} at {by} = {key:g} (mean +- std/sqrt(n), n): " + ", ".join(
+            f"{a:g}: {m:.4g}" + (f" +- {e:.2g} ({n})" if n > 1 else "") for a, m, e, n in zip(xs, mean, sem, count)))
         if logx_zero is not None:
             xs = np.where(xs == 0, logx_zero, xs)
-        ax.errorbar(xs, mean, yerr=std, marker="o", capsize=3, label=label(key))
+        ax.errorbar(xs, mean, yerr=sem, marker="o", capsize=3, label=label(key))
     if logx_zero is not None:
         ax.set_xscale("log")
     return data

@@ -10,13 +10,13 @@ from _common import ensure_importable
 
 ensure_importable()
 
-from _common import (label_axes, KN_PAPER, KN_QUICK, STATIONARY_VD, kn_label, new_figure, parse_mode,  # noqa: E402
+from _common import (label_axes, KN_PAPER, STATIONARY_KN, STATIONARY_VD, kn_label, new_figure, parse_mode,  # noqa: E402
                      plot_series, save_figure, stationary_bottleneck_sweep, stationary_estimate)
 
 
 def main(argv=None):
     args = parse_mode(__doc__.split("\n")[0], argv)
-    k_n = KN_PAPER if args.mode == "full" else (KN_QUICK if args.mode == "quick" else [0.0, 1.2e6])
+    k_n = STATIONARY_KN[args.mode]
     stationary_estimate("bottleneck degree/overlap vs v_d",
                         runs=len(KN_PAPER) * len(STATIONARY_VD["full"]) * 10)
     rows = stationary_bottleneck_sweep(args, {"desired_speed": STATIONARY_VD[args.mode], "k_n": k_n})

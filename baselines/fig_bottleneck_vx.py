@@ -9,13 +9,13 @@ from _common import ensure_importable
 
 ensure_importable()
 
-from _common import (label_axes, KN_PAPER, KN_QUICK, STATIONARY_VD, new_figure, parse_mode, plot_series,  # noqa: E402
+from _common import (label_axes, KN_PAPER, STATIONARY_KN, STATIONARY_VD, new_figure, parse_mode, plot_series,  # noqa: E402
                      save_figure, stationary_bottleneck_sweep, stationary_estimate)
 
 
 def main(argv=None):
     args = parse_mode(__doc__.split("\n")[0], argv)
-    k_n = KN_PAPER if args.mode == "full" else (KN_QUICK if args.mode == "quick" else [0.0, 1.2e6])
+    k_n = STATIONARY_KN[args.mode]
     vd = [2.0, 6.0, 10.0] if args.mode != "smoke" else STATIONARY_VD["smoke"]
     stationary_estimate("bottleneck <v_x> vs k_n", runs=len(KN_PAPER) * 3 * 10)
     rows = stationary_bottleneck_sweep(args, {"desired_speed": vd, "k_n": k_n})

@@ -5,17 +5,22 @@ Claim: at fixed v_d, t_e decreases with k_n; soft crowds (k_n <= 1.2e5) show fas
 then faster-is-faster (FIS+FIF); k_n = 1.2e6 shows no FIS at all.
 
     python baselines/fig_evacuation_time.py --quick     # v_d 2..10, k_n {0, 1.2e5, 1.2e6}, 2 seeds
+    python baselines/fig_evacuation_time.py --medium    # v_d 1..10 x k_n {0, 2.62e4, 1.2e5, 1.2e6}, 5 seeds
     python baselines/fig_evacuation_time.py             # the paper's grid, 10 seeds
 """
 from _common import ensure_importable
 
 ensure_importable()
 
+import numpy as np  # noqa: E402
 from _common import (label_axes, BOTTLENECK_NS_PER_PED_STEP, estimate_cpu_hours, kn_label, new_figure,  # noqa: E402
                      parse_mode, plot_series, print_estimate, run_sweep, save_figure)
 
 FULL_KN = [0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6]
 FULL_VD = [0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
+MEDIUM_VD = [1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0]
+MEDIUM_KN = [0.0, 2.62e4, 1.2e5, 1.2e6]
+MEDIUM_SEEDS = 5
 
 
 def settings(mode: str):
@@ -25,6 +30,8 @@ def settings(mode: str):
     if mode == "quick":
         return dict(grid={"desired_speed": [2.0, 4.0, 6.0, 10.0], "k_n": [0.0, 1.2e5, 1.2e6]}, seeds=2,
                     fixed={"t_max": 300.0})
+    if mode == "medium":
+        return dict(grid={"desired_speed": MEDIUM_VD, "k_n": MEDIUM_KN}, seeds=MEDIUM_SEEDS, fixed={"t_max": 300.0})
     return dict(grid={"desired_speed": FULL_VD, "k_n": FULL_KN}, seeds=10, fixed={"t_max": 600.0})
 
 
@@ -41,7 +48,23 @@ def main(argv=None):
     label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="evacuation time (s), 80 % out",
                title=f"bottleneck, 225 peds, {s['seeds']} seed(s) per point [{args.mode}]")
     save_figure(args, fig, "evacuation_time_vs_vd")
+    if args.mode == "medium":
+        compare_wall_models(args, rows)
     return rows
+
+
+def compare_wall_models(args, rows) -> None:
+    """SPEC §1's check: t_e at v_d = 2, k_n = 0 with the projection wall rule (the main sweep's runs)
+    against wall_model="segment" (corner-aware walls), same seeds."""
+    seeds = sorted({r["seed"] for r in rows})
+    segment = run_sweep(args, name="evacuation-segment-walls", experiment="evacuation",
+                        grid={"desired_speed": [2.0], "k_n": [0.0]}, seeds=seeds,
+                        fixed={"t_max": 300.0, "wall_model": "segment"})
+    projection = [r for r in rows if r["desired_speed"] == 2.0 and r["k_n"] == 0.0]
+    for name, chosen in (("projection", projection), ("segment", segment)):
+        t_e = np.array([r["evacuation_time"] for r in chosen if not r["error"]], dtype=float)
+        print(f"  v_d = 2, k_n = 0, wall_model = {name}: t_e = {t_e.mean():.1f} +- "
+              f"{t_e.std() / np.sqrt(t_e.size):.1f} s (std/sqrt(n), n = {t_e.size}; runs {np.round(t_e, 1).tolist()})")
 
 
 if __name__ == "__main__":

@@ -61,6 +61,8 @@ def test_stationary_bottleneck_samples_and_outflow():
     assert 2.0 < result["outflow"] < 10.0  # projection walls: the 0.92 m door passes ~5 p/s (180 in ~35 s at v_d = 2)
     assert 0.3 < result["mean_vx"] < 4.0  # the crowd heads to the door at x = 20 (+x)
     assert 0.0 <= result["blocking_probability"] <= 1.0
+    # an arch on the near-door jambs also touches the whole wall: the whole-wall reading can only be higher
+    assert result["blocking_probability"] <= result["blocking_probability_whole_wall"] <= 1.0
     assert result["mean_degree"] >= 0.0 and result["mean_overlap"] >= 0.0
 
 

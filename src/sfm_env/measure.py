@@ -31,6 +31,7 @@ from .analysis import (
     strain_rate,
     velocity_profile,
 )
+from .analysis.clusters import WHOLE_WALL_JAMB_LENGTH
 from .analysis.contacts import GIANT_COMPONENT_FRACTION, MEAN_DEGREE, MEAN_OVERLAP, TRIANGLES_PER_NODE
 from .analysis.evacuation import evacuated_needed
 from .errors import InvalidParameter, require_positive
@@ -116,7 +117,8 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
     - the contact-network read-outs of :func:`~sfm_env.analysis.contact_statistics`
       (mean degree, triangles per node, giant-component fraction, mean overlap [m]);
     - ``blocking_probability`` = fraction of snapshots holding a blocking cluster
-      (:func:`~sfm_env.analysis.blocking_cluster`);
+      (:func:`~sfm_env.analysis.blocking_cluster`, default near-door jambs of 0.92 m), and
+      ``blocking_probability_whole_wall`` with any contact with the door wall counting;
     - ``outflow`` = door crossings after t_stationary / (duration - t_stationary) [p/s];
     - ``n_samples``.
     """
@@ -126,7 +128,7 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
                                  wall_model=wall_model)
     sim = Simulator(scene, dt=dt)
     recorder = _recorder(trajectory_path, frame_interval)
-    vx, stats, blocked, crossings_at_start = [], [], [], None
+    vx, stats, blocked, blocked_whole_wall, crossings_at_start = [], [], [], [], None
     for positions, velocities in _sampled_snapshots(sim, times=times, recorder=recorder):
         if crossings_at_start is None:
             crossings_at_start = sim.n_evacuated
@@ -135,12 +137,15 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
         vx.append(float(velocities[:, 0].mean()))
         stats.append(contact_statistics(graph=graph))
         blocked.append(blocking_cluster(positions=positions, radii=radii, graph=graph) is not None)
+        blocked_whole_wall.append(blocking_cluster(positions=positions, radii=radii, graph=graph,
+                                                   jamb_length=WHOLE_WALL_JAMB_LENGTH) is not None)
     _finish_recording(recorder, trajectory_path)
     span = times[-1] - times[0]
     return {
         "mean_vx": float(np.mean(vx)),
         **_network_means(stats),
         "blocking_probability": float(np.mean(blocked)),
+        "blocking_probability_whole_wall": float(np.mean(blocked_whole_wall)),
         "outflow": float((sim.n_evacuated - crossings_at_start) / span) if span > 0 else float("nan"),
         "n_samples": len(times),
     }
@@ -149,7 +154,7 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
 def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float = 1.2e5, k_t: float = 2.4e5,
                  seed: int = 0, duration: float = 50.0, t_stationary: float = 30.0, sample_interval: float = 1.0,
                  length: float = 28.0, width: float = 22.0, measuring_radius: float = 1.0, dt: float = 1e-4,
-                 trajectory_path=None, frame_interval: float = 0.1) -> dict:
+                 skin: float | str = 0.06, trajectory_path=None, frame_interval: float = 0.1) -> dict:
     """Periodic corridor (paper Figs. degree_dens, overlap_dens, kn_vs_vx_corridor, vx_profile,
     strain_rate_vs_kn, flow_density).
 
@@ -159,10 +164,11 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
     gamma_dot = (<v_x>(y_c) - <v_x>(0.5)) / |y_c - 0.5| [1/s] with y_c the bin centre just below
     width/2 (10.5 m for the paper's 22 m), and ``local_density`` [p/m^2] and ``flow``
     J = rho_local <v_x> [p/(m s)] in a circle of ``measuring_radius`` at the corridor centre.
+    ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` ("auto" for large dt).
     """
     scene = scenarios.corridor(params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
                                density=density, seed=int(seed), length=length, width=width)
-    sim = Simulator(scene, dt=dt)
+    sim = Simulator(scene, dt=dt, skin=skin)
     times = _sample_times(t_stationary=t_stationary, duration=duration, sample_interval=sample_interval)
     recorder = _recorder(trajectory_path, frame_interval)
     positions, velocities, stats = [], [], []

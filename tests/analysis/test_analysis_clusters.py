@@ -3,7 +3,7 @@ import pytest
 
 from analysis_lattices import RADIUS
 from sfm_env.analysis import blocking_cluster, blocking_probability, contact_graph, door_jambs
-from sfm_env.analysis.clusters import granular_clusters, point_segment_distances
+from sfm_env.analysis.clusters import WHOLE_WALL_JAMB_LENGTH, granular_clusters, point_segment_distances
 from sfm_env.errors import InvalidParameter
 
 # Default door: x = 20, gap y in [9.54, 10.46]. The two end pedestrians are 0.128 m from the
@@ -71,17 +71,30 @@ def test_closest_spanning_cluster_is_chosen_and_jamb_length_limits_contacts():
     arch = set(range(len(u_shape), len(positions)))
     assert blocking_cluster(positions=positions, radii=RADIUS) == arch
     # alone, the U touches the wall x = 20 at y = 5 and y = 15, both sides of the door
+    # (4.5 m from the gap): an arch only with whole-wall jambs, not with the default near-door ones
     u_nodes = set(range(len(u_shape)))
-    assert blocking_cluster(positions=u_shape, radii=RADIUS) == u_nodes
-    assert blocking_cluster(positions=u_shape, radii=RADIUS, jamb_length=1.0) is None
+    assert blocking_cluster(positions=u_shape, radii=RADIUS, jamb_length=WHOLE_WALL_JAMB_LENGTH) == u_nodes
+    assert blocking_cluster(positions=u_shape, radii=RADIUS) is None
     jambs = door_jambs(jamb_length=1.0)
     assert blocking_cluster(positions=positions, radii=RADIUS, jambs=jambs) == arch
 
 
-def test_door_jambs_default_to_the_whole_wall_beside_the_gap():
+def test_default_jambs_reach_two_body_diameters_beyond_the_door_edges():
     low, high = door_jambs()
-    np.testing.assert_allclose(low, [[20.0, 9.54], [20.0, 0.0]])
-    np.testing.assert_allclose(high, [[20.0, 10.46], [20.0, 20.0]])
+    np.testing.assert_allclose(low, [[20.0, 9.54], [20.0, 8.62]])
+    np.testing.assert_allclose(high, [[20.0, 10.46], [20.0, 11.38]])
+    whole_low, whole_high = door_jambs(jamb_length=WHOLE_WALL_JAMB_LENGTH)
+    np.testing.assert_allclose(whole_low, [[20.0, 9.54], [20.0, 0.0]])
+    np.testing.assert_allclose(whole_high, [[20.0, 10.46], [20.0, 20.0]])
+
+
+def test_wide_arch_with_feet_just_inside_or_outside_the_default_jambs():
+    # arch from the wall at y = 9.54 - 0.8 (inside 0.92 m) over the gap to y = 10.46 + 0.8
+    wide = chain((19.8, 8.74), (19.1, 10.0), (19.8, 11.26))
+    assert blocking_cluster(positions=wide, radii=RADIUS) == set(range(len(wide)))
+    wider = chain((19.8, 8.2), (18.9, 10.0), (19.8, 11.8))  # feet 1.34 m from the edges
+    assert blocking_cluster(positions=wider, radii=RADIUS) is None
+    assert blocking_cluster(positions=wider, radii=RADIUS, jamb_length=WHOLE_WALL_JAMB_LENGTH) is not None
     with pytest.raises(InvalidParameter):
         door_jambs(door=((1.0, 1.0), (1.0, 1.0)))
 

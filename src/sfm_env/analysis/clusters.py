@@ -9,8 +9,18 @@ i.e. a connected component of the contact graph **with at least one contact**: a
 pedestrian is not a granular cluster.
 
 A *blocking cluster* (Dorso et al. 2005) is the granular cluster closest to the door whose
-members include pedestrians touching the wall on **both** sides of the door: an arch that
-spans the gap. The blocking probability is the fraction of sampled snapshots that hold one.
+first and last members touch the walls on **both** sides of the door: an arch that spans the
+gap. The blocking probability is the fraction of sampled snapshots that hold one.
+
+Which wall contacts count. An arch's feet rest on the jambs *next to the gap*; a cluster that
+touches the door wall 5 m from the gap on each side (a crowd pressed along the whole wall)
+is not an arch across the door, even though it is one connected cluster touching "the wall
+on both sides". So by default only the first :data:`DEFAULT_JAMB_LENGTH` = 0.92 m of wall
+beyond each door edge counts: two body diameters (2 x 2 x 0.23 m), i.e. the pedestrian
+pressed against the door edge and the one next to it, which is also one door width. Pass
+``jamb_length=WHOLE_WALL_JAMB_LENGTH`` (9.54 m) for the literal "any contact with the door
+wall" reading (see docs/reproduction.md §4 for how much the choice matters: it decides
+whether the paper's "stiffer bodies block less" is visible at v_d >= 6).
 """
 
 from __future__ import annotations
@@ -29,9 +39,12 @@ Segment = tuple[Point, Point]
 
 DEFAULT_DOOR: Final[Segment] = ((20.0, 9.54), (20.0, 10.46))
 """The bottleneck's door: gap y in [9.54, 10.46] m of the wall x = 20 m (SPEC §2)."""
-DEFAULT_JAMB_LENGTH: Final = 9.54
-"""Length [m] of each jamb wall from the door edge outward: the bottleneck's wall x = 20
-runs from y = 0 to 9.54 and from 10.46 to 20, so the default jambs are the whole wall."""
+DEFAULT_JAMB_LENGTH: Final = 0.92
+"""Length [m] of each jamb from the door edge outward: two body diameters (4 x R with the
+paper's R = 0.23 m), the wall next to the gap on which an arch's end members rest."""
+WHOLE_WALL_JAMB_LENGTH: Final = 9.54
+"""Jamb length [m] covering the bottleneck's whole door wall (x = 20 runs from y = 0 to 9.54
+and from 10.46 to 20): any contact with the door wall counts."""
 DEFAULT_ROOM_NORMAL: Final[Point] = (-1.0, 0.0)
 """Unit normal of the door line pointing into the room (the bottleneck's room is x < 20)."""
 
@@ -132,8 +145,10 @@ def blocking_cluster(
             from ``positions`` when None.
         door: the door gap as a segment ((x1, y1), (x2, y2)) [m].
         jambs: explicit wall segments on the two sides; default :func:`door_jambs` of
-            ``door`` and ``jamb_length`` (pass a short ``jamb_length`` such as 1.0 to count
-            only contacts near the door edges).
+            ``door`` and ``jamb_length``.
+        jamb_length: length [m] of wall beyond each door edge on which a contact counts
+            (default 0.92 m, two body diameters; :data:`WHOLE_WALL_JAMB_LENGTH` for the
+            whole bottleneck wall).
         room_normal: unit vector normal to the door pointing into the room.
         periodic_x: period in x [m] used when the graph must be built.
 
