@@ -27,10 +27,11 @@ def step_one_by_one(scenes, chunks):
     lambda: bottlenecks(1.0, 2.0, 4.0),
     lambda: [sfm_env.scenarios.corridor(density=3.0, seed=seed, length=12.0, width=10.0) for seed in range(3)],
 ])
-def test_batched_scenes_equal_the_same_scenes_one_by_one(make_scenes):
+@pytest.mark.parametrize("parallel", [False, True])
+def test_batched_scenes_equal_the_same_scenes_one_by_one(make_scenes, parallel):
     chunks = (10, 1500, 1500)
     scenes = make_scenes()
-    batch = BatchedSimulator(scenes)
+    batch = BatchedSimulator(scenes, parallel=parallel)
     for n in chunks:
         batch.step(n)
     for b, sim in enumerate(step_one_by_one(scenes, chunks)):

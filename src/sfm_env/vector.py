@@ -24,7 +24,7 @@ from __future__ import annotations
 from typing import Callable
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numba.typed import List
 
 from .errors import InvalidParameter, require_positive
@@ -40,6 +40,30 @@ OBSERVATION_SIZE = 5  # x, y, vx, vy, active
 
 
 @njit(cache=True)
+def _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed, heading_mode,
+                   heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage, stage_side,
+                   walls, projection, period, exits, removal_distance, evacuated, exit_time, exit_id, exit_side,
+                   model, max_speed, min_distance_fraction, skin, x_ref, lists, steps_done, events, culprits,
+                   codes, rebuilds):
+    """Scene b of the batch: the engine's own time loop on its slices; results into slot b."""
+    m = model[b]
+    done, t, event, culprit, code, new_lists, r = stepper.advance(
+        n_steps, dt, times[b], integrator, False, x[b], v[b], f[b], radius[b], mass[b], active[b],
+        desired_speed[b], heading_mode[b], heading_cos[b], heading_sin[b],
+        route_ptr[b], route_kind[b], route_a[b], route_b[b], stage[b], stage_side[b],
+        walls, projection, period, exits, removal_distance[b], evacuated[b], exit_time[b], exit_id[b],
+        exit_side[b], (m[0], m[1], m[2], m[3], m[4], m[5]), max_speed[b], min_distance_fraction, skin,
+        x_ref[b], lists[b])
+    lists[b] = new_lists
+    times[b] = t
+    steps_done[b] = done
+    events[b] = event
+    culprits[b] = culprit
+    codes[b] = code
+    rebuilds[b] = r
+
+
+@njit(cache=True)
 def advance_batch(n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed, heading_mode,
                   heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage, stage_side,
                   walls, projection, period, exits, removal_distance, evacuated, exit_time, exit_id, exit_side,
@@ -49,24 +73,31 @@ def advance_batch(n_steps, dt, times, integrator, x, v, f, radius, mass, active,
     scenes' neighbour lists, replaced in place). A scene stops early only if it became unstable;
     ``steps_done``, ``events``, ``culprits``, ``codes`` receive what :func:`stepper.advance` returned.
     Returns the number of neighbour-list rebuilds per scene (``(B,)``)."""
-    n_scenes = x.shape[0]
-    rebuilds = np.zeros(n_scenes, np.int64)
-    for b in range(n_scenes):
-        m = model[b]
-        done, t, event, culprit, code, new_lists, r = stepper.advance(
-            n_steps, dt, times[b], integrator, False, x[b], v[b], f[b], radius[b], mass[b], active[b],
-            desired_speed[b], heading_mode[b], heading_cos[b], heading_sin[b],
-            route_ptr[b], route_kind[b], route_a[b], route_b[b], stage[b], stage_side[b],
-            walls, projection, period, exits, removal_distance[b], evacuated[b], exit_time[b], exit_id[b],
-            exit_side[b], (m[0], m[1], m[2], m[3], m[4], m[5]), max_speed[b], min_distance_fraction, skin,
-            x_ref[b], lists[b])
-        lists[b] = new_lists
-        times[b] = t
-        steps_done[b] = done
-        events[b] = event
-        culprits[b] = culprit
-        codes[b] = code
-        rebuilds[b] = r
+    rebuilds = np.zeros(x.shape[0], np.int64)
+    for b in range(x.shape[0]):
+        _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
+                       heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
+                       stage_side, walls, projection, period, exits, removal_distance, evacuated, exit_time,
+                       exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
+                       steps_done, events, culprits, codes, rebuilds)
+    return rebuilds
+
+
+@njit(cache=True, parallel=True)
+def advance_batch_parallel(n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
+                           heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
+                           stage_side, walls, projection, period, exits, removal_distance, evacuated, exit_time,
+                           exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
+                           steps_done, events, culprits, codes):
+    """:func:`advance_batch` with the scenes spread over the cores (``prange``): scenes are
+    independent, so each evolves bit-for-bit as in the serial batch, whatever the thread count."""
+    rebuilds = np.zeros(x.shape[0], np.int64)
+    for b in prange(x.shape[0]):
+        _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
+                       heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
+                       stage_side, walls, projection, period, exits, removal_distance, evacuated, exit_time,
+                       exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
+                       steps_done, events, culprits, codes, rebuilds)
     return rebuilds
 
 
@@ -76,11 +107,17 @@ class BatchedSimulator:
     Parameters: ``scenes`` (a sequence of :class:`Scene`), ``dt`` [s] (a number: ``"auto"`` is
     per scene and not batched), ``integrator`` and ``skin`` as for :class:`Simulator`. Scenes
     with re-injection are refused (re-injection is done in Python between compiled calls).
+    ``parallel=True`` spreads the scenes over the cores (:func:`advance_batch_parallel`; results
+    identical to the serial batch).
     ``sims[b]`` is the simulator of scene b: read its state as usual; step only the batch.
     """
 
-    def __init__(self, scenes, dt: float = 1e-4, integrator: str = "velocity_verlet", *, skin: float = 0.06):
+    def __init__(self, scenes, dt: float = 1e-4, integrator: str = "velocity_verlet", *, skin: float = 0.06,
+                 parallel: bool = False):
         scenes = list(scenes)
+        if parallel not in (True, False):
+            raise InvalidParameter(f"parallel must be True or False, got {parallel!r}")
+        self.parallel = parallel
         if not scenes:
             raise InvalidParameter("BatchedSimulator needs at least one scene, got none")
         self.dt = require_positive("dt", dt, "s")
@@ -164,7 +201,7 @@ class BatchedSimulator:
         codes = np.zeros(n_scenes, np.int64)
         walls, projection, period, exits = self._shared
         s = self._batch
-        rebuilds = advance_batch(
+        rebuilds = (advance_batch_parallel if self.parallel else advance_batch)(
             int(n), self.dt, times, self._integrator_code, s["_x"], s["_v"], s["_f"], s["_radius"], s["_mass"],
             s["_active"], s["desired_speed"], np.array([sim._heading_mode for sim in self.sims], np.int64),
             s["_heading_cos"], s["_heading_sin"], *self._routes, s["_stage"], s["_stage_side"],
@@ -220,11 +257,12 @@ class VectorEnv:
     dt : time step [s]; ``steps_per_action`` steps are integrated per :meth:`step`.
     max_episode_steps : actions after which an episode is truncated.
     max_speed : largest desired speed an action may ask [m/s].
+    parallel : step the B scenes on all cores (identical results, see :class:`BatchedSimulator`).
     """
 
     def __init__(self, scene_factory: Callable[..., Scene], n_scenes: int, *, seed: int = 0, dt: float = 1e-4,
                  integrator: str = "velocity_verlet", steps_per_action: int = 500, max_episode_steps: int = 1000,
-                 max_speed: float = 6.0):
+                 max_speed: float = 6.0, parallel: bool = False):
         if int(n_scenes) != n_scenes or n_scenes < 1:
             raise InvalidParameter(f"n_scenes must be a positive integer, got {n_scenes!r}")
         for name, value in (("steps_per_action", steps_per_action), ("max_episode_steps", max_episode_steps)):
@@ -237,6 +275,7 @@ class VectorEnv:
         self.max_speed = require_positive("max_speed", max_speed, "m/s")
         self._dt = dt
         self._integrator = integrator
+        self._parallel = parallel
         self._rng = np.random.default_rng(seed)
         self.batch: BatchedSimulator | None = None
         self.episode_steps = np.zeros(self.n_scenes, np.int64)
@@ -247,7 +286,7 @@ class VectorEnv:
             self._rng = np.random.default_rng(seed)
         seeds = self._next_seeds(self.n_scenes)
         self.batch = BatchedSimulator([self.scene_factory(seed=s) for s in seeds], dt=self._dt,
-                                      integrator=self._integrator)
+                                      integrator=self._integrator, parallel=self._parallel)
         self.episode_steps[:] = 0
         return self.observe(), {"seeds": seeds}
 
