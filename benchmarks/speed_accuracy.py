@@ -136,8 +136,8 @@ def summarise(runs: list[dict], scene_name: str, reference_dt: float | None = No
     reference = {"dt": ref_dt, "seeds": seeds, **stats(ref_runs)}
     rows = []
     for (integ, dt, skin), group in sorted(groups.items()):
-        if sorted(r["seed"] for r in group) != seeds:
-            continue  # compare only over the reference's seeds
+        if sorted(r["seed"] for r in group) != seeds and not any(r["unstable"] for r in group):
+            continue  # compare only over the reference's seeds (a run stops at its first unstable seed)
         s = stats(group)
         if not s["unstable"]:
             for k in keys:
