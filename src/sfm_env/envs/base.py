@@ -218,14 +218,14 @@ class SFMParallelEnv(ParallelEnv):
             rewards = np.einsum("nk,nk->n", moved, heading)
         observations = self._observe(alive)
         truncate = self.cycles >= self.max_cycles
-        obs, rew, term, trunc, infos = {}, {}, {}, {}, {}
-        for k, i in enumerate(alive):
-            a = self.possible_agents[i]
-            obs[a] = observations[k]
-            rew[a] = float(rewards[k])
-            term[a] = bool(exited[k])
-            trunc[a] = truncate and not exited[k]
-            infos[a] = {"exit_time": float(exit_times[k])} if exited[k] else {}
+        names = [self.possible_agents[i] for i in alive]
+        obs = dict(zip(names, observations))
+        rew = dict(zip(names, rewards.tolist()))
+        term = dict(zip(names, exited.tolist()))
+        trunc = dict(zip(names, (truncate & ~exited).tolist()))
+        infos = {a: {} for a in names}
+        for k in np.flatnonzero(exited):
+            infos[names[k]] = {"exit_time": float(exit_times[k])}
         self._alive[alive[exited]] = False
         if truncate:
             self._alive[:] = False
@@ -238,14 +238,20 @@ class SFMParallelEnv(ParallelEnv):
     def _apply_actions(self, actions: dict, alive: np.ndarray) -> None:
         values = np.full((len(self.possible_agents), 2), np.nan)
         given = np.zeros(len(self.possible_agents), dtype=bool)
-        for agent, action in actions.items():
-            i = self.agent_index.get(agent)
-            if i is None:
-                raise InvalidParameter(f"unknown agent {agent!r} in actions (agents are 'ped_0'...'ped_"
-                                       f"{len(self.possible_agents) - 1}')")
-            if self._alive[i]:
-                values[i] = action
-                given[i] = True
+        if actions:
+            try:
+                idx = np.fromiter((self.agent_index[a] for a in actions), np.int64, len(actions))
+            except KeyError as err:
+                raise InvalidParameter(f"unknown agent {err.args[0]!r} in actions (agents are 'ped_0'...'ped_"
+                                       f"{len(self.possible_agents) - 1}')") from None
+            try:
+                stacked = np.asarray(list(actions.values()), dtype=float).reshape(len(idx), 2)
+            except (TypeError, ValueError):
+                raise InvalidParameter(f"every action must be 2 numbers (the action space is "
+                                       f"{self._action_space}); got {list(actions.values())[:3]!r}...") from None
+            keep = self._alive[idx]
+            values[idx[keep]] = stacked[keep]
+            given[idx[keep]] = True
         bad = given & ~np.isfinite(values).all(axis=1)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
