@@ -1,5 +1,6 @@
 """Integrators: convergence order (free relaxation, two-body contact), momentum of the split
-friction sweep, and a stiff case that only the split integrator survives."""
+friction sweep, a stiff case that only the split integrators survive, and the stiff-friction
+accuracy of split_implicit."""
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ from sfm_env import SFMParams, Scene, SimulationUnstable, Simulator
 from sfm_env.geometry import Direction
 from sfm_env.scenarios import corridor
 
-INTEGRATORS = ("velocity_verlet", "semi_implicit_euler", "split")
+INTEGRATORS = ("velocity_verlet", "semi_implicit_euler", "split", "split_implicit")
 
 
 def _free_walker(dt, integrator):
@@ -34,7 +35,8 @@ def _observed_order(errors):
     return math.log2(errors[0] / errors[1])
 
 
-@pytest.mark.parametrize("integrator, order", [("velocity_verlet", 1), ("semi_implicit_euler", 1), ("split", 2)])
+@pytest.mark.parametrize("integrator, order", [("velocity_verlet", 1), ("semi_implicit_euler", 1), ("split", 2),
+                                               ("split_implicit", 2)])
 def test_free_relaxation_order(integrator, order):
     tau = 0.5
     exact_x = 1.0 - tau * (1.0 - math.exp(-1.0 / tau))
@@ -47,27 +49,50 @@ def test_split_free_relaxation_velocity_is_exact():
     assert vx == pytest.approx(1.0 - math.exp(-2.0), abs=1e-12)
 
 
-@pytest.mark.parametrize("integrator, order", [("velocity_verlet", 1), ("semi_implicit_euler", 1), ("split", 2)])
+@pytest.mark.parametrize("integrator, order", [("velocity_verlet", 1), ("semi_implicit_euler", 1), ("split", 2),
+                                               ("split_implicit", 1)])  # backward-Euler friction
 def test_two_body_order(integrator, order):
     states = [_two_body(dt, integrator) for dt in (1e-3, 5e-4, 2.5e-4)]
     errors = [np.abs(states[0] - states[1]).max(), np.abs(states[1] - states[2]).max()]
     assert abs(_observed_order(errors) - order) < 0.25
 
 
-def test_split_keeps_momentum():
+@pytest.mark.parametrize("integrator", ["split", "split_implicit"])
+def test_split_keeps_momentum(integrator):
     scene = Scene(params=SFMParams(k_t=2.4e6), positions=[[0.0, 0.0], [0.44, 0.0], [0.2, 0.4]],
                   velocities=[[0.0, 0.5], [0.0, -0.5], [1.0, 0.0]], targets=None, max_initial_overlap=0.05)
-    sim = Simulator(scene, dt=2e-3, integrator="split")
+    sim = Simulator(scene, dt=2e-3, integrator=integrator)
     sim.run(0.1)
     assert np.abs(sim.velocities.sum(axis=0) - [1.0, 0.0]).max() < 1e-12
 
 
-def test_stiff_friction_breaks_verlet_not_split():
+@pytest.mark.parametrize("integrator", ["split", "split_implicit"])
+def test_stiff_friction_breaks_verlet_not_split(integrator):
     params = SFMParams(k_t=2.4e6)  # K = 1371
     scene = corridor(params=params, density=7.0, length=12.0, width=4.0, seed=0)
     with pytest.raises(SimulationUnstable) as failure:
         Simulator(scene, dt=1e-3).run(0.1)
     assert failure.value.suggested_dt < 1e-3
-    sim = Simulator(scene, dt=1e-3, integrator="split")
+    sim = Simulator(scene, dt=1e-3, integrator=integrator)
     sim.run(0.2)
     assert np.isfinite(sim.velocities).all() and np.abs(sim.velocities).max() < 10.0  # start overlaps relax at a few m/s
+
+
+def _stiff_corridor_vx(dt, integrator):
+    """Mean v_x [m/s] over 0.4-0.5 s of the 12 x 4 m corridor, rho = 7, k_t = 2.4e6 (held by the wall friction)."""
+    scene = corridor(params=SFMParams(k_t=2.4e6), density=7.0, length=12.0, width=4.0, seed=0)
+    sim = Simulator(scene, dt=dt, integrator=integrator)
+    sim.run(0.4)
+    samples = []
+    for _ in range(5):
+        sim.run(0.02)
+        samples.append(sim.velocities[:, 0].mean())
+    return float(np.mean(samples))
+
+
+def test_split_implicit_keeps_stiff_sliding_speed():
+    """At gamma dt/m >> 1 split's drift carries an undamped half kick (measured: +81 % at 2 ms);
+    split_implicit's backward-Euler friction after the kick keeps it (+1.4 % measured)."""
+    reference = _stiff_corridor_vx(5e-5, "velocity_verlet")  # 0.0422 m/s
+    assert _stiff_corridor_vx(2e-3, "split_implicit") == pytest.approx(reference, rel=0.05)
+    assert _stiff_corridor_vx(2e-3, "split") > 1.5 * reference

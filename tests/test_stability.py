@@ -11,7 +11,7 @@ from sfm_env.scenarios import bottleneck, corridor
 
 K_N = (0.0, 1.2e4, 1.2e5, 1.2e6)
 K_T = (2.4e5, 1.2e6, 2.4e6)
-INTEGRATORS = ("velocity_verlet", "semi_implicit_euler", "split")
+INTEGRATORS = ("velocity_verlet", "semi_implicit_euler", "split", "split_implicit")
 
 
 def _stiff_corridor(**params):

@@ -19,6 +19,7 @@ INTEGRATORS = {
     "velocity_verlet": stepper.VELOCITY_VERLET,
     "semi_implicit_euler": stepper.SEMI_IMPLICIT_EULER,
     "split": stepper.SPLIT,  # exact desire + friction flows around velocity Verlet (stiff friction)
+    "split_implicit": stepper.SPLIT_IMPLICIT,  # exact desire, backward-Euler friction inside the kicks
 }
 HEADING_MODES = {"target": HEADING_TARGET, "relative": HEADING_RELATIVE, "absolute": HEADING_ABSOLUTE}
 

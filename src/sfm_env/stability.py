@@ -45,7 +45,7 @@ AUTO_SKIN_STEPS = 25
 #: bounds of ``skin="auto"`` [m] (below: the paper's skin; above: the list grows faster than rebuilds shrink)
 AUTO_SKIN_RANGE = (0.06, 0.2)
 #: integrators whose friction and desire terms are unconditionally stable
-EXACT_DAMPING = ("split",)
+EXACT_DAMPING = ("split", "split_implicit")  # friction and desire unconditionally stable
 
 _FD = 1e-7  # finite-difference step of the normal stiffness [m]
 

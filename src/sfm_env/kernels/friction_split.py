@@ -45,11 +45,12 @@ def _friction_rate(rx, ry, d, contact_distance, B, k_t):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def collect_contacts(h, x, radius, inv_mass, active, lists, walls, projection, period, B, k_t):
+def collect_contacts(h, x, radius, inv_mass, active, lists, walls, projection, period, B, k_t, implicit=False):
     """Every touching pair and wall contact of the current positions, in sweep order, with its
     tangent and its exact-flow factor over ``h`` [s]: ``expm1(-gamma w h)/w`` for a pair
     (``w = 1/m_i + 1/m_j``; the impulse is ``-u`` times it), ``expm1(-gamma h/m_i)`` for a wall
-    (partner -1). Returns ``(count, first, second, tangent_x, tangent_y, factor)``."""
+    (partner -1); ``implicit``: ``gamma h`` [kg] instead (for :func:`friction_solve`).
+    Returns ``(count, first, second, tangent_x, tangent_y, factor)``."""
     ptr, index, shift, wall_ptr, wall_index = lists
     n = x.shape[0]
     size = index.shape[0] + wall_index.shape[0]
@@ -77,6 +78,8 @@ def collect_contacts(h, x, radius, inv_mass, active, lists, walls, projection, p
             tan_x[c] = tx
             tan_y[c] = ty
             factor[c] = math.expm1(-gamma * w * h) / w
+            if implicit:
+                factor[c] = gamma * h
             c += 1
         px = x[i, 0]
         if period > 0.0:
@@ -93,6 +96,8 @@ def collect_contacts(h, x, radius, inv_mass, active, lists, walls, projection, p
             tan_x[c] = tx
             tan_y[c] = ty
             factor[c] = math.expm1(-gamma * inv_mass[i] * h)
+            if implicit:
+                factor[c] = gamma * h
             c += 1
     return c, first, second, tan_x, tan_y, factor
 
@@ -118,6 +123,47 @@ def friction_sweep(forward, v, inv_mass, contacts):
             v[i, 1] += impulse * ty * inv_mass[i]
             v[j, 0] -= impulse * tx * inv_mass[j]
             v[j, 1] -= impulse * ty * inv_mass[j]
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def friction_solve(forward, max_sweeps, tolerance, v, inv_mass, contacts):
+    """Backward-Euler friction over ``h`` of every contact collected with ``implicit``, solved
+    together: the friction impulses ``J_c = gamma_c h u_c(v')`` [N s] of the new velocities ``v'``
+    by symmetric Gauss-Seidel sweeps (alternating direction, first ``forward``) until no sliding
+    speed changed by more than ``tolerance`` [m/s] in a sweep, at most ``max_sweeps``::
+
+        dJ_c = (gamma_c h u_c - J_c) / (1 + gamma_c h w_c),   v_i += dJ_c t/m_i,  v_j -= dJ_c t/m_j
+
+    with ``u_c = (v_j - v_i) . t`` (``v_j = 0`` for a wall) and ``w_c = 1/m_i + 1/m_j``. One
+    sweep from ``J = 0`` is the per-contact update ``u <- u/(1 + gamma h w)``. Applied after the
+    kick of a forcing ``a``, the solution keeps the steady sliding ``u = a/lambda`` exact.
+    Returns the number of sweeps done."""
+    count, first, second, tan_x, tan_y, rate_h = contacts
+    impulse = np.zeros(count)
+    sweep = 0
+    change = math.inf
+    while sweep < max_sweeps and change > tolerance:
+        ahead = forward == (sweep % 2 == 0)
+        sweep += 1
+        change = 0.0
+        for q in range(count):
+            c = q if ahead else count - 1 - q
+            i, j, tx, ty = first[c], second[c], tan_x[c], tan_y[c]
+            if j < 0:  # wall at rest
+                u = -(v[i, 0] * tx + v[i, 1] * ty)
+                w = inv_mass[i]
+            else:
+                u = (v[j, 0] - v[i, 0]) * tx + (v[j, 1] - v[i, 1]) * ty
+                w = inv_mass[i] + inv_mass[j]
+            dj = (rate_h[c] * u - impulse[c]) / (1.0 + rate_h[c] * w)
+            impulse[c] += dj
+            change = max(change, abs(dj) * w)
+            v[i, 0] += dj * tx * inv_mass[i]
+            v[i, 1] += dj * ty * inv_mass[i]
+            if j >= 0:
+                v[j, 0] -= dj * tx * inv_mass[j]
+                v[j, 1] -= dj * ty * inv_mass[j]
+    return sweep
 
 
 @njit(cache=True, fastmath=FASTMATH)

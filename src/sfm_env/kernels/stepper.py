@@ -20,6 +20,20 @@ Integrators (``integrator`` code):
   Second order in dt; unconditionally stable in the friction and desire terms, so its step is
   limited only by the springs (``dt < 2/omega``). ``f`` holds ``F_c`` during the loop (it is
   computed at the start of every call).
+* ``SPLIT_IMPLICIT`` (3) - for accuracy at stiff friction: the desire exact as in ``SPLIT``, the
+  friction *inside* the Verlet kicks by backward-Euler contact sweeps (``u <- u/(1 + gamma w dt/2)``
+  per contact, forward sweep after the opening kick with the contacts of ``x``, backward sweep
+  after the closing kick with those of the new positions)::
+
+      E(dt/2) . [kick dt/2 F_c, I(dt/2, x), drift dt, F_c(x'), kick dt/2 F_c, I(dt/2, x')] . E(dt/2)
+
+  Why: in ``SPLIT`` the exact friction flow kills the sliding velocity *before* the kick, so the
+  drift carries an undamped ``dt/2 F_c/m`` of sliding: when ``gamma dt/m >> 1`` the drift speed
+  of a contact held by friction is ``~dt a/2`` instead of the true ``a/lambda`` (a: the forcing,
+  lambda = gamma w). Backward Euler after the kick keeps the steady sliding exact for one
+  contact (``u (1 + lambda dt/2) = u + a dt/2`` -> ``u = a/lambda``) and every update is a
+  contraction (unconditionally stable, momentum kept). First order in the friction
+  (``1/(1 + z/2)^2`` vs ``exp(-z)``).
 
 Events returned to Python: ``EVENT_NONE`` (all steps done), ``EVENT_EXIT`` (someone crossed an
 exit in the last step and ``stop_on_exit``), ``EVENT_UNSTABLE`` (NaN/inf, a speed above
@@ -33,13 +47,16 @@ import numpy as np
 from numba import njit
 
 from .forces import STABLE, UNSTABLE_SPEED, desire_forces, total_forces
-from .friction_split import collect_contacts, relax_velocities
+from .friction_split import collect_contacts, desire_relax, friction_solve, relax_velocities
 from .interactions import FASTMATH, side_of_line
 from .neighbors import build_neighbor_list, wrap_periodic
 
 VELOCITY_VERLET = 0
 SEMI_IMPLICIT_EULER = 1
 SPLIT = 2
+SPLIT_IMPLICIT = 3
+IMPLICIT_SWEEPS = 20  # at most, Gauss-Seidel sweeps of SPLIT_IMPLICIT's friction solve
+IMPLICIT_TOLERANCE = 1e-4  # [m/s] the solve stops when no sliding speed changed more in a sweep
 
 EVENT_NONE = 0
 EVENT_EXIT = 1
@@ -154,7 +171,8 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     remove = removal_distance >= 0.0
     rebuilds = 0
     need_rebuild = False
-    split = integrator == SPLIT
+    implicit = integrator == SPLIT_IMPLICIT
+    split = integrator == SPLIT or implicit  # exact desire, friction outside F_c
     euler = integrator == SEMI_IMPLICIT_EULER
     if split:  # F_c: social + body force only (no desire: tau = inf, no friction: k_t = 0)
         conservative = (math.inf, model[1], model[2], model[3], 0.0, cutoff)
@@ -177,14 +195,21 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             return 0, t, EVENT_UNSTABLE, culprit, code, lists, rebuilds
     if split:
         contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, projection, period,
-                                    model[2], k_t)
-    opening_kick = dt if euler else 0.5 * dt
+                                    model[2], k_t, implicit)
+    # SPLIT_IMPLICIT kicks before its friction sweep, outside the opening loop
+    opening_kick = dt if euler else (0.0 if implicit else 0.5 * dt)
     x_old = np.empty((n, 2) if bookkeeping else (0, 2))
     for step in range(n_steps):
         t_new = t + dt
         exited = 0
         too_fast = -1  # first pedestrian too fast after Euler's kick
-        if split:
+        if implicit:
+            desire_relax(0.5 * dt, v, target_velocity, relaxing, tau)
+            for i in range(n):
+                if active[i]:
+                    v[i, 0], v[i, 1] = _kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], 0.5 * dt / mass[i])
+            friction_solve(True, IMPLICIT_SWEEPS, IMPLICIT_TOLERANCE, v, inv_mass, contacts)
+        elif split:
             relax_velocities(0.5 * dt, True, v, inv_mass, relaxing, target_velocity, tau, contacts)
         # opening kick (Verlet, split: dt/2 with the forces of the step start; Euler: dt), drift, bookkeeping
         for i in range(n):
@@ -241,8 +266,12 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
                            route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing, at_rest,
                            unit_mass)
             contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, projection, period,
-                                        model[2], k_t)
-            relax_velocities(0.5 * dt, False, v, inv_mass, relaxing, target_velocity, tau, contacts)
+                                        model[2], k_t, implicit)
+            if implicit:
+                friction_solve(False, IMPLICIT_SWEEPS, IMPLICIT_TOLERANCE, v, inv_mass, contacts)
+                desire_relax(0.5 * dt, v, target_velocity, relaxing, tau)
+            else:
+                relax_velocities(0.5 * dt, False, v, inv_mass, relaxing, target_velocity, tau, contacts)
             for i in range(n):
                 if active[i] and code == STABLE and _too_fast(v[i, 0], v[i, 1], max_speed2):
                     code = UNSTABLE_SPEED
