@@ -15,7 +15,7 @@ from _common import (label_axes, corridor_estimate, corridor_sweep, kn_label, ne
 
 KN = [0.0, 1.2e4, 1.2e5, 1.2e6]
 FULL_DENSITIES = [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 5.5, 6.0, 7.0, 8.0, 9.0]
-SETTINGS = {"full": (FULL_DENSITIES, KN), "quick": ([1.0, 3.0, 5.0, 7.0, 9.0], [0.0, 1.2e5, 1.2e6]),
+SETTINGS = {"full": (FULL_DENSITIES, KN), "medium": ([1.0, 3.0, 5.0, 7.0, 9.0], [0.0, 1.2e5, 1.2e6]), "quick": ([1.0, 3.0, 5.0, 7.0, 9.0], [0.0, 1.2e5, 1.2e6]),
             "smoke": ([3.0, 7.0], [0.0])}
 
 

@@ -4,6 +4,7 @@ Claim: "a flat pattern for k_n < 1e4 and a slowing down above this threshold" (d
 opposite to the bottleneck.
 
     python baselines/fig_corridor_vx.py --quick   # rho = 7, k_n {0, 1.2e4, 1.2e5, 1.2e6}, 10 m x 8 m, 20 s
+    python baselines/fig_corridor_vx.py --medium  # rho {5.5, 7, 9}, 28 m x 22 m, 40 s at dt = 1 ms (VV)
 """
 from _common import ensure_importable
 
@@ -13,7 +14,7 @@ from _common import (label_axes, corridor_estimate, corridor_sweep, new_figure, 
                      save_figure)
 
 KN = [0.0, 1.2e3, 1.2e4, 1.2e5, 6e5, 1.2e6]
-SETTINGS = {"full": ([5.5, 7.0, 9.0], KN), "quick": ([7.0], [0.0, 1.2e4, 1.2e5, 1.2e6]), "smoke": ([7.0], [0.0, 1.2e6])}
+SETTINGS = {"full": ([5.5, 7.0, 9.0], KN), "medium": ([5.5, 7.0, 9.0], [0.0, 1.2e4, 1.2e5, 1.2e6]), "quick": ([7.0], [0.0, 1.2e4, 1.2e5, 1.2e6]), "smoke": ([7.0], [0.0, 1.2e6])}
 
 
 def main(argv=None):

@@ -7,6 +7,8 @@ plateau (rho > 5) before vanishing at very high densities. Compare with the Jama
 ~1.8 p/(m s) near 4 p/m^2, ~0.5 at 7-9 p/m^2).
 
     python baselines/fig_fundamental_diagram.py --quick   # rho {1, 3, 5, 7, 9}, 10 m x 8 m, 20 s
+    python baselines/fig_fundamental_diagram.py --medium  # K = 137 only, 28 m x 22 m at dt = 1 ms (K = 685, 1371
+                                                          # need dt <= 1e-4 with Verlet: ~10x the cost)
 """
 from _common import ensure_importable
 
@@ -21,7 +23,7 @@ from _common import grouped  # noqa: E402
 K_VALUES = [137.0, 685.0, 1371.0]
 FINE_DT = 2.5e-5  # [s] retry step for runs SimulationUnstable at the paper's 1e-4 (no displacement cap here)
 K_C_VALUES = [0.0, 68.0]
-DENSITIES = {"full": [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], "quick": [1.0, 3.0, 5.0, 7.0, 9.0],
+DENSITIES = {"full": [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], "medium": [1.0, 3.0, 5.0, 7.0, 9.0], "quick": [1.0, 3.0, 5.0, 7.0, 9.0],
              "smoke": [2.0]}
 
 
@@ -40,7 +42,8 @@ def main(argv=None):
     fig, axes = new_figure(ncols=2)
     all_rows = []
     for ax, K_c in zip(axes, K_C_VALUES if args.mode != "smoke" else K_C_VALUES[:1]):
-        for K in (K_VALUES if args.mode != "smoke" else K_VALUES[:1]):
+        k_values = K_VALUES if args.mode not in ("smoke", "medium") else K_VALUES[:1]
+        for K in k_values:
             k_n, k_t = raw_parameters(K, K_c)
             extra = {"k_n": k_n} if k_t == SFMParams().k_t else {"k_n": k_n, "k_t": k_t}  # same ids as other corridor runs
             rows = corridor_sweep(args, {"density": DENSITIES[args.mode]}, fixed_extra=extra)
@@ -53,7 +56,7 @@ def main(argv=None):
             (density, flow, _, _), = grouped(rows, by="experiment", x="density", y="flow").values()
             print(f"  K={K:g} K_c={K_c:g}: J(rho) = " + ", ".join(f"{d:g}: {j:.3g}" for d, j in zip(density, flow)))
             plot_fundamental_diagram(density=density, flow=flow, ax=ax, label=f"$\\mathcal{{K}}$ = {K:g}",
-                                     reference=K == K_VALUES[-1])
+                                     reference=K == k_values[-1])
         ax.set_title(f"$\\mathcal{{K}}_c$ = {K_c:g} [{args.mode}]")
         ax.legend(fontsize=7, loc="upper right")
         ax.set_xlabel(r"global density (p/m$^2$)")
