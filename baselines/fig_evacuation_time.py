@@ -46,7 +46,7 @@ def main(argv=None):
     fig, (ax,) = new_figure()
     plot_series(ax, rows, by="k_n", x="desired_speed", y="evacuation_time", label=kn_label)
     label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="evacuation time (s), 80 % out",
-               title=f"bottleneck, 225 peds, {s['seeds']} seed(s) per point [{args.mode}]")
+               title=f"bottleneck, 225 peds, dt = 1e-4 s, {s['seeds']} seed(s), bars std/$\\sqrt{{n}}$ [{args.mode}]")
     save_figure(args, fig, "evacuation_time_vs_vd")
     if args.mode == "medium":
         compare_wall_models(args, rows)

@@ -37,3 +37,20 @@ def test_evacuation_figure_script_smoke(tmp_path):
 def test_stationary_figure_scripts_smoke(tmp_path, script, figure):
     run_script(script, tmp_path)
     assert (tmp_path / "figures" / f"{figure}-smoke.png").stat().st_size > 10_000
+
+
+def test_figure_modes_medium_sits_between_quick_and_full():
+    sys.path.insert(0, str(BASELINES))
+    try:
+        import _common
+    finally:
+        sys.path.remove(str(BASELINES))
+    assert [_common.parse_mode("x", flags).mode for flags in ([], ["--medium"], ["--quick"], ["--quick", "--smoke"])] \
+        == ["full", "medium", "quick", "smoke"]
+    seeds = _common.STATIONARY_SEEDS
+    assert seeds["quick"] <= seeds["medium"] < seeds["full"]
+    assert _common.STATIONARY_FIXED["quick"]["duration"] < _common.STATIONARY_FIXED["medium"]["duration"] \
+        < _common.STATIONARY_FIXED["full"]["duration"]
+    medium_corridor = _common.CORRIDOR_FIXED["medium"]
+    assert (medium_corridor["length"], medium_corridor["width"]) == (28.0, 22.0)  # the paper's corridor
+    assert _common.CORRIDOR_FINE_DT < medium_corridor["dt"]
