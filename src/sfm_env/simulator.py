@@ -38,7 +38,9 @@ class Simulator:
     integrator : str
         ``"velocity_verlet"`` (LAMMPS ``fix nve``: half kick, drift, forces, half kick) or
         ``"semi_implicit_euler"``, or ``"split"`` (exact desire + friction flows around velocity
-        Verlet: stable at any step in the friction; see :mod:`sfm_env.kernels.stepper`).
+        Verlet: stable at any step in the friction; see :mod:`sfm_env.kernels.stepper`), or
+        ``"split_implicit"`` (the same stability, backward-Euler friction inside the kicks:
+        accurate at stiff friction, first order).
     skin : float or "auto"
         Verlet-list skin [m]: pairs within cutoff + skin are listed; the list is rebuilt when
         someone has moved skin/2. ``"auto"``: :func:`sfm_env.stability.auto_skin` of the step

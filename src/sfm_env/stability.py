@@ -17,7 +17,8 @@ An explicit method (velocity Verlet, semi-implicit Euler) on the damped oscillat
 
     dt_i < 2 / (lambda_i/2 + sqrt(lambda_i^2/4 + omega_i^2))      (-> 2/omega, 2/lambda)
 
-The ``"split"`` integrator treats the desire and friction exactly: ``lambda = 0``, ``dt_i < 2/omega_i``.
+The ``"split"`` and ``"split_implicit"`` integrators treat the desire and friction exactly /
+implicitly (unconditionally stable): ``lambda = 0``, ``dt_i < 2/omega_i``.
 ``dt="auto"`` takes the largest dt not above ``SAFETY`` times the smallest ``dt_i`` evaluated
 with the look-ahead of that dt, capped by ``DT_MAX`` and by the neighbour-list skin (nobody may
 move more than a quarter skin in one step).
