@@ -37,15 +37,16 @@ def cost_per_pedestrian_step(*, n: int, density: float, width: float, parallel: 
     return {"n": sim.n_pedestrians, "parallel": parallel, "steps": steps, "ns_per_ped_step": round(best, 1)}
 
 
-def batched_throughput(*, n_scenes: int, steps: int, n_pedestrians: int = 225) -> dict:
-    """Agent-steps per second of ``n_scenes`` bottlenecks stepped in one compiled call."""
+def batched_throughput(*, n_scenes: int, steps: int, n_pedestrians: int = 225, parallel: bool = False) -> dict:
+    """Agent-steps per second of ``n_scenes`` bottlenecks stepped in one compiled call
+    (``parallel``: scenes spread over the cores)."""
     batch = BatchedSimulator([sfm_env.scenarios.bottleneck(seed=s, n_pedestrians=n_pedestrians)
-                              for s in range(n_scenes)])
+                              for s in range(n_scenes)], parallel=parallel)
     batch.step(2)
     start = time.perf_counter()
     batch.step(steps)
     wall = time.perf_counter() - start
-    return {"scenes": n_scenes, "pedestrians": n_pedestrians, "steps": steps,
+    return {"scenes": n_scenes, "pedestrians": n_pedestrians, "steps": steps, "parallel": parallel,
             "agent_steps_per_s": round(n_scenes * n_pedestrians * steps / wall)}
 
 
@@ -90,8 +91,9 @@ def main(argv=None) -> dict:
             print(rows[-1], flush=True)
     batched = []
     for b in args.batched:
-        batched.append(batched_throughput(n_scenes=b, steps=args.steps))
-        print(batched[-1], flush=True)
+        for parallel in (False, True) if args.parallel else (False,):
+            batched.append(batched_throughput(n_scenes=b, steps=args.steps, parallel=parallel))
+            print(batched[-1], flush=True)
     if args.plot and rows:
         plot(rows, density=args.density, path=FIGURE)
     result = {"benchmark": "scaling", "density": args.density, "scaling": rows, "batched": batched}
