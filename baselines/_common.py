@@ -26,7 +26,7 @@ REPO = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = REPO / "docs"
 
 # Measured single-thread cost on the 2-core dev machine (SPEC preamble, issue 4 note):
-BOTTLENECK_NS_PER_PED_STEP = 110.0  # 225 pedestrians, v_d = 2 (t_e 35.6 s in ~9 s wall)
+BOTTLENECK_NS_PER_PED_STEP = 75.0  # 225 pedestrians, re-injection medium runs (120 s in ~21 s wall, measurements included)
 CORRIDOR_NS_PER_PED_STEP = 136.0  # rho = 7, 4312 pedestrians
 
 
