@@ -20,12 +20,21 @@ def time_env(*, n: int, dt: float, control_interval: float, cycles: int, desired
                             desired_speed=desired_speed, max_cycles=cycles)
     policy = DesireForcePolicy()
     obs, _ = env.reset(seed=seed)
+    physics = [0.0]  # time spent in the simulator's own stepping, measured inside the env
+    step = env.sim.step
+
+    def timed_step(n):
+        t0 = time.perf_counter()
+        step(n)
+        physics[0] += time.perf_counter() - t0
+
+    env.sim.step = timed_step
     agent_steps = 0
     start = time.perf_counter()
     while env.agents:
         agent_steps += len(env.agents)
         obs, *_ = env.step(act_on_dict(policy, obs))
-    return time.perf_counter() - start, env.cycles, agent_steps, env.sim.n_evacuated
+    return time.perf_counter() - start, env.cycles, agent_steps, env.sim.n_evacuated, physics[0]
 
 
 def time_simulator(*, n: int, dt: float, control_interval: float, cycles: int, desired_speed: float, seed: int):
@@ -53,17 +62,20 @@ def main(argv=None):
     common = dict(n=args.n, dt=args.dt, control_interval=args.control_interval, cycles=cycles,
                   desired_speed=args.desired_speed, seed=args.seed)
     time_env(**{**common, "cycles": 2})  # compile / warm caches
-    t_sim, t_env = float("inf"), float("inf")
+    t_sim, t_env, in_env = float("inf"), float("inf"), float("inf")
     for _ in range(args.repeats):  # alternate and keep the best: the machine is shared
         t, out_sim = time_simulator(**common)
         t_sim = min(t_sim, t)
-        t, steps, agent_steps, out_env = time_env(**common)
+        t, steps, agent_steps, out_env, physics = time_env(**common)
         t_env = min(t_env, t)
+        in_env = min(in_env, (t - physics) / physics)
     assert out_env == out_sim, (out_env, out_sim)
     print(f"N={args.n} dt={args.dt:g} control_interval={args.control_interval:g} simulated={args.duration:g} s "
           f"(out: {out_env})")
     print(f"simulator alone: {t_sim:.3f} s   env (dict API + obs): {t_env:.3f} s   "
           f"overhead: {100 * (t_env / t_sim - 1):.1f} %")
+    print(f"in-process (immune to machine load): non-physics time of env.step + policy = "
+          f"{100 * in_env:.1f} % of the physics inside it")
     print(f"env steps/s: {steps / t_env:.1f}   agent-steps/s: {agent_steps / t_env:.0f}")
 
 

@@ -206,6 +206,8 @@ class Simulator:
                 raise InvalidParameter(f"heading must be a finite (N,) array with N = {n} for mode {mode!r}")
             np.cos(h, out=self._heading_cos)
             np.sin(h, out=self._heading_sin)
+            if mode == "relative" and not h.any():  # no rotation: the plain target direction (bit-identical)
+                self._heading_mode = HEADING_TARGET
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:

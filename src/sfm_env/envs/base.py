@@ -285,36 +285,18 @@ class SFMParallelEnv(ParallelEnv):
         """(len(idx), obs size) float32 observations of the pedestrians ``idx`` (layout in observations.py)."""
         sim = self.sim
         x = sim.positions
-        v = sim.velocities
         n, k = x.shape[0], self.n_neighbors
-        out = np.zeros((len(idx), self._observation_space.shape[0]))
-        xi, vi = x[idx], v[idx]
-        out[:, 0:2] = vi
-        out[:, 2] = self.default_speed[idx]
-        vec, dist = obs_layout.target_vectors(xi, *self._current_targets(idx))
-        out[:, 3:5] = vec
-        out[:, 5] = dist
         nb_index = np.empty((n, max(k, 1)), np.int64)
         nb_dist = np.empty((n, max(k, 1)))
         count = np.empty(n, np.int64)
-        obs_layout.nearest_neighbours(x, sim.active, max(k, 1), self.sensing_radius,
-                                      float(sim.scene.periodic_x or 0.0), obs_layout.DENSITY_RADIUS,
-                                      nb_index, nb_dist, count)
-        if k:
-            j = nb_index[idx, :k]
-            present = j >= 0
-            js = np.where(present, j, 0)
-            rel = x[js] - xi[:, None, :]
-            rel[..., 0] = minimum_image_x(rel[..., 0], periodic_x=sim.scene.periodic_x)
-            block = out[:, obs_layout.OWN:obs_layout.OWN + obs_layout.PER_NEIGHBOUR * k].reshape(len(idx), k, -1)
-            block[..., 0:2] = np.where(present[..., None], rel, 0.0)
-            block[..., 2:4] = np.where(present[..., None], v[js] - vi[:, None, :], 0.0)
-            block[..., 4] = present
-            out[:, obs_layout.OWN:obs_layout.OWN + obs_layout.PER_NEIGHBOUR * k] = block.reshape(len(idx), -1)
-        out[:, -3:-1] = obs_layout.nearest_wall_vectors(xi, sim.scene.walls)
-        out[:, -1] = count[idx] / (math.pi * obs_layout.DENSITY_RADIUS ** 2)
-        np.clip(out, self.obs_low, self.obs_high, out=out)
-        return out.astype(np.float32)
+        period = float(sim.scene.periodic_x or 0.0)
+        obs_layout.nearest_neighbours(x, sim.active, max(k, 1), self.sensing_radius, period,
+                                      obs_layout.DENSITY_RADIUS, nb_index, nb_dist, count)
+        out = np.empty((len(idx), self._observation_space.shape[0]), np.float32)
+        obs_layout.fill_observations(np.asarray(idx, np.int64), x, sim.velocities, self.default_speed,
+                                     *self._current_targets(idx), nb_index, count, sim.scene.walls, k, period,
+                                     self.obs_low, self.obs_high, out)
+        return out
 
     def state(self) -> np.ndarray:
         """Global state: (x, y, v_x, v_y, present) of every pedestrian, flattened, float32."""

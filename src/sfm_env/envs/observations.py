@@ -96,16 +96,20 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
             ymax = max(ymax, x[i, 1])
     if not xmin <= xmax:
         return
+    # cells of half the sensing radius, searched two rings out: 25 cells of (r/2)^2 = 6.25 r^2
+    # instead of 9 cells of r^2 (the same disc of radius r is covered)
+    cell = 0.5 * radius
+    rings = 2
     if period > 0.0:
         xmin = 0.0
-        ncx = int(period // radius)
-        if ncx < 3:
+        ncx = int(period // cell)
+        if ncx < 2 * rings + 1:
             ncx = 1
         cw = period / ncx
     else:
-        ncx = int((xmax - xmin) // radius) + 1
-        cw = radius
-    ncy = int((ymax - ymin) // radius) + 1
+        ncx = int((xmax - xmin) // cell) + 1
+        cw = cell
+    ncy = int((ymax - ymin) // cell) + 1
     head = np.full(ncx * ncy, -1, np.int64)
     nxt = np.full(n, -1, np.int64)
     cx = np.zeros(n, np.int64)
@@ -115,7 +119,7 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
             continue
         px = x[i, 0] % period if period > 0.0 else x[i, 0]
         cx[i] = min(int((px - xmin) / cw), ncx - 1)
-        cy[i] = min(int((x[i, 1] - ymin) / radius), ncy - 1)
+        cy[i] = min(int((x[i, 1] - ymin) / cell), ncy - 1)
         c = cx[i] * ncy + cy[i]
         nxt[i] = head[c]
         head[c] = i
@@ -125,7 +129,7 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
         if not active[i]:
             continue
         found = 0
-        for ox in range(-1, 2):
+        for ox in range(-rings, rings + 1):
             if ncx == 1 and ox != 0:
                 continue
             gx = cx[i] + ox
@@ -133,7 +137,7 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
                 gx %= ncx
             elif gx < 0 or gx >= ncx:
                 continue
-            for oy in range(-1, 2):
+            for oy in range(-rings, rings + 1):
                 gy = cy[i] + oy
                 if gy < 0 or gy >= ncy:
                     continue
@@ -192,3 +196,72 @@ def target_vectors(points: np.ndarray, kind: np.ndarray, a: np.ndarray, b: np.nd
     vec[kind == TARGET_NONE] = 0.0
     dist[kind == TARGET_NONE] = 0.0
     return vec, dist
+
+
+@njit(cache=True)
+def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_count, walls, k, period,
+                      low, high, out):
+    """Write the observation rows of the pedestrians ``idx`` into ``out`` (len(idx), size) float32,
+    in the layout of this module's docstring, clipped into [low, high].
+
+    ``kind``/``a``/``b`` are the current targets of the pedestrians ``idx`` (same order);
+    ``nb_index`` (N, >=k) and ``density_count`` (N,) come from :func:`nearest_neighbours` over
+    everyone. Same quantities as :func:`target_vectors` and :func:`nearest_wall_vectors`, fused
+    into one pass so that an env step costs little next to its physics.
+    """
+    size = out.shape[1]
+    area = math.pi * DENSITY_RADIUS * DENSITY_RADIUS
+    row = np.empty(size)
+    for r in range(idx.shape[0]):
+        i = idx[r]
+        row[:] = 0.0
+        px = x[i, 0]
+        py = x[i, 1]
+        row[0] = v[i, 0]
+        row[1] = v[i, 1]
+        row[2] = desired_speed[i]
+        if kind[r] == TARGET_DIRECTION:
+            norm = math.hypot(a[r, 0], a[r, 1])
+            row[3] = a[r, 0] / norm
+            row[4] = a[r, 1] / norm
+        elif kind[r] != TARGET_NONE:
+            abx = b[r, 0] - a[r, 0]
+            aby = b[r, 1] - a[r, 1]
+            s = 0.0
+            if kind[r] != TARGET_POINT:
+                length2 = abx * abx + aby * aby
+                if length2 > 0.0:
+                    s = min(max(((px - a[r, 0]) * abx + (py - a[r, 1]) * aby) / length2, 0.0), 1.0)
+            row[3] = a[r, 0] + s * abx - px
+            row[4] = a[r, 1] + s * aby - py
+            row[5] = math.hypot(row[3], row[4])
+        for m in range(k):
+            j = nb_index[i, m]
+            if j < 0:
+                break
+            base = OWN + PER_NEIGHBOUR * m
+            dx = x[j, 0] - px
+            if period > 0.0:
+                dx -= period * math.floor(dx / period + 0.5)
+            row[base] = dx
+            row[base + 1] = x[j, 1] - py
+            row[base + 2] = v[j, 0] - v[i, 0]
+            row[base + 3] = v[j, 1] - v[i, 1]
+            row[base + 4] = 1.0
+        best = math.inf
+        for w in range(walls.shape[0]):
+            ax = walls[w, 0, 0]
+            ay = walls[w, 0, 1]
+            abx = walls[w, 1, 0] - ax
+            aby = walls[w, 1, 1] - ay
+            s = min(max(((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby), 0.0), 1.0)
+            wx = ax + s * abx - px
+            wy = ay + s * aby - py
+            d2 = wx * wx + wy * wy
+            if d2 < best:
+                best = d2
+                row[size - 3] = wx
+                row[size - 2] = wy
+        row[size - 1] = density_count[i] / area
+        for c in range(size):
+            out[r, c] = min(max(row[c], low[c]), high[c])
