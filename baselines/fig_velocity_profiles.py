@@ -6,7 +6,7 @@ velocity profile flattens until becoming (almost) uniform" at 1.2e6 with "a much
 "the strain rate drops for high values of k_n".
 
     python baselines/fig_velocity_profiles.py --quick   # rho = 7, 10 m x 8 m corridor (centre bin y = 3.5)
-    python baselines/fig_velocity_profiles.py --medium  # rho = 7, 28 m x 22 m (centre bin y = 10.5), dt = 1 ms
+    python baselines/fig_velocity_profiles.py --medium  # rho {5.5, 7, 9} (profile at 7), 28 m x 22 m, dt = 1 ms
 """
 from _common import ensure_importable
 
@@ -19,7 +19,7 @@ from _common import (label_axes, corridor_estimate, corridor_sweep, kn_label, ne
 from sfm_env.analysis.plotting import plot_velocity_profile  # noqa: E402
 
 KN = [0.0, 1.2e4, 1.2e5, 6e5, 1.2e6]
-SETTINGS = {"full": ([5.5, 7.0, 9.0], KN), "medium": ([7.0], [0.0, 1.2e4, 1.2e5, 1.2e6]), "quick": ([7.0], [0.0, 1.2e4, 1.2e5, 1.2e6]), "smoke": ([7.0], [0.0, 1.2e6])}
+SETTINGS = {"full": ([5.5, 7.0, 9.0], KN), "medium": ([5.5, 7.0, 9.0], [0.0, 1.2e4, 1.2e5, 1.2e6]), "quick": ([7.0], [0.0, 1.2e4, 1.2e5, 1.2e6]), "smoke": ([7.0], [0.0, 1.2e6])}
 
 
 def main(argv=None):
