@@ -14,6 +14,7 @@ folder (the bottleneck and corridor groups) reuse each other's runs.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -63,7 +64,25 @@ def run_sweep(args, *, name: str, experiment: str, grid: dict, seeds, fixed: dic
           f"(sum of run wall times {sum(r['wall_time_s'] for r in rows):.0f} s) -> {sweep_dir(args, name)}")
     for row in failed:
         print("  failed:", {k: row[k] for k in grid}, row["seed"], row["error"], file=sys.stderr)
+    write_folder_table(sweep_dir(args, name))
     return rows
+
+
+def write_folder_table(folder: Path) -> None:
+    """Rewrite ``folder/results.csv`` with every run in the folder, not only this call's grid: scripts
+    that share a sweep folder would otherwise leave the table of whichever ran last. Rows sorted by
+    experiment, arguments (sorted by name, numbers compared as numbers) and seed: deterministic."""
+    from sfm_env.sweep import RESULTS_FILE, RUNS_DIR, load_row, write_table
+
+    def order(path: Path):
+        with open(path) as handle:
+            record = json.load(handle)
+        arguments = sorted((k, (0, v, "") if isinstance(v, (int, float)) else (1, 0.0, str(v)))
+                           for k, v in record["arguments"].items())
+        return record["experiment"], arguments, record["seed"]
+
+    paths = sorted((folder / RUNS_DIR).glob("*.json"), key=order)
+    write_table(folder / RESULTS_FILE, [load_row(path) for path in paths])
 
 
 def estimate_cpu_hours(*, runs: int, simulated_seconds: float, pedestrians: float, ns_per_ped_step: float,

@@ -54,3 +54,24 @@ def test_figure_modes_medium_sits_between_quick_and_full():
     medium_corridor = _common.CORRIDOR_FIXED["medium"]
     assert (medium_corridor["length"], medium_corridor["width"]) == (28.0, 22.0)  # the paper's corridor
     assert _common.CORRIDOR_FINE_DT < medium_corridor["dt"]
+
+
+def test_folder_table_lists_every_run_of_a_shared_folder_in_a_fixed_order(tmp_path):
+    """Two scripts sharing a sweep folder: results.csv must hold both grids' runs, sorted by arguments."""
+    from sfm_env.sweep import sweep
+
+    def experiment(*, k_n, seed):
+        return {"twice": 2.0 * k_n + seed}
+
+    sys.path.insert(0, str(BASELINES))
+    try:
+        import _common
+    finally:
+        sys.path.remove(str(BASELINES))
+    sweep(experiment=experiment, grid={"k_n": [10.0, 2.0]}, seeds=1, out_dir=tmp_path, progress=False, workers=1)
+    sweep(experiment=experiment, grid={"k_n": [5.0]}, seeds=[0, 1], out_dir=tmp_path, progress=False, workers=1)
+    assert len(read_table(tmp_path / "results.csv")) == 2  # the sweep's own table: its last call only
+    _common.write_folder_table(tmp_path)
+    table = read_table(tmp_path / "results.csv")
+    assert [(r["k_n"], r["seed"], r["twice"]) for r in table] == [(2.0, 0, 4.0), (5.0, 0, 10.0), (5.0, 1, 11.0),
+                                                                 (10.0, 0, 20.0)]
