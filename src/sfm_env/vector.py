@@ -93,7 +93,7 @@ def advance_batch_parallel(n_steps, dt, times, integrator, x, v, f, radius, mass
     independent, so each evolves bit-for-bit as in the serial batch, whatever the thread count."""
     rebuilds = np.zeros(x.shape[0], np.int64)
     for b in prange(x.shape[0]):
-        _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
+        _advance_scene(np.int64(b), n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
                        heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
                        stage_side, walls, projection, period, exits, removal_distance, evacuated, exit_time,
                        exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
