@@ -283,3 +283,15 @@ def test_table_exp_matches_libm():
     xs = np.concatenate([np.linspace(-45, 45, 20001), np.random.default_rng(0).uniform(-6, 3, 20000)])
     ours = np.array([table_exp(x) for x in xs])
     assert np.max(np.abs(ours / np.exp(xs) - 1.0)) < 1e-15
+
+
+def test_target_directions_are_the_desire_directions():
+    route = sfm_env.Route(((20.0, 9.84), (20.0, 10.16)), ((40.0, 0.0), (40.0, 20.0)))
+    scene = sfm_env.Scene(params=SFMParams(), positions=[(10.0, 15.0), (25.0, 3.0), (5.0, 5.0)],
+                          targets=[route, route, None])
+    e = sfm_env.Simulator(scene).target_directions()
+    d = np.array([10.0, 10.16 - 15.0])
+    assert e[0] == pytest.approx(d / np.hypot(*d))
+    d1 = np.array([20.0 - 25.0, 9.84 - 3.0])  # stage 0 until the door line is crossed
+    assert e[1] == pytest.approx(d1 / np.hypot(*d1))
+    assert np.all(e[2] == 0.0)

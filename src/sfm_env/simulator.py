@@ -11,7 +11,7 @@ from .geometry import TARGET_SEGMENT
 from . import stability
 from .kernels import stepper
 from .kernels.parallel import force_scratch
-from .kernels.forces import HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, total_forces
+from .kernels.forces import HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, desire_forces, total_forces
 from .progress import ProgressBar
 from .scene import Scene
 
@@ -176,6 +176,17 @@ class Simulator:
     def route_stage(self) -> np.ndarray:
         """(N,) index of each pedestrian's current target in its route (0 until it passes the first segment)."""
         return self._stage.copy()
+
+    def target_directions(self) -> np.ndarray:
+        """(N, 2) unit vectors e_i toward each pedestrian's current target, as the desire force uses
+        them (zero for a target None and for removed pedestrians; the heading offset not applied).
+
+        Evaluated by the desire kernel itself at v = 0 for unit mass, speed and tau."""
+        n = self.n_pedestrians
+        e = np.empty((n, 2))
+        desire_forces(self._x, np.zeros((n, 2)), e, np.ones(n), self._active, np.ones(n), 1.0, HEADING_TARGET,
+                      self._heading_cos, self._heading_sin, *self._route, self._stage)
+        return e
 
     @property
     def radii(self) -> np.ndarray:

@@ -29,7 +29,6 @@ from numba.typed import List
 
 from .errors import InvalidParameter, require_positive
 from .kernels import stepper
-from .kernels.forces import HEADING_TARGET, desire_force_rows
 from .scene import Scene
 from .simulator import HEADING_MODES, Simulator
 
@@ -341,12 +340,8 @@ class VectorEnv:
         batch = self.batch
         n = batch.n_pedestrians
         out = np.zeros((self.n_scenes, n))
-        direction = np.empty((n, 2))
         for b, sim in enumerate(batch.sims):
-            # e = the desire force at v = 0 for unit mass, speed and tau (the engine's own direction)
-            desire_force_rows(0, n, sim._x, np.zeros((n, 2)), direction, np.ones(n), sim._active, np.ones(n), 1.0,
-                              HEADING_TARGET, sim._heading_cos, sim._heading_sin, *sim._route, sim._stage)
-            out[b] = np.einsum("ij,ij->i", sim._v, direction) * sim._active
+            out[b] = np.einsum("ij,ij->i", sim._v, sim.target_directions()) * sim._active
         return out
 
     def _next_seeds(self, count: int) -> list[int]:

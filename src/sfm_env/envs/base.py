@@ -277,9 +277,7 @@ class SFMParallelEnv(ParallelEnv):
         return scene.route_kind[t], scene.route_a[t], scene.route_b[t]
 
     def _target_directions(self, idx: np.ndarray) -> np.ndarray:
-        vec, _ = obs_layout.target_vectors(self.sim.positions[idx], *self._current_targets(idx))
-        norm = np.hypot(vec[:, 0], vec[:, 1])
-        return vec / np.where(norm > 0, norm, 1.0)[:, None]
+        return self.sim.target_directions()[idx]
 
     def _observe(self, idx: np.ndarray) -> np.ndarray:
         """(len(idx), obs size) float32 observations of the pedestrians ``idx`` (layout in observations.py)."""

@@ -165,39 +165,6 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
                     j = nxt[j]
 
 
-def nearest_wall_vectors(points: np.ndarray, walls: np.ndarray) -> np.ndarray:
-    """(N, 2) vector [m] from each point to the nearest point of any wall segment (zeros without walls)."""
-    if not len(walls):
-        return np.zeros_like(points)
-    a = walls[:, 0]  # (W, 2)
-    ab = walls[:, 1] - a
-    s = np.clip(np.einsum("nwk,wk->nw", points[:, None, :] - a, ab) / np.einsum("wk,wk->w", ab, ab), 0.0, 1.0)
-    nearest = a + s[..., None] * ab  # (N, W, 2)
-    vec = nearest - points[:, None, :]
-    best = np.argmin(np.einsum("nwk,nwk->nw", vec, vec), axis=1)
-    return vec[np.arange(len(points)), best]
-
-
-def target_vectors(points: np.ndarray, kind: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vector [m] to the nearest point of each pedestrian's current target and its length.
-
-    ``kind``/``a``/``b`` are the per-pedestrian target codes and points of
-    :mod:`sfm_env.geometry`; a direction target gives its unit vector and distance 0, no target zeros.
-    """
-    ab = b - a
-    length2 = np.einsum("nk,nk->n", ab, ab)
-    s = np.clip(np.einsum("nk,nk->n", points - a, ab) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-    s = np.where(kind == TARGET_POINT, 0.0, s)
-    vec = a + s[:, None] * ab - points
-    dist = np.hypot(vec[:, 0], vec[:, 1])
-    direction = kind == TARGET_DIRECTION
-    vec[direction] = a[direction] / np.hypot(a[direction, 0], a[direction, 1])[:, None]
-    dist[direction] = 0.0
-    vec[kind == TARGET_NONE] = 0.0
-    dist[kind == TARGET_NONE] = 0.0
-    return vec, dist
-
-
 @njit(cache=True)
 def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_count, walls, k, period,
                       low, high, out):
@@ -206,8 +173,7 @@ def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_co
 
     ``kind``/``a``/``b`` are the current targets of the pedestrians ``idx`` (same order);
     ``nb_index`` (N, >=k) and ``density_count`` (N,) come from :func:`nearest_neighbours` over
-    everyone. Same quantities as :func:`target_vectors` and :func:`nearest_wall_vectors`, fused
-    into one pass so that an env step costs little next to its physics.
+    everyone. One compiled pass, so that an env step costs little next to its physics.
     """
     size = out.shape[1]
     area = math.pi * DENSITY_RADIUS * DENSITY_RADIUS

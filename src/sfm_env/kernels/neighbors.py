@@ -68,6 +68,14 @@ def _grid(x, active, reach, period):
 
 
 @njit(cache=True)
+def _prefix_sum(ptr):
+    """Turn per-row counts in ``ptr[1:]`` into CSR row starts in place; returns the fill cursors."""
+    for i in range(ptr.shape[0] - 1):
+        ptr[i + 1] += ptr[i]
+    return ptr[:-1].copy()
+
+
+@njit(cache=True)
 def build_neighbor_list(x, active, reach, period, walls, wall_reach):
     """Half Verlet list of pedestrian pairs within ``reach`` and per-pedestrian wall lists.
 
@@ -104,11 +112,9 @@ def build_neighbor_list(x, active, reach, period, walls, wall_reach):
     # two passes: count, then fill (the list is rebuilt rarely; no overflow handling needed)
     for sweep in range(2):
         if sweep == 1:
-            for i in range(n):
-                ptr[i + 1] += ptr[i]
+            pos = _prefix_sum(ptr)
             index = np.empty(ptr[n], np.int64)
             shift = np.empty(ptr[n], np.float64)
-            pos = ptr[:-1].copy()
         for i in range(n):
             c = cell_of[i]
             if c < 0:
@@ -150,10 +156,8 @@ def build_neighbor_list(x, active, reach, period, walls, wall_reach):
     wall_ptr = np.zeros(n + 1, np.int64)
     for sweep in range(2):
         if sweep == 1:
-            for i in range(n):
-                wall_ptr[i + 1] += wall_ptr[i]
+            wpos = _prefix_sum(wall_ptr)
             wall_index = np.empty(wall_ptr[n], np.int64)
-            wpos = wall_ptr[:-1].copy()
         for i in range(n):
             if not active[i]:
                 continue
