@@ -41,9 +41,26 @@ def parse_mode(description: str, argv=None) -> argparse.Namespace:
     parser.add_argument("--backend", default="process", choices=("process", "dask"))
     parser.add_argument("--scheduler", default=None, help="dask scheduler tcp://host:port")
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--dt", type=float, default=None,
+                        help="time step [s] for every run (default: the mode's; full mode 1e-3 with skin 'auto', "
+                             "validated against the paper's 1e-4 in docs/reproduction.md; --dt 1e-4 is the paper's)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="simulated seconds of the re-injection / corridor runs (default: the mode's; "
+                             "full mode: the paper's 1000 s / 50 s)")
     args = parser.parse_args(argv)
     args.mode = "smoke" if args.smoke else ("quick" if args.quick else ("medium" if args.medium else "full"))
+    args.tag = args.mode + (f"-{args.duration:g}s" if args.duration else "") + (f"-dt{args.dt:g}" if args.dt else "")
     return args
+
+
+def with_overrides(args, fixed: dict) -> dict:
+    """The sweep's fixed arguments with the command line's ``--dt`` / ``--duration`` applied."""
+    fixed = dict(fixed)
+    if args.dt is not None:
+        fixed["dt"] = args.dt
+    if args.duration is not None and "duration" in fixed:
+        fixed["duration"] = args.duration
+    return fixed
 
 
 def sweep_dir(args, name: str) -> Path:
@@ -55,17 +72,29 @@ def run_sweep(args, *, name: str, experiment: str, grid: dict, seeds, fixed: dic
     """The scripts' call into :func:`sfm_env.sweep.sweep` (timed, printed)."""
     from sfm_env.sweep import sweep
 
+    fixed = with_overrides(args, fixed)
     start = time.perf_counter()
     rows = sweep(experiment=experiment, grid=grid, seeds=seeds, fixed=fixed, out_dir=sweep_dir(args, name),
                  backend=args.backend, scheduler=args.scheduler, workers=args.workers,
                  progress=not args.no_progress, trajectories=trajectories)
     failed = [r for r in rows if r["error"]]
-    print(f"{name} [{args.mode}]: {len(rows)} runs ({len(failed)} failed) in {time.perf_counter() - start:.0f} s wall "
+    print(f"{name} [{args.tag}]: {len(rows)} runs ({len(failed)} failed) in {time.perf_counter() - start:.0f} s wall "
           f"(sum of run wall times {sum(r['wall_time_s'] for r in rows):.0f} s) -> {sweep_dir(args, name)}")
     for row in failed:
         print("  failed:", {k: row[k] for k in grid}, row["seed"], row["error"], file=sys.stderr)
     write_folder_table(sweep_dir(args, name))
-    return rows
+    if fixed.get("dt", 1e-4) <= FINE_DT:
+        return rows
+    unstable = [r for r in rows if r["error"].startswith("SimulationUnstable")]
+    for row in unstable:  # rerun each run that blew up at the large step with the fine one (same seed)
+        point = {key: [row[key]] for key in grid}
+        print(f"  unstable at dt = {fixed['dt']:g}: {point} seed {row['seed']}; rerun at dt = {FINE_DT:g}")
+        rows += sweep(experiment=experiment, grid=point, seeds=[row["seed"]], fixed={**fixed, "dt": FINE_DT},
+                      out_dir=sweep_dir(args, name), backend=args.backend, scheduler=args.scheduler, workers=1,
+                      progress=False, trajectories=trajectories)
+    if unstable:
+        write_folder_table(sweep_dir(args, name))
+    return [r for r in rows if r not in unstable]
 
 
 def write_folder_table(folder: Path) -> None:
@@ -132,7 +161,7 @@ def label_axes(ax, *, xlabel: str, ylabel: str, title: str | None = None, legend
 def save_figure(args, fig, name: str) -> Path:
     folder = Path(args.out) / "figures"
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}{'' if args.mode == 'full' else '-' + args.mode}.png"
+    path = folder / f"{name}{'' if args.tag == 'full' else '-' + args.tag}.png"
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     print("figure:", path)
@@ -155,8 +184,16 @@ def ensure_importable() -> None:
 KN_PAPER = [0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6]
 KN_QUICK = [0.0, 1.2e5, 1.2e6]
 
+# Full mode: the paper's grids, seeds and durations at velocity Verlet dt = 1 ms with skin "auto" (the
+# paper: 1e-4). docs/accuracy.md shows 1-2 ms inside the seed noise (bottleneck v_d = 4, corridor
+# rho = 7) and docs/reproduction.md compares the full runs with the dt = 1e-4 medium runs point by
+# point; a run that raises SimulationUnstable is rerun at FINE_DT (run_sweep); --dt 1e-4 restores
+# the paper's step everywhere.
+FULL_STEP = {"dt": 1e-3, "skin": "auto"}
+FINE_DT = 2.5e-4  # [s] retry step after SimulationUnstable at a larger step
+
 STATIONARY_FIXED = {  # bottleneck with re-injection (paper: sampled every 5 s from t = 20 s to 1000 s)
-    "full": {"duration": 1000.0, "t_stationary": 20.0, "sample_interval": 5.0},
+    "full": {"duration": 1000.0, "t_stationary": 20.0, "sample_interval": 5.0, **FULL_STEP},
     "quick": {"duration": 40.0, "t_stationary": 20.0, "sample_interval": 1.0},
     "smoke": {"duration": 4.0, "t_stationary": 2.0, "sample_interval": 1.0, "n_pedestrians": 36},
 }
@@ -167,46 +204,36 @@ STATIONARY_VD = {"full": [1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0], "medium": [2.0, 4
 STATIONARY_KN = {"full": KN_PAPER, "medium": KN_QUICK, "quick": KN_QUICK, "smoke": [0.0, 1.2e6]}
 
 CORRIDOR_FIXED = {  # periodic corridor, v_d = 1 (paper: 28 m x 22 m, sampled to t = 30-50 s)
-    "full": {"length": 28.0, "width": 22.0, "duration": 50.0, "t_stationary": 30.0, "sample_interval": 1.0},
+    "full": {"length": 28.0, "width": 22.0, "duration": 50.0, "t_stationary": 30.0, "sample_interval": 1.0,
+             **FULL_STEP},
     "quick": {"length": 10.0, "width": 8.0, "duration": 20.0, "t_stationary": 10.0, "sample_interval": 1.0},
     "smoke": {"length": 4.0, "width": 4.0, "duration": 1.0, "t_stationary": 0.5, "sample_interval": 0.5},
 }
 # medium: the paper's 28 m x 22 m at velocity Verlet dt = 1 ms with skin "auto", inside the seed
-# noise for the default k_t (docs/accuracy.md); stiffer friction or unstable runs fall back to
-# CORRIDOR_FINE_DT (see corridor_sweep).
+# noise for the default k_t (docs/accuracy.md); unstable runs fall back to FINE_DT (see run_sweep).
 CORRIDOR_FIXED["medium"] = {"length": 28.0, "width": 22.0, "duration": 40.0, "t_stationary": 20.0,
                             "sample_interval": 1.0, "dt": 1e-3, "skin": "auto"}
 CORRIDOR_SEEDS = {"full": 3, "medium": 1, "quick": 1, "smoke": 1}
-CORRIDOR_FINE_DT = 2.5e-4  # [s] medium-mode retry step after SimulationUnstable at 1 ms
 
 
 def stationary_bottleneck_sweep(args, grid: dict) -> list[dict]:
     """The re-injection bottleneck sweep shared by fig_bottleneck_vx / _contacts / fig_blocking /
     fig_contact_networks (same folder, so common points run once); trajectories are recorded."""
-    fixed = STATIONARY_FIXED[args.mode]
+    fixed = with_overrides(args, STATIONARY_FIXED[args.mode])
     runs = int(np.prod([len(v) for v in grid.values()])) * STATIONARY_SEEDS[args.mode]
-    print(f"this mode: {runs} runs of {fixed['duration']} s")
+    print(f"this mode: {runs} runs of {fixed['duration']} s (dt = {fixed.get('dt', 1e-4):g} s)")
     return run_sweep(args, name="stationary_bottleneck", experiment="stationary_bottleneck", grid=grid,
                      seeds=STATIONARY_SEEDS[args.mode], fixed=fixed, trajectories=True)
 
 
 def corridor_sweep(args, grid: dict, *, fixed_extra: dict | None = None) -> list[dict]:
     """The corridor sweep shared by the corridor figure scripts (same folder; trajectories recorded)."""
-    fixed = {**CORRIDOR_FIXED[args.mode], **(fixed_extra or {})}
+    fixed = with_overrides(args, {**CORRIDOR_FIXED[args.mode], **(fixed_extra or {})})
     runs = int(np.prod([len(v) for v in grid.values()])) * CORRIDOR_SEEDS[args.mode]
     print(f"this mode: {runs} runs of {fixed['duration']} s in a {fixed['length']} m x {fixed['width']} m corridor"
           f" (dt = {fixed.get('dt', 1e-4):g} s)")
-    rows = run_sweep(args, name="corridor", experiment="corridor", grid=grid, seeds=CORRIDOR_SEEDS[args.mode],
+    return run_sweep(args, name="corridor", experiment="corridor", grid=grid, seeds=CORRIDOR_SEEDS[args.mode],
                      fixed=fixed, trajectories=True)
-    if args.mode != "medium" or fixed.get("dt", 1e-4) <= CORRIDOR_FINE_DT:
-        return rows
-    unstable = [r for r in rows if r["error"].startswith("SimulationUnstable")]
-    for row in unstable:  # rerun each point that blew up at the large step with the fine one
-        point = {key: [row[key]] for key in grid}
-        print(f"  unstable at dt = {fixed['dt']:g}: {point}; rerun at dt = {CORRIDOR_FINE_DT:g}")
-        rows += run_sweep(args, name="corridor", experiment="corridor", grid=point, seeds=[row["seed"]],
-                          fixed={**fixed, "dt": CORRIDOR_FINE_DT}, trajectories=True)
-    return [r for r in rows if r not in unstable]
 
 
 def stationary_estimate(label: str, runs: int) -> None:

@@ -66,7 +66,7 @@ def main(argv=None):
                   + ", ".join(f"{v:g}: {np.mean(series[v]):.3g}" for v in sorted(series)))
     ax.set_ylim(-0.02, 1.02)
     label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="blocking probability",
-               title=f"0.92 m jambs (solid), whole wall (dashed) [{args.mode}]")
+               title=f"0.92 m jambs (solid), whole wall (dashed) [{args.tag}]")
     save_figure(args, fig, "blocking_probability_vs_vd")
     return rows
 

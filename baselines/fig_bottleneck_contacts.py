@@ -24,7 +24,7 @@ def main(argv=None):
     plot_series(left, rows, by="k_n", x="desired_speed", y="mean_degree", label=kn_label)
     plot_series(right, rows, by="k_n", x="desired_speed", y="mean_overlap", label=kn_label)
     label_axes(left, xlabel="desired speed $v_d$ (m/s)", ylabel="mean degree",
-               title=f"bottleneck with re-injection [{args.mode}]")
+               title=f"bottleneck with re-injection [{args.tag}]")
     label_axes(right, xlabel="desired speed $v_d$ (m/s)", ylabel="mean overlap $R_{ij} - r_{ij}$ (m)")
     save_figure(args, fig, "bottleneck_degree_overlap_vs_vd")
     return rows

@@ -23,7 +23,7 @@ def main(argv=None):
     plot_series(ax, rows, by="desired_speed", x="k_n", y="mean_vx", label=lambda v: f"$v_d$ = {v:g} m/s",
                 logx_zero=3e3)
     label_axes(ax, xlabel="$k_n$ (kg/s$^2$)  [k_n = 0 drawn at 3e3]", ylabel=r"$\langle v_x \rangle$ (m/s)",
-               title=f"bottleneck with re-injection [{args.mode}]")
+               title=f"bottleneck with re-injection [{args.tag}]")
     save_figure(args, fig, "bottleneck_vx_vs_kn")
     return rows
 

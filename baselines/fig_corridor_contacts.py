@@ -29,7 +29,7 @@ def main(argv=None):
                                  ("mean degree", "triangles per node", "mean overlap (m)")):
         plot_series(ax, rows, by="k_n", x="density", y=metric, label=kn_label)
         label_axes(ax, xlabel=r"global density (p/m$^2$)", ylabel=label)
-    axes[0].set_title(f"corridor [{args.mode}]")
+    axes[0].set_title(f"corridor [{args.tag}]")
     save_figure(args, fig, "corridor_contacts_vs_density")
     return rows
 

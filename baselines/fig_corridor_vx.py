@@ -26,7 +26,7 @@ def main(argv=None):
     plot_series(ax, rows, by="density", x="k_n", y="mean_vx", label=lambda r: f"$\\rho$ = {r:g} p/m$^2$",
                 logx_zero=3e2)
     label_axes(ax, xlabel="$k_n$ (kg/s$^2$)  [k_n = 0 drawn at 3e2]", ylabel=r"$\langle v_x \rangle$ (m/s)",
-               title=f"periodic corridor, $v_d$ = 1 m/s [{args.mode}]")
+               title=f"periodic corridor, $v_d$ = 1 m/s [{args.tag}]")
     save_figure(args, fig, "corridor_vx_vs_kn")
     return rows
 

@@ -57,7 +57,7 @@ def main(argv=None):
             print(f"  K={K:g} K_c={K_c:g}: J(rho) = " + ", ".join(f"{d:g}: {j:.3g}" for d, j in zip(density, flow)))
             plot_fundamental_diagram(density=density, flow=flow, ax=ax, label=f"$\\mathcal{{K}}$ = {K:g}",
                                      reference=K == k_values[-1])
-        ax.set_title(f"$\\mathcal{{K}}_c$ = {K_c:g} [{args.mode}]")
+        ax.set_title(f"$\\mathcal{{K}}_c$ = {K_c:g} [{args.tag}]")
         ax.legend(fontsize=7, loc="upper right")
         ax.set_xlabel(r"global density (p/m$^2$)")
     save_figure(args, fig, "fundamental_diagram")

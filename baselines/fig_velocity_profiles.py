@@ -36,7 +36,7 @@ def main(argv=None):
             profile = np.mean([[r[c] for c in profile_columns] for r in chosen], axis=0)
             print(f"  profile rho=7 k_n={k:g}: " + " ".join(f"{v:.3f}" for v in profile))
             plot_velocity_profile(bin_centres=centres, mean_vx=profile, ax=left, label=kn_label(k))
-    left.set_title(f"$\\rho$ = 7 p/m$^2$ [{args.mode}]")
+    left.set_title(f"$\\rho$ = 7 p/m$^2$ [{args.tag}]")
     plot_series(right, rows, by="density", x="k_n", y="strain_rate", label=lambda r: f"$\\rho$ = {r:g}",
                 logx_zero=3e2)
     label_axes(right, xlabel="$k_n$ (kg/s$^2$)  [k_n = 0 drawn at 3e2]", ylabel=r"strain rate $\dot\gamma$ (1/s)")

@@ -53,7 +53,38 @@ def test_figure_modes_medium_sits_between_quick_and_full():
         < _common.STATIONARY_FIXED["full"]["duration"]
     medium_corridor = _common.CORRIDOR_FIXED["medium"]
     assert (medium_corridor["length"], medium_corridor["width"]) == (28.0, 22.0)  # the paper's corridor
-    assert _common.CORRIDOR_FINE_DT < medium_corridor["dt"]
+    assert _common.FINE_DT < medium_corridor["dt"] and _common.FINE_DT < _common.FULL_STEP["dt"]
+    full = _common.parse_mode("x", ["--dt", "1e-4", "--duration", "300"])
+    assert full.tag == "full-300s-dt0.0001"
+    assert _common.with_overrides(full, _common.STATIONARY_FIXED["full"])["dt"] == 1e-4
+    assert _common.with_overrides(full, _common.STATIONARY_FIXED["full"])["duration"] == 300.0
+    assert "duration" not in _common.with_overrides(full, {"t_max": 600.0})
+
+
+def unstable_above_fine_step(*, k_n, dt, seed):
+    """A stand-in experiment: blows up at steps above 2.5e-4 s for k_n > 0, else returns dt."""
+    from sfm_env.errors import SimulationUnstable
+
+    if k_n > 0 and dt > 2.5e-4:
+        raise SimulationUnstable(time=0.1, pedestrian=0, reason="speed 99 m/s > limit 50 m/s", dt=dt,
+                                 suggested_dt=1e-4)
+    return {"used_dt": dt}
+
+
+def test_run_sweep_reruns_unstable_runs_at_the_fine_step(tmp_path):
+    sys.path.insert(0, str(BASELINES))
+    try:
+        import _common
+    finally:
+        sys.path.remove(str(BASELINES))
+    args = _common.parse_mode("x", ["--out", str(tmp_path), "--no-progress"])
+    rows = _common.run_sweep(args, name="fallback", experiment=unstable_above_fine_step, grid={"k_n": [0.0, 1.0]},
+                             seeds=2, fixed={"dt": 1e-3})
+    used = sorted((r["k_n"], r["seed"], r["used_dt"]) for r in rows)
+    assert used == [(0.0, 0, 1e-3), (0.0, 1, 1e-3), (1.0, 0, _common.FINE_DT), (1.0, 1, _common.FINE_DT)]
+    assert not any(r["error"] for r in rows)
+    table = read_table(tmp_path / "sweeps" / "fallback-full" / "results.csv")
+    assert len(table) == 6 and sum(bool(r["error"]) for r in table) == 2  # the failed runs stay on record
 
 
 def test_folder_table_lists_every_run_of_a_shared_folder_in_a_fixed_order(tmp_path):

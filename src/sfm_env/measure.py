@@ -81,16 +81,18 @@ def _finish_recording(recorder: TrajectoryRecorder | None, trajectory_path) -> N
 
 def evacuation_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float = 2.4e5, seed: int = 0,
                    n_pedestrians: int = 225, fraction: float = 0.8, t_max: float = 600.0, dt: float = 1e-4,
-                   wall_model: str = "projection", trajectory_path=None, frame_interval: float = 0.1) -> dict:
+                   skin: float | str = 0.06, wall_model: str = "projection", trajectory_path=None,
+                   frame_interval: float = 0.1) -> dict:
     """Bottleneck evacuation (paper Fig. vd_vs_te): 225 pedestrians, 0.92 m door.
 
     Returns ``evacuation_time`` [s] (time until ceil(fraction N) have crossed x = 20; ``inf``
     when not reached by ``t_max``), ``n_evacuated`` and ``simulated_time`` [s]. With
     ``trajectory_path`` the run is recorded every ``frame_interval`` [s] (PedPy text format).
+    ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` ("auto" for large dt).
     """
     scene = scenarios.bottleneck(params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
                                  seed=int(seed), n_pedestrians=n_pedestrians, wall_model=wall_model)
-    sim = Simulator(scene, dt=dt)
+    sim = Simulator(scene, dt=dt, skin=skin)
     recorder = _recorder(trajectory_path, frame_interval)
     if recorder is None:
         t_e = sim.run_until_evacuated(fraction=fraction, t_max=t_max)
@@ -106,7 +108,7 @@ def evacuation_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float
 def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float = 2.4e5,
                               seed: int = 0, duration: float = 1000.0, t_stationary: float = 20.0,
                               sample_interval: float = 5.0, n_pedestrians: int = 225, dt: float = 1e-4,
-                              wall_model: str = "projection", trajectory_path=None,
+                              skin: float | str = 0.06, wall_model: str = "projection", trajectory_path=None,
                               frame_interval: float = 0.1) -> dict:
     """Bottleneck in re-injection mode (paper Figs. kn_vs_vx_bottleneck, degree_vd, overlap_vd, pbc_vs_vd).
 
@@ -121,12 +123,14 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
       ``blocking_probability_whole_wall`` with any contact with the door wall counting;
     - ``outflow`` = door crossings after t_stationary / (duration - t_stationary) [p/s];
     - ``n_samples``.
+
+    ``skin`` as in :func:`evacuation_run`.
     """
     times = _sample_times(t_stationary=t_stationary, duration=duration, sample_interval=sample_interval)
     scene = scenarios.bottleneck(params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
                                  seed=int(seed), n_pedestrians=n_pedestrians, reinject=True,
                                  wall_model=wall_model)
-    sim = Simulator(scene, dt=dt)
+    sim = Simulator(scene, dt=dt, skin=skin)
     recorder = _recorder(trajectory_path, frame_interval)
     vx, stats, blocked, blocked_whole_wall, crossings_at_start = [], [], [], [], None
     for positions, velocities in _sampled_snapshots(sim, times=times, recorder=recorder):
