@@ -31,8 +31,12 @@ BOTTLENECK_NS_PER_PED_STEP = 75.0  # 225 pedestrians, re-injection medium runs (
 CORRIDOR_NS_PER_PED_STEP = 136.0  # rho = 7, 4312 pedestrians
 
 
-def parse_mode(description: str, argv=None) -> argparse.Namespace:
+def parse_mode(description: str, argv=None, add_arguments=None) -> argparse.Namespace:
+    """The scripts' command line (modes, output, backend, --dt/--duration); ``add_arguments(parser)``
+    adds a script's own options."""
     parser = argparse.ArgumentParser(description=description)
+    if add_arguments is not None:
+        add_arguments(parser)
     parser.add_argument("--quick", action="store_true", help="reduced statistics (minutes)")
     parser.add_argument("--medium", action="store_true", help=">= 5 seeds on the headline points (tens of minutes)")
     parser.add_argument("--smoke", action="store_true", help="with --quick: tiny scenes (seconds, CI)")
@@ -42,8 +46,8 @@ def parse_mode(description: str, argv=None) -> argparse.Namespace:
     parser.add_argument("--scheduler", default=None, help="dask scheduler tcp://host:port")
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--dt", type=float, default=None,
-                        help="time step [s] for every run (default: the mode's; full mode 1e-3 with skin 'auto', "
-                             "validated against the paper's 1e-4 in docs/reproduction.md; --dt 1e-4 is the paper's)")
+                        help="time step [s] for every run (default: the mode's; full mode 1e-3 with skin 'auto' "
+                             "where validated against the paper's 1e-4, see FULL_STEP; --dt 1e-4 is the paper's)")
     parser.add_argument("--duration", type=float, default=None,
                         help="simulated seconds of the re-injection / corridor runs (default: the mode's; "
                              "full mode: the paper's 1000 s / 50 s)")
@@ -51,6 +55,15 @@ def parse_mode(description: str, argv=None) -> argparse.Namespace:
     args.mode = "smoke" if args.smoke else ("quick" if args.quick else ("medium" if args.medium else "full"))
     args.tag = args.mode + (f"-{args.duration:g}s" if args.duration else "") + (f"-dt{args.dt:g}" if args.dt else "")
     return args
+
+
+def step_label(args) -> str:
+    """The bottleneck runs' time step, for figure titles."""
+    if args.dt is not None:
+        return f"dt = {args.dt:g} s"
+    if args.mode == "full":
+        return f"dt = 1e-4 s ($k_n$ < {STIFF_K_N:g}), {FULL_STEP['dt']:g} s (stiffer)"
+    return "dt = 1e-4 s"
 
 
 def with_overrides(args, fixed: dict) -> dict:
@@ -184,16 +197,32 @@ def ensure_importable() -> None:
 KN_PAPER = [0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6]
 KN_QUICK = [0.0, 1.2e5, 1.2e6]
 
-# Full mode: the paper's grids, seeds and durations at velocity Verlet dt = 1 ms with skin "auto" (the
-# paper: 1e-4). docs/accuracy.md shows 1-2 ms inside the seed noise (bottleneck v_d = 4, corridor
-# rho = 7) and docs/reproduction.md compares the full runs with the dt = 1e-4 medium runs point by
-# point; a run that raises SimulationUnstable is rerun at FINE_DT (run_sweep); --dt 1e-4 restores
-# the paper's step everywhere.
+# Full mode: the paper's grids and seeds. Time step: velocity Verlet dt = 1 ms with skin "auto" (the
+# paper: 1e-4) where it was validated against 1e-4 run for run - the corridor (docs/accuracy.md) and
+# bottleneck crowds with k_n >= STIFF_K_N (docs/reproduction.md: 14 points within 1.7 sigma);
+# softer bottleneck crowds keep the paper's 1e-4 (at 1 ms they evacuate up to 20 % faster at
+# v_d >= 4: 4.6 sigma at k_n = 0, v_d = 10). A run that raises SimulationUnstable is rerun at
+# FINE_DT (run_sweep); --dt overrides the step everywhere.
 FULL_STEP = {"dt": 1e-3, "skin": "auto"}
+STIFF_K_N = 1.2e5  # [kg/s^2] bottleneck crowds at least this stiff run at FULL_STEP in full mode
 FINE_DT = 2.5e-4  # [s] retry step after SimulationUnstable at a larger step
 
+
+def bottleneck_steps(mode: str, grid: dict) -> list[tuple[dict, dict]]:
+    """``[(sub-grid, step arguments), ...]``: in full mode the bottleneck grid's k_n values split
+    into stiff ones (FULL_STEP) and soft ones (the paper's dt = 1e-4: no step arguments, so their
+    run ids equal those of the medium runs, which are reused); other modes: the grid unchanged."""
+    if mode != "full":
+        return [(grid, {})]
+    parts = []
+    for stiff in (False, True):
+        k_n = [k for k in grid["k_n"] if (k >= STIFF_K_N) == stiff]
+        if k_n:
+            parts.append(({**grid, "k_n": k_n}, FULL_STEP if stiff else {}))
+    return parts
+
 STATIONARY_FIXED = {  # bottleneck with re-injection (paper: sampled every 5 s from t = 20 s to 1000 s)
-    "full": {"duration": 1000.0, "t_stationary": 20.0, "sample_interval": 5.0, **FULL_STEP},
+    "full": {"duration": 1000.0, "t_stationary": 20.0, "sample_interval": 5.0},  # + bottleneck_steps
     "quick": {"duration": 40.0, "t_stationary": 20.0, "sample_interval": 1.0},
     "smoke": {"duration": 4.0, "t_stationary": 2.0, "sample_interval": 1.0, "n_pedestrians": 36},
 }
@@ -219,11 +248,14 @@ CORRIDOR_SEEDS = {"full": 3, "medium": 1, "quick": 1, "smoke": 1}
 def stationary_bottleneck_sweep(args, grid: dict) -> list[dict]:
     """The re-injection bottleneck sweep shared by fig_bottleneck_vx / _contacts / fig_blocking /
     fig_contact_networks (same folder, so common points run once); trajectories are recorded."""
-    fixed = with_overrides(args, STATIONARY_FIXED[args.mode])
-    runs = int(np.prod([len(v) for v in grid.values()])) * STATIONARY_SEEDS[args.mode]
-    print(f"this mode: {runs} runs of {fixed['duration']} s (dt = {fixed.get('dt', 1e-4):g} s)")
-    return run_sweep(args, name="stationary_bottleneck", experiment="stationary_bottleneck", grid=grid,
-                     seeds=STATIONARY_SEEDS[args.mode], fixed=fixed, trajectories=True)
+    rows = []
+    for part, step in bottleneck_steps(args.mode, grid):
+        fixed = with_overrides(args, {**STATIONARY_FIXED[args.mode], **step})
+        runs = int(np.prod([len(v) for v in part.values()])) * STATIONARY_SEEDS[args.mode]
+        print(f"this mode: {runs} runs of {fixed['duration']} s (k_n {part['k_n']}, dt = {fixed.get('dt', 1e-4):g} s)")
+        rows += run_sweep(args, name="stationary_bottleneck", experiment="stationary_bottleneck", grid=part,
+                          seeds=STATIONARY_SEEDS[args.mode], fixed=fixed, trajectories=True)
+    return rows
 
 
 def corridor_sweep(args, grid: dict, *, fixed_extra: dict | None = None) -> list[dict]:

@@ -13,8 +13,8 @@ from _common import ensure_importable
 ensure_importable()
 
 import numpy as np  # noqa: E402
-from _common import (label_axes, BOTTLENECK_NS_PER_PED_STEP, estimate_cpu_hours, FULL_STEP, kn_label,  # noqa: E402
-                     new_figure, parse_mode, with_overrides, plot_series, print_estimate, run_sweep, save_figure)
+from _common import (label_axes, BOTTLENECK_NS_PER_PED_STEP, bottleneck_steps, estimate_cpu_hours,  # noqa: E402
+                     kn_label, new_figure, parse_mode, step_label, plot_series, print_estimate, run_sweep, save_figure)
 
 FULL_KN = [0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6]
 FULL_VD = [0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
@@ -32,7 +32,8 @@ def settings(mode: str):
                     fixed={"t_max": 300.0})
     if mode == "medium":
         return dict(grid={"desired_speed": MEDIUM_VD, "k_n": MEDIUM_KN}, seeds=MEDIUM_SEEDS, fixed={"t_max": 300.0})
-    return dict(grid={"desired_speed": FULL_VD, "k_n": FULL_KN}, seeds=10, fixed={"t_max": 600.0, **FULL_STEP})
+    # t_max as in medium (t_e <= 120 s everywhere) so that the medium runs at dt = 1e-4 are reused
+    return dict(grid={"desired_speed": FULL_VD, "k_n": FULL_KN}, seeds=10, fixed={"t_max": 300.0})
 
 
 def main(argv=None):
@@ -42,12 +43,15 @@ def main(argv=None):
     print_estimate("evacuation time", estimate_cpu_hours(runs=len(FULL_VD) * len(FULL_KN) * 10, simulated_seconds=60,
                                                          pedestrians=200, ns_per_ped_step=BOTTLENECK_NS_PER_PED_STEP))
     print(f"this mode: {n_runs} runs")
-    rows = run_sweep(args, name="evacuation", experiment="evacuation", **s)
+    rows = []
+    for grid, step in bottleneck_steps(args.mode, s["grid"]):
+        rows += run_sweep(args, name="evacuation", experiment="evacuation", grid=grid, seeds=s["seeds"],
+                          fixed={**s["fixed"], **step})
     fig, (ax,) = new_figure()
     plot_series(ax, rows, by="k_n", x="desired_speed", y="evacuation_time", label=kn_label)
     label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="evacuation time (s), 80 % out",
-               title=f"bottleneck, 225 peds, dt = {with_overrides(args, s['fixed']).get('dt', 1e-4):g} s, "
-                     f"{s['seeds']} seed(s), bars std/$\\sqrt{{n}}$ [{args.tag}]")
+               title=f"bottleneck, 225 peds, {step_label(args)}, {s['seeds']} seed(s), "
+                     f"bars std/$\\sqrt{{n}}$ [{args.tag}]")
     save_figure(args, fig, "evacuation_time_vs_vd")
     if args.mode == "medium":
         compare_wall_models(args, rows)

@@ -37,12 +37,14 @@ def raw_parameters(K: float, K_c: float) -> tuple[float, float]:
 
 
 def main(argv=None):
-    args = parse_mode(__doc__.split("\n")[0], argv)
+    args = parse_mode(__doc__.split("\n")[0], argv, add_arguments=lambda parser: parser.add_argument(
+        "--k", type=float, nargs="+", default=None, choices=K_VALUES,
+        help="only these friction numbers K (default: all three; medium/smoke: 137)"))
     corridor_estimate("fundamental diagrams", densities=DENSITIES["full"], runs_per_density=6 * 3)
     fig, axes = new_figure(ncols=2)
     all_rows = []
     for ax, K_c in zip(axes, K_C_VALUES if args.mode != "smoke" else K_C_VALUES[:1]):
-        k_values = K_VALUES if args.mode not in ("smoke", "medium") else K_VALUES[:1]
+        k_values = args.k or (K_VALUES if args.mode not in ("smoke", "medium") else K_VALUES[:1])
         for K in k_values:
             k_n, k_t = raw_parameters(K, K_c)
             extra = {"k_n": k_n} if k_t == SFMParams().k_t else {"k_n": k_n, "k_t": k_t}  # same ids as other corridor runs

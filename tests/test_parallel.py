@@ -80,3 +80,38 @@ def test_parallel_auto_stays_serial_for_small_scenes_and_rejects_unknown_values(
     assert force_scratch(parallel=True, n_pedestrians=225).shape[1:] == (225, 2)
     with pytest.raises(sfm_env.errors.InvalidParameter, match="parallel"):
         force_scratch(parallel="yes", n_pedestrians=225)
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_parallel_neighbour_list_build_is_identical_to_serial(periodic):
+    from sfm_env.kernels.neighbors import build_neighbor_list, wrap_periodic
+    from sfm_env.kernels.parallel import build_neighbor_list_parallel
+
+    scene = random_dense_scene(density=7.0, seed=4, periodic=periodic)
+    x = scene.positions.copy()
+    active = np.ones(len(x), dtype=np.bool_)
+    active[::7] = False  # holes, as evacuees leave
+    period = LENGTH if periodic else 0.0
+    wrap_periodic(x, active, period)
+    serial = build_neighbor_list(x, active, 0.94, period, scene.walls, 0.94)
+    for blocks in (1, 3, 8):
+        parallel = build_neighbor_list_parallel(x, active, 0.94, period, scene.walls, 0.94, blocks)
+        for a, b in zip(serial, parallel):
+            assert a.dtype == b.dtype and np.array_equal(a, b)
+    assert serial[0][-1] > 3 * len(x)  # dense: a real list
+
+
+@pytest.mark.parametrize("integrator", ["velocity_verlet", "semi_implicit_euler"])
+def test_parallel_time_loop_reports_the_same_too_fast_pedestrian(integrator):
+    scene = sfm_env.scenarios.corridor(density=4.0, seed=5, length=LENGTH, width=WIDTH)
+    velocities = scene.velocities.copy()
+    velocities[[410, 1200]] = (300.0, 0.0)  # far above the 50 m/s guard
+    fast = sfm_env.Scene(params=scene.params, positions=scene.positions, velocities=velocities,
+                         walls=scene.walls.tolist(), targets=sfm_env.geometry.Direction(1.0, 0.0),
+                         periodic_x=LENGTH)
+    culprits = []
+    for parallel in (False, True):
+        with pytest.raises(sfm_env.SimulationUnstable) as error:
+            sfm_env.Simulator(fast, parallel=parallel, integrator=integrator).step(3)
+        culprits.append((error.value.pedestrian, error.value.time))
+    assert culprits[0] == culprits[1] and culprits[0][0] == 410

@@ -283,6 +283,11 @@ def test_table_exp_matches_libm():
     xs = np.concatenate([np.linspace(-45, 45, 20001), np.random.default_rng(0).uniform(-6, 3, 20000)])
     ours = np.array([table_exp(x) for x in xs])
     assert np.max(np.abs(ours / np.exp(xs) - 1.0)) < 1e-15
+    wide = np.linspace(-700.0, 705.0, 20001)  # the normal range, far beyond the social term's
+    assert np.max(np.abs(np.array([table_exp(x) for x in wide]) / np.exp(wide) - 1.0)) < 1e-14
+    assert table_exp(-800.0) == 0.0 and table_exp(-1e300) == 0.0
+    assert table_exp(720.0) == np.inf and table_exp(np.inf) == np.inf and table_exp(-np.inf) == 0.0
+    assert np.isnan(table_exp(np.nan))  # an unstable step must stay detectable
 
 
 def test_target_directions_are_the_desire_directions():

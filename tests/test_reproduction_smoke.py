@@ -59,6 +59,10 @@ def test_figure_modes_medium_sits_between_quick_and_full():
     assert _common.with_overrides(full, _common.STATIONARY_FIXED["full"])["dt"] == 1e-4
     assert _common.with_overrides(full, _common.STATIONARY_FIXED["full"])["duration"] == 300.0
     assert "duration" not in _common.with_overrides(full, {"t_max": 600.0})
+    parts = _common.bottleneck_steps("full", {"desired_speed": [2.0], "k_n": [0.0, 6e4, 1.2e5, 1.2e6]})
+    assert parts == [({"desired_speed": [2.0], "k_n": [0.0, 6e4]}, {}),
+                     ({"desired_speed": [2.0], "k_n": [1.2e5, 1.2e6]}, _common.FULL_STEP)]
+    assert _common.bottleneck_steps("medium", {"k_n": [0.0]}) == [({"k_n": [0.0]}, {})]
 
 
 def unstable_above_fine_step(*, k_n, dt, seed):

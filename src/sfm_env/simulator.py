@@ -268,7 +268,7 @@ class Simulator:
     def _rebuild(self) -> None:
         p = self.scene.params
         self._lists = stepper.rebuild(self._x, self._active, self.scene.walls, self._period, p.cutoff,
-                                      self.skin, self._x_ref)
+                                      self.skin, self._x_ref, 0 if self._partial is None else self._partial.shape[0])
         self.rebuilds += 1
 
     def _evaluate_forces(self, out: np.ndarray) -> None:

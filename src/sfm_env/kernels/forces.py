@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .interactions import FASTMATH, desire_direction, interaction_force, wall_offset
@@ -73,46 +74,98 @@ def add_pair_forces(x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff, 
                                min_distance_fraction)
 
 
+#: listed pairs per block of the pair loop: gathered into contiguous buffers, then one SIMD loop
+#: over the block computes every force (measured at rho = 7: 117 -> 86 ns/pedestrian for the pair
+#: sum); 7 buffers of this length stay in the L1 cache
+PAIR_BLOCK = 256
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, A, B, k_n, k_t, has_contact, rc2,
+                         min_distance_fraction):
+    """``(gx[q], gy[q])`` = :func:`interaction_force` of the pairs q < m (zero beyond the cut-off
+    ``sqrt(rc2)`` and for coincident centres) from contiguous buffers of ``x_i - x_j`` [m],
+    ``v_j - v_i`` [m/s] and ``R_i + R_j`` [m]. Branch-free so that LLVM vectorises it. Returns the
+    number of pairs within the cut-off closer than ``min_distance_fraction (R_i + R_j)``."""
+    too_close = 0
+    for q in range(m):
+        d2 = rx[q] * rx[q] + ry[q] * ry[q]
+        d = math.sqrt(d2)
+        inside = d2 < rc2
+        too_close += 1 if (inside and d < min_distance_fraction * contact_distance[q]) else 0
+        fx, fy = interaction_force(rx[q], ry[q], d if d > 0.0 else 1.0, contact_distance[q], dvx[q], dvy[q],
+                                   A, B, k_n, k_t, has_contact)
+        keep = inside and d > 0.0
+        gx[q] = fx if keep else 0.0
+        gy[q] = fy if keep else 0.0
+    return too_close
+
+
 @njit(cache=True, fastmath=FASTMATH)
 def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff,
                         min_distance_fraction):
     """:func:`add_pair_forces` for the list rows ``start <= i < stop`` only (their partners j > i
-    anywhere); the culprit is the lowest such i."""
+    anywhere); the culprit is the lowest such i.
+
+    Rows are taken in blocks of about :data:`PAIR_BLOCK` listed pairs: gather (scalar), forces
+    (:func:`pair_forces_of_block`, vectorised), then i's sum in list order and j's share (Newton's
+    third law) scattered - the same additions, in the same order, as a plain loop over the list."""
     has_contact = k_n > 0.0 or k_t > 0.0
     rc2 = cutoff * cutoff
     code = STABLE
     culprit = -1
+    capacity = PAIR_BLOCK
     for i in range(start, stop):
-        xi = x[i, 0]
-        yi = x[i, 1]
-        vxi = v[i, 0]
-        vyi = v[i, 1]
-        ri = radius[i]
-        fxi = 0.0
-        fyi = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = index[k]
-            rx = xi - x[j, 0] + shift[k]
-            ry = yi - x[j, 1]
-            d2 = rx * rx + ry * ry
-            if d2 >= rc2:
-                continue
-            contact_distance = ri + radius[j]
-            d = math.sqrt(d2)
-            if d < min_distance_fraction * contact_distance:
-                if code == STABLE:
+        capacity = max(capacity, ptr[i + 1] - ptr[i])
+    buffers = np.empty((7, capacity))
+    rx = buffers[0]
+    ry = buffers[1]
+    dvx = buffers[2]
+    dvy = buffers[3]
+    contact = buffers[4]
+    gx = buffers[5]
+    gy = buffers[6]
+    first = start
+    while first < stop:
+        k0 = ptr[first]
+        last = first + 1  # rows first..last-1, at least one, at most `capacity` pairs
+        while last < stop and ptr[last + 1] - k0 <= capacity:
+            last += 1
+        for i in range(first, last):
+            for k in range(ptr[i], ptr[i + 1]):
+                j = index[k]
+                q = k - k0
+                rx[q] = x[i, 0] - x[j, 0] + shift[k]
+                ry[q] = x[i, 1] - x[j, 1]
+                dvx[q] = v[j, 0] - v[i, 0]
+                dvy[q] = v[j, 1] - v[i, 1]
+                contact[q] = radius[i] + radius[j]
+        m = ptr[last] - k0
+        too_close = pair_forces_of_block(m, rx, ry, dvx, dvy, contact, gx, gy, A, B, k_n, k_t, has_contact, rc2,
+                                         min_distance_fraction)
+        if too_close > 0 and code == STABLE:
+            for q in range(m):
+                d2 = rx[q] * rx[q] + ry[q] * ry[q]
+                if d2 < rc2 and math.sqrt(d2) < min_distance_fraction * contact[q]:
                     code = UNSTABLE_OVERLAP
-                    culprit = i
-                if d == 0.0:
-                    continue
-            gx, gy = interaction_force(rx, ry, d, contact_distance, v[j, 0] - vxi, v[j, 1] - vyi,
-                                       A, B, k_n, k_t, has_contact)
-            fxi += gx
-            fyi += gy
-            f[j, 0] -= gx
-            f[j, 1] -= gy
-        f[i, 0] += fxi
-        f[i, 1] += fyi
+                    for i in range(first, last):
+                        if ptr[i + 1] - k0 > q:
+                            culprit = i
+                            break
+                    break
+        for i in range(first, last):
+            fxi = 0.0
+            fyi = 0.0
+            for k in range(ptr[i], ptr[i + 1]):
+                j = index[k]
+                q = k - k0
+                fxi += gx[q]
+                fyi += gy[q]
+                f[j, 0] -= gx[q]
+                f[j, 1] -= gy[q]
+            f[i, 0] += fxi
+            f[i, 1] += fyi
+        first = last
     return code, culprit
 
 

@@ -24,30 +24,35 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 _EXP_STEPS = 16.0  # table points per unit of the argument
-_EXP_LIMIT = 40.0  # table covers [-limit, limit); outside, math.exp
-_EXP_OFFSET = int(_EXP_LIMIT * _EXP_STEPS)
-_EXP_TABLE = np.exp(np.arange(-_EXP_OFFSET, _EXP_OFFSET + 2) / _EXP_STEPS)
+_EXP_LOW = -746.0  # exp underflows to 0 below ~-745.13 ...
+_EXP_HIGH = 710.0  # ... and overflows to inf above ~709.78
+_EXP_OFFSET = int(-_EXP_LOW * _EXP_STEPS)
+with np.errstate(over="ignore"):
+    _EXP_TABLE = np.exp(np.arange(-_EXP_OFFSET, int(_EXP_HIGH * _EXP_STEPS) + 2) / _EXP_STEPS)
+_EXP_K_MAX = _EXP_TABLE.shape[0] - 2 - _EXP_OFFSET
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def table_exp(x):
-    """exp(x) to ~2 ulp (max relative error 4.4e-16 measured), ~1.6x faster than libm here.
+    """exp(x) to ~2 ulp (max relative error 4.4e-16 measured), branch-free so that loops calling
+    it vectorise (AVX2/AVX-512 gathers from the table); ~1.6x faster than libm even unvectorised.
 
-    ``exp(x) = exp(k/16) exp(r)`` with ``k = floor(16 x)``, the first factor from a table and
-    ``exp(r)``, ``0 <= r < 1/16``, from its Taylor polynomial of degree 8 (truncation < 2e-16).
-    Arguments outside [-40, 40) go to ``math.exp``.
+    ``exp(x) = exp(k/16) exp(r)`` with ``k = floor(16 x)``, the first factor from a table covering
+    exp's whole finite range and ``exp(r)``, ``0 <= r < 1/16``, from its Taylor polynomial of degree
+    8 (truncation < 2e-16). Below -746 the result is 0 (as exp's), above 710 inf, NaN stays NaN
+    (the clamps are written so that a NaN passes them and the table index stays in range).
     """
-    if not (-_EXP_LIMIT <= x < _EXP_LIMIT):
-        return math.exp(x)
     y = x * _EXP_STEPS
-    k = int(math.floor(y))
+    y = _EXP_HIGH * _EXP_STEPS if y > _EXP_HIGH * _EXP_STEPS else y
+    y = _EXP_LOW * _EXP_STEPS if y < _EXP_LOW * _EXP_STEPS else y
+    k = min(max(int(math.floor(y)), -_EXP_OFFSET), _EXP_K_MAX)
     r = (y - k) / _EXP_STEPS
     p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (
         1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0 + r * (1.0 / 40320.0))))))))
     return _EXP_TABLE[k + _EXP_OFFSET] * p
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, inline="always")
 def interaction_force(rx, ry, dist, contact_distance, dvx, dvy, A, B, k_n, k_t, has_contact):
     """Force (fx, fy) [N] on body i from body j.
 

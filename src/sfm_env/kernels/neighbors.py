@@ -68,7 +68,7 @@ def _grid(x, active, reach, period):
 
 
 @njit(cache=True)
-def _prefix_sum(ptr):
+def prefix_sum(ptr):
     """Turn per-row counts in ``ptr[1:]`` into CSR row starts in place; returns the fill cursors."""
     for i in range(ptr.shape[0] - 1):
         ptr[i + 1] += ptr[i]
@@ -76,13 +76,11 @@ def _prefix_sum(ptr):
 
 
 @njit(cache=True)
-def build_neighbor_list(x, active, reach, period, walls, wall_reach):
-    """Half Verlet list of pedestrian pairs within ``reach`` and per-pedestrian wall lists.
+def sort_into_cells(x, active, reach, period):
+    """Counting sort of the active pedestrians into the cell grid of :func:`_grid`.
 
-    ``x`` (N, 2) [m] must already be wrapped into [0, period) when ``period`` > 0 (see
-    :func:`wrap_periodic`); periodic grids need ``period >= 3 reach``. Returns
-    ``(ptr, index, shift, wall_ptr, wall_index)``.
-    """
+    Returns ``(ncx, ncy, cell_of, cell_start, items)``: pedestrian i is in cell ``cell_of[i]``
+    (-1 if inactive); the members of cell c are ``items[cell_start[c]:cell_start[c+1]]``."""
     n = x.shape[0]
     xmin, ymin, csx, csy, ncx, ncy = _grid(x, active, reach, period)
     ncell = ncx * ncy
@@ -106,70 +104,104 @@ def build_neighbor_list(x, active, reach, period, walls, wall_reach):
         if c >= 0:
             items[fill[c]] = i
             fill[c] += 1
+    return ncx, ncy, cell_of, cell_start, items
 
+
+@njit(cache=True)
+def pair_rows(fill, start, stop, x, reach, period, cells, ptr, pos, index, shift):
+    """Rows ``start <= i < stop`` of the half pair list: with ``fill`` False count each row's
+    partners j > i within ``reach`` [m] into ``ptr[i + 1]``; with ``fill`` True write them at
+    ``index[pos[i]:]`` with their periodic shifts. Rows are independent (parallel-safe)."""
+    ncx, ncy, cell_of, cell_start, items = cells
     reach2 = reach * reach
-    ptr = np.zeros(n + 1, np.int64)
-    # two passes: count, then fill (the list is rebuilt rarely; no overflow handling needed)
-    for sweep in range(2):
-        if sweep == 1:
-            pos = _prefix_sum(ptr)
-            index = np.empty(ptr[n], np.int64)
-            shift = np.empty(ptr[n], np.float64)
-        for i in range(n):
-            c = cell_of[i]
-            if c < 0:
+    for i in range(start, stop):
+        c = cell_of[i]
+        if c < 0:
+            continue
+        cx = c % ncx
+        cy = c // ncx
+        count = 0
+        at = pos[i] if fill else 0
+        for oy in range(-1, 2):
+            yy = cy + oy
+            if yy < 0 or yy >= ncy:
                 continue
-            cx = c % ncx
-            cy = c // ncx
-            for oy in range(-1, 2):
-                yy = cy + oy
-                if yy < 0 or yy >= ncy:
-                    continue
-                for ox in range(-1, 2):
-                    xx = cx + ox
-                    if period > 0.0:
-                        # fewer than 3 columns: visit each distinct column once
-                        if (ncx == 1 and ox != 0) or (ncx == 2 and ox == -1):
-                            continue
-                        xx %= ncx
-                    elif xx < 0 or xx >= ncx:
+            for ox in range(-1, 2):
+                xx = cx + ox
+                if period > 0.0:
+                    # fewer than 3 columns: visit each distinct column once
+                    if (ncx == 1 and ox != 0) or (ncx == 2 and ox == -1):
                         continue
-                    cc = yy * ncx + xx
-                    for k in range(cell_start[cc], cell_start[cc + 1]):
-                        j = items[k]
-                        if j <= i:
-                            continue
-                        raw = x[i, 0] - x[j, 0]
-                        rx = raw
-                        if period > 0.0:
-                            rx -= period * np.rint(rx / period)
-                        ry = x[i, 1] - x[j, 1]
-                        if rx * rx + ry * ry < reach2:
-                            if sweep == 0:
-                                ptr[i + 1] += 1
-                            else:
-                                index[pos[i]] = j
-                                shift[pos[i]] = rx - raw
-                                pos[i] += 1
+                    xx %= ncx
+                elif xx < 0 or xx >= ncx:
+                    continue
+                cc = yy * ncx + xx
+                for k in range(cell_start[cc], cell_start[cc + 1]):
+                    j = items[k]
+                    if j <= i:
+                        continue
+                    raw = x[i, 0] - x[j, 0]
+                    rx = raw
+                    if period > 0.0:
+                        rx -= period * np.rint(rx / period)
+                    ry = x[i, 1] - x[j, 1]
+                    if rx * rx + ry * ry < reach2:
+                        if fill:
+                            index[at] = j
+                            shift[at] = rx - raw
+                            at += 1
+                        else:
+                            count += 1
+        if not fill:
+            ptr[i + 1] = count
 
-    n_walls = walls.shape[0]
+
+@njit(cache=True)
+def wall_rows(fill, start, stop, x, active, walls, wall_reach, wall_ptr, wall_pos, wall_index):
+    """Rows ``start <= i < stop`` of the wall lists (count into ``wall_ptr[i + 1]``, or fill at
+    ``wall_index[wall_pos[i]:]``): walls whose closed segment is within ``wall_reach`` [m]."""
+    for i in range(start, stop):
+        if not active[i]:
+            continue
+        count = 0
+        at = wall_pos[i] if fill else 0
+        for w in range(walls.shape[0]):
+            _, _, d = wall_offset(x[i, 0], x[i, 1], walls[w, 0, 0], walls[w, 0, 1],
+                                  walls[w, 1, 0], walls[w, 1, 1], False)
+            if d < wall_reach:
+                if fill:
+                    wall_index[at] = w
+                    at += 1
+                else:
+                    count += 1
+        if not fill:
+            wall_ptr[i + 1] = count
+
+
+@njit(cache=True)
+def build_neighbor_list(x, active, reach, period, walls, wall_reach):
+    """Half Verlet list of pedestrian pairs within ``reach`` and per-pedestrian wall lists.
+
+    ``x`` (N, 2) [m] must already be wrapped into [0, period) when ``period`` > 0 (see
+    :func:`wrap_periodic`); periodic grids need ``period >= 3 reach``. Returns
+    ``(ptr, index, shift, wall_ptr, wall_index)``. Two passes (count, then fill) over rows; the
+    parallel build (:func:`sfm_env.kernels.parallel.build_neighbor_list_parallel`) runs the same
+    row passes in blocks and gives the identical list.
+    """
+    n = x.shape[0]
+    cells = sort_into_cells(x, active, reach, period)
+    ptr = np.zeros(n + 1, np.int64)
+    empty = np.empty(0, np.int64)
+    pair_rows(False, 0, n, x, reach, period, cells, ptr, empty, empty, np.empty(0))
+    pos = prefix_sum(ptr)
+    index = np.empty(ptr[n], np.int64)
+    shift = np.empty(ptr[n], np.float64)
+    pair_rows(True, 0, n, x, reach, period, cells, ptr, pos, index, shift)
     wall_ptr = np.zeros(n + 1, np.int64)
-    for sweep in range(2):
-        if sweep == 1:
-            wpos = _prefix_sum(wall_ptr)
-            wall_index = np.empty(wall_ptr[n], np.int64)
-        for i in range(n):
-            if not active[i]:
-                continue
-            for w in range(n_walls):
-                _, _, d = wall_offset(x[i, 0], x[i, 1], walls[w, 0, 0], walls[w, 0, 1],
-                                      walls[w, 1, 0], walls[w, 1, 1], False)
-                if d < wall_reach:
-                    if sweep == 0:
-                        wall_ptr[i + 1] += 1
-                    else:
-                        wall_index[wpos[i]] = w
-                        wpos[i] += 1
+    wall_rows(False, 0, n, x, active, walls, wall_reach, wall_ptr, empty, empty)
+    wall_pos = prefix_sum(wall_ptr)
+    wall_index = np.empty(wall_ptr[n], np.int64)
+    wall_rows(True, 0, n, x, active, walls, wall_reach, wall_ptr, wall_pos, wall_index)
     return ptr, index, shift, wall_ptr, wall_index
 
 

@@ -49,7 +49,9 @@ from numba import njit
 from .forces import STABLE, UNSTABLE_SPEED, desire_forces, total_forces
 from .friction_split import collect_contacts, desire_relax, friction_solve, relax_velocities
 from .interactions import FASTMATH, side_of_line
+from .motion import kick_drift_rows, kick_rows, kicked, too_fast
 from .neighbors import build_neighbor_list, wrap_periodic
+from .parallel import build_neighbor_list_parallel
 
 VELOCITY_VERLET = 0
 SEMI_IMPLICIT_EULER = 1
@@ -64,10 +66,14 @@ EVENT_UNSTABLE = 2
 
 
 @njit(cache=True)
-def rebuild(x, active, walls, period, cutoff, skin, x_ref):
-    """Wrap periodic coordinates, rebuild the neighbour lists, reset the reference positions."""
+def rebuild(x, active, walls, period, cutoff, skin, x_ref, blocks=0):
+    """Wrap periodic coordinates, rebuild the neighbour lists, reset the reference positions.
+    ``blocks`` > 0: build on several cores in that many blocks (the identical list)."""
     wrap_periodic(x, active, period)
-    lists = build_neighbor_list(x, active, cutoff + skin, period, walls, cutoff + skin)
+    if blocks > 0:
+        lists = build_neighbor_list_parallel(x, active, cutoff + skin, period, walls, cutoff + skin, blocks)
+    else:
+        lists = build_neighbor_list(x, active, cutoff + skin, period, walls, cutoff + skin)
     x_ref[:, :] = x
     return lists
 
@@ -120,19 +126,6 @@ def route_and_exit_bookkeeping(x, x_old, active, t_new, route_ptr, route_kind, r
     return exited
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _kicked(vx, vy, fx, fy, h_over_m):
-    """One kick ``v + (h/m) F`` [m/s] (h [s]: dt/2 for the Verlet half kicks, dt for Euler).
-    Scalars in and out: a helper taking the arrays would cost reference counting per pedestrian."""
-    return vx + h_over_m * fx, vy + h_over_m * fy
-
-
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _too_fast(vx, vy, max_speed2):
-    """|v|^2 above ``max_speed2`` [m^2/s^2], or not a number."""
-    return not vx * vx + vy * vy <= max_speed2
-
-
 @njit(cache=True, fastmath=FASTMATH)
 def desire_targets(x, active, desired_speed, heading_mode, heading_cos, heading_sin,
                    route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing, at_rest, unit_mass):
@@ -157,8 +150,9 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
 
     ``model = (tau, A, B, k_n, k_t, cutoff)``; ``lists`` is the neighbour-list tuple from
     :func:`rebuild`. ``partial``: None for the serial force kernel, or the ``(blocks, N, 2)``
-    scratch of the parallel one (:mod:`.parallel`). For velocity Verlet, ``f`` must hold the
-    forces of the current state.
+    scratch of the parallel one (:mod:`.parallel`), which then also rebuilds the neighbour lists
+    in ``blocks`` blocks on several cores. For velocity Verlet, ``f``
+    must hold the forces of the current state.
     Returns ``(steps_done, t, event, pedestrian, instability_code, lists, rebuilds)``.
     """
     n = x.shape[0]
@@ -171,6 +165,7 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     remove = removal_distance >= 0.0
     rebuilds = 0
     need_rebuild = False
+    blocks = 0 if partial is None else partial.shape[0]
     implicit = integrator == SPLIT_IMPLICIT
     split = integrator == SPLIT or implicit  # exact desire, friction outside F_c
     euler = integrator == SEMI_IMPLICIT_EULER
@@ -202,33 +197,21 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     for step in range(n_steps):
         t_new = t + dt
         exited = 0
-        too_fast = -1  # first pedestrian too fast after Euler's kick
+        first_too_fast = -1  # first pedestrian too fast after Euler's kick
         if implicit:
             desire_relax(0.5 * dt, v, target_velocity, relaxing, tau)
             for i in range(n):
                 if active[i]:
-                    v[i, 0], v[i, 1] = _kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], 0.5 * dt / mass[i])
+                    v[i, 0], v[i, 1] = kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], 0.5 * dt / mass[i])
             friction_solve(True, IMPLICIT_SWEEPS, IMPLICIT_TOLERANCE, v, inv_mass, contacts)
         elif split:
             relax_velocities(0.5 * dt, True, v, inv_mass, relaxing, target_velocity, tau, contacts)
         # opening kick (Verlet, split: dt/2 with the forces of the step start; Euler: dt), drift, bookkeeping
-        for i in range(n):
-            if not active[i]:
-                continue
-            v[i, 0], v[i, 1] = _kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], opening_kick / mass[i])
-            if euler and too_fast < 0 and _too_fast(v[i, 0], v[i, 1], max_speed2):
-                too_fast = i
-            xo = x[i, 0]
-            yo = x[i, 1]
-            x[i, 0] = xo + dt * v[i, 0]
-            x[i, 1] = yo + dt * v[i, 1]
-            if bookkeeping:
-                x_old[i, 0] = xo
-                x_old[i, 1] = yo
-            dx = x[i, 0] - x_ref[i, 0]
-            dy = x[i, 1] - x_ref[i, 1]
-            if dx * dx + dy * dy > half_skin2:
-                need_rebuild = True
+        # (serial also with the parallel kernel: ~4 ns/pedestrian of memory traffic, which a parallel
+        # region's start-up costs more than it saves - measured)
+        first_too_fast, moved = kick_drift_rows(0, n, x, v, f, mass, active, opening_kick, dt, euler, max_speed2,
+                                                x_old, bookkeeping, x_ref, half_skin2)
+        need_rebuild = need_rebuild or moved
         if bookkeeping:
             exited = route_and_exit_bookkeeping(x, x_old, active, t_new, route_ptr, route_kind, route_a, route_b,
                                                 stage, stage_side, exits, evacuated, exit_time, exit_id, exit_side)
@@ -243,24 +226,22 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
                         f[i, 1] = 0.0
                         need_rebuild = True
         if need_rebuild:
-            lists = rebuild(x, active, walls, period, cutoff, skin, x_ref)
+            lists = rebuild(x, active, walls, period, cutoff, skin, x_ref, blocks)
             rebuilds += 1
             need_rebuild = False
         # forces of the new positions (Euler: of the next step's start), then Euler's speed verdict
         code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
                                      heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
                                      projection, period, conservative, min_distance_fraction, lists, partial)
-        if too_fast >= 0:
+        if first_too_fast >= 0:
             code = UNSTABLE_SPEED
-            culprit = too_fast
+            culprit = first_too_fast
         if not euler:  # closing half kick (split: speeds checked after its damping flows)
-            for i in range(n):
-                if not active[i]:
-                    continue
-                v[i, 0], v[i, 1] = _kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], 0.5 * dt / mass[i])
-                if not split and code == STABLE and _too_fast(v[i, 0], v[i, 1], max_speed2):
-                    code = UNSTABLE_SPEED
-                    culprit = i
+            check = not split and code == STABLE
+            first_too_fast = kick_rows(0, n, v, f, mass, active, 0.5 * dt, check, max_speed2)
+            if first_too_fast >= 0:
+                code = UNSTABLE_SPEED
+                culprit = first_too_fast
         if split:
             desire_targets(x, active, desired_speed, heading_mode, heading_cos, heading_sin,
                            route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing, at_rest,
@@ -273,13 +254,13 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             else:
                 relax_velocities(0.5 * dt, False, v, inv_mass, relaxing, target_velocity, tau, contacts)
             for i in range(n):
-                if active[i] and code == STABLE and _too_fast(v[i, 0], v[i, 1], max_speed2):
+                if active[i] and code == STABLE and too_fast(v[i, 0], v[i, 1], max_speed2):
                     code = UNSTABLE_SPEED
                     culprit = i
         t = t_new
         if code != STABLE or (exited > 0 and stop_on_exit) or step == n_steps - 1:
             if need_rebuild:  # leave lists valid for the next call
-                lists = rebuild(x, active, walls, period, cutoff, skin, x_ref)
+                lists = rebuild(x, active, walls, period, cutoff, skin, x_ref, blocks)
                 rebuilds += 1
             if code != STABLE:
                 return step + 1, t, EVENT_UNSTABLE, culprit, code, lists, rebuilds
