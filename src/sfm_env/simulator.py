@@ -54,11 +54,11 @@ class Simulator:
         centre exactly on a wall).
     seed : seed of the re-injection random stream (default: the scene's seed).
     parallel : bool or "auto"
-        Force kernel on all numba threads (:mod:`sfm_env.kernels.parallel`: equal to the serial
-        one to round-off, deterministic run to run). ``"auto"``: parallel from
-        ``parallel.BREAK_EVEN_PEDESTRIANS`` pedestrians on, when more than one thread is available.
-        Default False: on a shared machine busy threads make the parallel kernel slower than
-        the serial one (docs/performance.md).
+        Force kernel and neighbour-list builds on all numba threads (:mod:`sfm_env.kernels.parallel`:
+        equal to the serial one to round-off, deterministic run to run). ``"auto"``: parallel from
+        ``parallel.BREAK_EVEN_PEDESTRIANS`` (1000, measured) pedestrians on, when more than one
+        thread is available. Default False: sweeps run one process per core, and on cores that
+        are already busy a parallel kernel is 2-4x slower than the serial one (docs/performance.md).
     """
 
     def __init__(self, scene: Scene, dt: float | str = 1e-4, integrator: str = "velocity_verlet", *,

@@ -110,10 +110,10 @@ def scratch_for(n_pedestrians: int, blocks: int) -> np.ndarray:
     return np.zeros((blocks, n_pedestrians, 2))
 
 
-#: below this many pedestrians ``parallel="auto"`` uses the serial kernel (the issue's N >= 2000;
-#: benchmarks/scaling.py --parallel measures the break-even on a given machine, see
-#: docs/performance.md)
-BREAK_EVEN_PEDESTRIANS = 2000
+#: below this many pedestrians ``parallel="auto"`` uses the serial kernel. Measured on the 2-core
+#: dev machine, idle, corridor rho = 7 (benchmarks/scaling.py --parallel, docs/performance.md):
+#: N = 225 parallel 0.92x serial, N = 1000 1.24x, 2000 1.37x, 5000 1.54x, 50,000 1.59x
+BREAK_EVEN_PEDESTRIANS = 1000
 #: scratch blocks per thread: a few blocks each keep the threads busy when rows differ in length
 BLOCKS_PER_THREAD = 2
 
