@@ -48,6 +48,10 @@ def parse_mode(description: str, argv=None, add_arguments=None) -> argparse.Name
     parser.add_argument("--dt", type=float, default=None,
                         help="time step [s] for every run (default: the mode's; full mode 1e-3 with skin 'auto' "
                              "where validated against the paper's 1e-4, see FULL_STEP; --dt 1e-4 is the paper's)")
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per point (default: the mode's)")
+    parser.add_argument("--soft-seeds", type=int, default=None,
+                        help="full mode: seeds of the soft bottleneck crowds (k_n < STIFF_K_N), which run at the "
+                             "paper's 1e-4, ~10x the cost of the stiff ones (default: the mode's seeds)")
     parser.add_argument("--duration", type=float, default=None,
                         help="simulated seconds of the re-injection / corridor runs (default: the mode's; "
                              "full mode: the paper's 1000 s / 50 s)")
@@ -210,8 +214,8 @@ FINE_DT = 2.5e-4  # [s] retry step after SimulationUnstable at a larger step
 
 def bottleneck_steps(mode: str, grid: dict) -> list[tuple[dict, dict]]:
     """``[(sub-grid, step arguments), ...]``: in full mode the bottleneck grid's k_n values split
-    into stiff ones (FULL_STEP) and soft ones (the paper's dt = 1e-4: no step arguments, so their
-    run ids equal those of the medium runs, which are reused); other modes: the grid unchanged."""
+    into soft ones (the paper's dt = 1e-4: no step arguments, so their run ids equal those of the
+    medium runs, which are reused) and stiff ones (FULL_STEP); other modes: the grid unchanged."""
     if mode != "full":
         return [(grid, {})]
     parts = []
@@ -220,6 +224,14 @@ def bottleneck_steps(mode: str, grid: dict) -> list[tuple[dict, dict]]:
         if k_n:
             parts.append(({**grid, "k_n": k_n}, FULL_STEP if stiff else {}))
     return parts
+
+
+def part_seeds(args, step: dict, seeds: int) -> int:
+    """Seeds of one :func:`bottleneck_steps` part: ``--soft-seeds`` for the soft (dt = 1e-4) part,
+    else ``--seeds``, else the mode's ``seeds``."""
+    if args.soft_seeds is not None and not step:
+        return args.soft_seeds
+    return args.seeds if args.seeds is not None else seeds
 
 STATIONARY_FIXED = {  # bottleneck with re-injection (paper: sampled every 5 s from t = 20 s to 1000 s)
     "full": {"duration": 1000.0, "t_stationary": 20.0, "sample_interval": 5.0},  # + bottleneck_steps
@@ -251,21 +263,23 @@ def stationary_bottleneck_sweep(args, grid: dict) -> list[dict]:
     rows = []
     for part, step in bottleneck_steps(args.mode, grid):
         fixed = with_overrides(args, {**STATIONARY_FIXED[args.mode], **step})
-        runs = int(np.prod([len(v) for v in part.values()])) * STATIONARY_SEEDS[args.mode]
+        seeds = part_seeds(args, step, STATIONARY_SEEDS[args.mode])
+        runs = int(np.prod([len(v) for v in part.values()])) * seeds
         print(f"this mode: {runs} runs of {fixed['duration']} s (k_n {part['k_n']}, dt = {fixed.get('dt', 1e-4):g} s)")
         rows += run_sweep(args, name="stationary_bottleneck", experiment="stationary_bottleneck", grid=part,
-                          seeds=STATIONARY_SEEDS[args.mode], fixed=fixed, trajectories=True)
+                          seeds=seeds, fixed=fixed, trajectories=True)
     return rows
 
 
 def corridor_sweep(args, grid: dict, *, fixed_extra: dict | None = None) -> list[dict]:
     """The corridor sweep shared by the corridor figure scripts (same folder; trajectories recorded)."""
     fixed = with_overrides(args, {**CORRIDOR_FIXED[args.mode], **(fixed_extra or {})})
-    runs = int(np.prod([len(v) for v in grid.values()])) * CORRIDOR_SEEDS[args.mode]
+    seeds = args.seeds if args.seeds is not None else CORRIDOR_SEEDS[args.mode]
+    runs = int(np.prod([len(v) for v in grid.values()])) * seeds
     print(f"this mode: {runs} runs of {fixed['duration']} s in a {fixed['length']} m x {fixed['width']} m corridor"
           f" (dt = {fixed.get('dt', 1e-4):g} s)")
-    return run_sweep(args, name="corridor", experiment="corridor", grid=grid, seeds=CORRIDOR_SEEDS[args.mode],
-                     fixed=fixed, trajectories=True)
+    return run_sweep(args, name="corridor", experiment="corridor", grid=grid, seeds=seeds, fixed=fixed,
+                     trajectories=True)
 
 
 def stationary_estimate(label: str, runs: int) -> None:

@@ -14,7 +14,8 @@ ensure_importable()
 
 import numpy as np  # noqa: E402
 from _common import (label_axes, BOTTLENECK_NS_PER_PED_STEP, bottleneck_steps, estimate_cpu_hours,  # noqa: E402
-                     kn_label, new_figure, parse_mode, step_label, plot_series, print_estimate, run_sweep, save_figure)
+                     kn_label, new_figure, parse_mode, part_seeds, step_label, plot_series, print_estimate,
+                     run_sweep, save_figure)
 
 FULL_KN = [0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6]
 FULL_VD = [0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
@@ -45,8 +46,8 @@ def main(argv=None):
     print(f"this mode: {n_runs} runs")
     rows = []
     for grid, step in bottleneck_steps(args.mode, s["grid"]):
-        rows += run_sweep(args, name="evacuation", experiment="evacuation", grid=grid, seeds=s["seeds"],
-                          fixed={**s["fixed"], **step})
+        rows += run_sweep(args, name="evacuation", experiment="evacuation", grid=grid,
+                          seeds=part_seeds(args, step, s["seeds"]), fixed={**s["fixed"], **step})
     fig, (ax,) = new_figure()
     plot_series(ax, rows, by="k_n", x="desired_speed", y="evacuation_time", label=kn_label)
     label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="evacuation time (s), 80 % out",
