@@ -45,14 +45,20 @@ def main(argv=None):
                                                          pedestrians=200, ns_per_ped_step=BOTTLENECK_NS_PER_PED_STEP))
     print(f"this mode: {n_runs} runs")
     rows = []
-    for grid, step in bottleneck_steps(args.mode, s["grid"]):
+    parts = bottleneck_steps(args.mode, s["grid"])
+    for grid, step in parts:
         rows += run_sweep(args, name="evacuation", experiment="evacuation", grid=grid,
                           seeds=part_seeds(args, step, s["seeds"]), fixed={**s["fixed"], **step})
-    fig, (ax,) = new_figure()
+    fig, (ax,) = new_figure(height=4.8)
     plot_series(ax, rows, by="k_n", x="desired_speed", y="evacuation_time", label=kn_label)
+    seeds = ", ".join(f"{part_seeds(args, step, s['seeds'])} seeds" + (f" ($k_n$ {min(g['k_n']):g}-{max(g['k_n']):g})"
+                                                                         if len(parts) > 1 else "")
+                      for g, step in parts)
     label_axes(ax, xlabel="desired speed $v_d$ (m/s)", ylabel="evacuation time (s), 80 % out",
-               title=f"bottleneck, 225 peds, {step_label(args)}, {s['seeds']} seed(s), "
-                     f"bars std/$\\sqrt{{n}}$ [{args.tag}]")
+               title=f"bottleneck, 225 peds, {step_label(args)}\n{seeds}, bars std/$\\sqrt{{n}}$ [{args.tag}]",
+               legend=False)
+    ax.title.set_fontsize(8)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=4)
     save_figure(args, fig, "evacuation_time_vs_vd")
     if args.mode == "medium":
         compare_wall_models(args, rows)
