@@ -60,8 +60,10 @@ def main(argv=None):
             plot_fundamental_diagram(density=density, flow=flow, ax=ax, label=f"$\\mathcal{{K}}$ = {K:g}",
                                      reference=K == k_values[-1])
         ax.set_title(f"$\\mathcal{{K}}_c$ = {K_c:g} [{args.tag}]")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="upper left")
         ax.set_xlabel(r"global density (p/m$^2$)")
+    if args.k:  # a subset of the friction numbers: say so in the file name
+        args.tag += "-K" + "-".join(f"{k:g}" for k in args.k)
     save_figure(args, fig, "fundamental_diagram")
     return all_rows
 
