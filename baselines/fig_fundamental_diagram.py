@@ -14,7 +14,7 @@ from _common import ensure_importable
 
 ensure_importable()
 
-from _common import corridor_estimate, corridor_sweep, new_figure, parse_mode, save_figure  # noqa: E402
+from _common import CORRIDOR_FIXED, corridor_estimate, corridor_sweep, new_figure, parse_mode, save_figure  # noqa: E402
 
 from sfm_env import SFMParams  # noqa: E402
 from sfm_env.analysis.plotting import plot_fundamental_diagram  # noqa: E402
@@ -22,6 +22,7 @@ from _common import grouped  # noqa: E402
 
 K_VALUES = [137.0, 685.0, 1371.0]
 FINE_DT = 2.5e-5  # [s] retry step for runs SimulationUnstable at the paper's 1e-4 (no displacement cap here)
+STIFF_FRICTION_DT = 1e-4  # [s] 𝒦 = 685, 1371 in full mode: the paper's step (1 ms is beyond Verlet's limit there)
 K_C_VALUES = [0.0, 68.0]
 DENSITIES = {"full": [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], "medium": [1.0, 3.0, 5.0, 7.0, 9.0], "quick": [1.0, 3.0, 5.0, 7.0, 9.0],
              "smoke": [2.0]}
@@ -37,9 +38,14 @@ def raw_parameters(K: float, K_c: float) -> tuple[float, float]:
 
 
 def main(argv=None):
-    args = parse_mode(__doc__.split("\n")[0], argv, add_arguments=lambda parser: parser.add_argument(
-        "--k", type=float, nargs="+", default=None, choices=K_VALUES,
-        help="only these friction numbers K (default: all three; medium/smoke: 137)"))
+    def add_arguments(parser):
+        parser.add_argument("--k", type=float, nargs="+", default=None, choices=K_VALUES,
+                            help="only these friction numbers K (default: all three; medium/smoke: 137)")
+        parser.add_argument("--rho", type=float, nargs="+", default=None,
+                            help="only these global densities [p/m^2] (default: the mode's)")
+
+    args = parse_mode(__doc__.split("\n")[0], argv, add_arguments=add_arguments)
+    densities = args.rho or DENSITIES[args.mode]
     corridor_estimate("fundamental diagrams", densities=DENSITIES["full"], runs_per_density=6 * 3)
     fig, axes = new_figure(ncols=2)
     all_rows = []
@@ -48,7 +54,9 @@ def main(argv=None):
         for K in k_values:
             k_n, k_t = raw_parameters(K, K_c)
             extra = {"k_n": k_n} if k_t == SFMParams().k_t else {"k_n": k_n, "k_t": k_t}  # same ids as other corridor runs
-            rows = corridor_sweep(args, {"density": DENSITIES[args.mode]}, fixed_extra=extra)
+            if k_t > SFMParams().k_t and CORRIDOR_FIXED[args.mode].get("dt", 1e-4) > STIFF_FRICTION_DT:
+                extra["dt"] = STIFF_FRICTION_DT  # Verlet's friction limit at k_t x5, x10 (docs/accuracy.md)
+            rows = corridor_sweep(args, {"density": densities}, fixed_extra=extra)
             unstable = [r["density"] for r in rows if r["error"]]
             if unstable:  # dt = 1e-4 blows up for the stiffest friction at the highest densities: retry finer
                 print(f"  K={K:g} K_c={K_c:g}: unstable at dt = 1e-4 for rho = {unstable}; rerun with dt = {FINE_DT}")
@@ -62,8 +70,10 @@ def main(argv=None):
         ax.set_title(f"$\\mathcal{{K}}_c$ = {K_c:g} [{args.tag}]")
         ax.legend(fontsize=7, loc="upper left")
         ax.set_xlabel(r"global density (p/m$^2$)")
-    if args.k:  # a subset of the friction numbers: say so in the file name
+    if args.k:  # a subset of the friction numbers or densities: say so in the file name
         args.tag += "-K" + "-".join(f"{k:g}" for k in args.k)
+    if args.rho:
+        args.tag += "-rho" + "-".join(f"{r:g}" for r in args.rho)
     save_figure(args, fig, "fundamental_diagram")
     return all_rows
 
