@@ -205,7 +205,12 @@ def test_neighbor_list_forces_equal_brute_force(periodic):
     brute_lists = (ptr, idx, sh) + sim._lists[3:]
     _, brute = _forces_with_lists(scene, brute_lists)
     assert np.abs(cell - brute).max() <= 1e-12 * np.abs(brute).max()
-    # independent O(N^2) evaluation of the SPEC formula
+    expected = spec_forces(x, v, p, period)
+    assert np.abs(cell - expected).max() <= 1e-9 * np.abs(expected).max()
+
+
+def spec_forces(x, v, p, period):
+    """Independent O(N^2) numpy evaluation of the SPEC formula: pairs + desire toward +x."""
     d = x[:, None, :] - x[None, :, :]
     if period:
         d[..., 0] -= period * np.rint(d[..., 0] / period)
@@ -219,8 +224,23 @@ def test_neighbor_list_forces_equal_brute_force(periodic):
     pair = (p.A * np.exp(overlap / p.B) + p.k_n * g)[..., None] * n \
         + (p.k_t * g * np.einsum("ijk,ijk->ij", dv, t))[..., None] * t
     pair[r >= p.cutoff] = 0.0
-    expected = pair.sum(axis=1) + 70.0 / 0.5 * (np.array([1.0, 0.0]) - v)
-    assert np.abs(cell - expected).max() <= 1e-9 * np.abs(expected).max()
+    return pair.sum(axis=1) + 70.0 / 0.5 * (np.array([1.0, 0.0]) - v)
+
+
+def test_pair_loop_handles_rows_longer_than_a_block():
+    """An all-pairs list of 300 pedestrians: row 0 lists 299 partners, more than PAIR_BLOCK."""
+    from sfm_env.kernels.forces import PAIR_BLOCK
+    from sfm_env.kernels.neighbors import all_pairs_list
+
+    x, v = random_cluster(n=300, box=9.0, seed=5, min_gap=0.2)
+    p = SFMParams()
+    scene = sfm_env.Scene(params=p, positions=x, velocities=v, targets=Direction(1.0, 0.0), max_initial_overlap=None)
+    sim = sfm_env.Simulator(scene)
+    ptr, idx, sh = all_pairs_list(len(x), np.ones(len(x), bool), sim._x, 0.0)
+    assert ptr[1] - ptr[0] > PAIR_BLOCK
+    _, forces = _forces_with_lists(scene, (ptr, idx, sh) + sim._lists[3:])
+    expected = spec_forces(x, v, p, 0.0)
+    assert np.abs(forces - expected).max() <= 1e-9 * np.abs(expected).max()
 
 
 def test_neighbor_list_survives_long_runs_periodic():

@@ -114,23 +114,22 @@ def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k
     rc2 = cutoff * cutoff
     code = STABLE
     culprit = -1
-    capacity = PAIR_BLOCK
-    for i in range(start, stop):
-        capacity = max(capacity, ptr[i + 1] - ptr[i])
-    buffers = np.empty((7, capacity))
-    rx = buffers[0]
-    ry = buffers[1]
-    dvx = buffers[2]
-    dvy = buffers[3]
-    contact = buffers[4]
-    gx = buffers[5]
-    gy = buffers[6]
+    buffers = np.empty((7, PAIR_BLOCK))
     first = start
     while first < stop:
         k0 = ptr[first]
-        last = first + 1  # rows first..last-1, at least one, at most `capacity` pairs
-        while last < stop and ptr[last + 1] - k0 <= capacity:
+        last = first + 1  # rows first..last-1: at least one, else at most PAIR_BLOCK pairs
+        while last < stop and ptr[last + 1] - k0 <= PAIR_BLOCK:
             last += 1
+        if ptr[last] - k0 > buffers.shape[1]:  # a single row longer than a block
+            buffers = np.empty((7, ptr[last] - k0))
+        rx = buffers[0]
+        ry = buffers[1]
+        dvx = buffers[2]
+        dvy = buffers[3]
+        contact = buffers[4]
+        gx = buffers[5]
+        gy = buffers[6]
         for i in range(first, last):
             for k in range(ptr[i], ptr[i + 1]):
                 j = index[k]

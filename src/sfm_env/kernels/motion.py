@@ -3,10 +3,9 @@
     kick:   v_i <- v_i + (h / m_i) F_i        [m/s]   (h [s]: dt/2 for Verlet, dt for Euler)
     drift:  x_i <- x_i + dt v_i               [m]
 
-The serial stepper calls each with the whole range ``0 <= i < N``; the parallel one
-(:mod:`.parallel`) with fixed blocks on several cores. Every pedestrian's update depends only on
-its own row, so both give the same bits; the speed guard reports the lowest offending index in
-either case.
+The stepper calls each once per step with the whole range ``0 <= i < N``, also with the parallel
+force kernel (a parallel kick/drift was measured to gain nothing, docs/performance.md). Every
+pedestrian's update depends only on its own row; the speed guard reports the lowest offending index.
 """
 from __future__ import annotations
 
