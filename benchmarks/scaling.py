@@ -23,18 +23,23 @@ FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "scaling.png
 
 
 def cost_per_pedestrian_step(*, n: int, density: float, width: float, parallel: bool, work: float,
-                             repeats: int) -> dict:
-    """Fastest ns per pedestrian-step of a corridor holding ``n`` pedestrians at ``density``."""
+                             repeats: int) -> list[dict]:
+    """Fastest ns per pedestrian-step of a corridor holding ``n`` pedestrians at ``density``, for
+    the serial kernel and (``parallel``) the parallel one; the two simulations are timed in
+    alternation, so that a slow spell of the machine hits both."""
     scene = sfm_env.scenarios.corridor(density=density, seed=0, length=n / (density * width), width=width)
-    sim = sfm_env.Simulator(scene, parallel=parallel)
-    sim.step(2)
-    steps = max(20, int(work / sim.n_pedestrians))
-    best = float("inf")
+    sims = [sfm_env.Simulator(scene, parallel=p) for p in ((False, True) if parallel else (False,))]
+    for sim in sims:
+        sim.step(2)
+    steps = max(20, int(work / sims[0].n_pedestrians))
+    best = [float("inf")] * len(sims)
     for _ in range(repeats):
-        start = time.perf_counter()
-        sim.step(steps)
-        best = min(best, (time.perf_counter() - start) / steps / sim.n_pedestrians * 1e9)
-    return {"n": sim.n_pedestrians, "parallel": parallel, "steps": steps, "ns_per_ped_step": round(best, 1)}
+        for k, sim in enumerate(sims):
+            start = time.perf_counter()
+            sim.step(steps)
+            best[k] = min(best[k], (time.perf_counter() - start) / steps / sim.n_pedestrians * 1e9)
+    return [{"n": sim.n_pedestrians, "parallel": sim_parallel, "steps": steps, "ns_per_ped_step": round(b, 1)}
+            for sim, sim_parallel, b in zip(sims, (False, True), best)]
 
 
 def batched_throughput(*, n_scenes: int, steps: int, n_pedestrians: int = 225, parallel: bool = False) -> dict:
@@ -85,10 +90,13 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     rows = []
     for n in args.sizes:
-        for parallel in (False, True) if args.parallel else (False,):
-            rows.append(cost_per_pedestrian_step(n=n, density=args.density, width=args.width, parallel=parallel,
-                                                 work=args.work, repeats=args.repeats))
-            print(rows[-1], flush=True)
+        timed = cost_per_pedestrian_step(n=n, density=args.density, width=args.width, parallel=args.parallel,
+                                         work=args.work, repeats=args.repeats)
+        if args.parallel:
+            timed[1]["speedup"] = round(timed[0]["ns_per_ped_step"] / timed[1]["ns_per_ped_step"], 3)
+        for row in timed:
+            print(row, flush=True)
+        rows.extend(timed)
     batched = []
     for b in args.batched:
         for parallel in (False, True) if args.parallel else (False,):

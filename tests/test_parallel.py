@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 import sfm_env
-from sfm_env.kernels.parallel import force_scratch
+from sfm_env.kernels.forces import total_forces
+from sfm_env.kernels.parallel import force_scratch, scratch_for
 
 LENGTH = 20.0  # periodic corridor length [m] of the random scenes
 WIDTH = 16.0  # corridor width [m]
@@ -49,6 +50,56 @@ def test_parallel_forces_equal_serial_without_contact_forces():
     assert_round_off_equal(forces_of(scene, parallel=False), forces_of(scene, parallel=True))
 
 
+def forces_with_scratch(sim, partial):
+    """The simulator's force kernel on its current state with the given parallel scratch."""
+    out = np.zeros_like(sim.positions)
+    code, _ = total_forces(sim._x, sim._v, out, sim._radius, sim._mass, sim._active, sim.desired_speed,
+                           sim._heading_mode, sim._heading_cos, sim._heading_sin, *sim._route, sim._stage,
+                           sim.scene.walls, sim._projection, sim._period, sim._model, 0.0, sim._lists, partial)
+    assert code == 0
+    return out
+
+
+@pytest.mark.parametrize("blocks", [1, 2, 3, 7])
+def test_parallel_forces_equal_serial_for_any_block_count_and_leave_the_scratch_clear(blocks):
+    scene = random_dense_scene(density=8.0, seed=2, periodic=True)
+    sim = sfm_env.Simulator(scene, parallel=False, min_distance_fraction=0.0)
+    serial = forces_with_scratch(sim, None)
+    partial = scratch_for(sim.n_pedestrians, blocks)
+    first = forces_with_scratch(sim, partial)
+    assert not partial.any()  # the sums clear what the pass wrote: the next call starts from zeros
+    assert_round_off_equal(serial, first)
+    assert np.array_equal(first, forces_with_scratch(sim, partial))
+
+
+def test_parallel_state_at_a_later_instability_matches_serial():
+    """The parallel Verlet loop already opens step n + 1 in step n's force pass; when step n's
+    closing kick turns out too fast it takes the opening back: the same step, culprit and state."""
+    scene = random_dense_scene(density=8.0, seed=1, periodic=True)
+    reports = []
+    for parallel in (False, True):
+        sim = sfm_env.Simulator(scene, parallel=parallel, min_distance_fraction=0.0, max_speed=4.0)
+        with pytest.raises(sfm_env.SimulationUnstable) as error:
+            sim.step(200)
+        reports.append((error.value.pedestrian, sim.steps, sim.positions, sim.velocities))
+    (serial_i, serial_steps, serial_x, serial_v), (i, steps, x, v) = reports
+    assert (i, steps) == (serial_i, serial_steps) and steps > 2  # not the first steps of the call
+    np.testing.assert_allclose(x, serial_x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v, serial_v, rtol=0, atol=1e-9)
+
+
+def test_parallel_evacuation_exits_match_serial():
+    """Exit bookkeeping sees the positions before each drift also when the drift is done by the
+    parallel force pass: the same exit times."""
+    scene = sfm_env.scenarios.bottleneck(seed=0, n_pedestrians=100)
+    exits = []
+    for parallel in (False, True):
+        sim = sfm_env.Simulator(scene, parallel=parallel)
+        sim.step(30000)
+        exits.append([(i, t) for t, i in sim.exit_events])
+    assert len(exits[0]) >= 2 and exits[0] == exits[1]
+
+
 def test_parallel_trajectory_is_bitwise_deterministic_and_follows_serial():
     scene = sfm_env.scenarios.corridor(density=7.0, seed=0, length=12.0, width=10.0)
     runs = []
@@ -75,8 +126,15 @@ def test_parallel_reports_the_same_overlapping_pedestrian():
     assert culprits[0] == culprits[1] == 300
 
 
-def test_parallel_auto_stays_serial_for_small_scenes_and_rejects_unknown_values():
-    assert force_scratch(parallel="auto", n_pedestrians=225) is None
+def test_parallel_auto_weighs_the_force_pass_and_rejects_unknown_values():
+    import numba
+
+    small = sfm_env.Simulator(sfm_env.scenarios.corridor(density=7.0, seed=0, length=4.0, width=3.0),
+                              parallel="auto")
+    big = sfm_env.Simulator(sfm_env.scenarios.corridor(density=7.0, seed=0, length=20.0, width=5.5),
+                            parallel="auto")
+    assert small._partial is None  # 84 pedestrians: below the break-even work
+    assert (big._partial is not None) == (numba.get_num_threads() > 1)
     assert force_scratch(parallel=True, n_pedestrians=225).shape[1:] == (225, 2)
     with pytest.raises(sfm_env.errors.InvalidParameter, match="parallel"):
         force_scratch(parallel="yes", n_pedestrians=225)

@@ -55,9 +55,9 @@ class Simulator:
     seed : seed of the re-injection random stream (default: the scene's seed).
     parallel : bool or "auto"
         Force kernel and neighbour-list builds on all numba threads (:mod:`sfm_env.kernels.parallel`:
-        equal to the serial one to round-off, deterministic run to run). ``"auto"``: parallel from
-        ``parallel.BREAK_EVEN_PEDESTRIANS`` (1000, measured) pedestrians on, when more than one
-        thread is available. Default False: sweeps run one process per core, and on cores that
+        equal to the serial one to round-off, deterministic run to run). ``"auto"``: parallel when
+        more than one thread is available and the initial force pass holds at least
+        ``parallel.BREAK_EVEN_WORK`` (measured: ~225 pedestrians at 7 p/m^2, ~1500 at 1 p/m^2). Default False: sweeps run one process per core, and on cores that
         are already busy a parallel kernel is 2-4x slower than the serial one (docs/performance.md).
     """
 
@@ -115,13 +115,14 @@ class Simulator:
         self._period = float(scene.periodic_x or 0.0)
         self._removal = -1.0 if scene.removal_distance is None else float(scene.removal_distance)
         self._x_ref = np.empty_like(self._x)
-        self._partial = force_scratch(parallel=parallel, n_pedestrians=n)
+        self._partial = None  # the first lists are built serially: "auto" weighs them
         self.time = 0.0
         self.steps = 0
         self.rebuilds = 0
         for i in range(n):
             self._restart_route(i)
         self._rebuild()
+        self._partial = force_scratch(parallel=parallel, n_pedestrians=n, lists=self._lists)
         self._forces_valid = False
         if self.auto_dt:
             self._choose_dt()

@@ -70,8 +70,9 @@ def add_pair_forces(x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff, 
     Returns ``(code, pedestrian)``: ``UNSTABLE_OVERLAP`` if two centres came closer than
     ``min_distance_fraction * (R_i + R_j)`` (no stable step does that), else ``STABLE``.
     """
-    return add_pair_force_rows(0, x.shape[0], x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff,
-                               min_distance_fraction)
+    code, culprit, _ = add_pair_force_rows(0, x.shape[0], x, v, f, radius, ptr, index, shift, A, B, k_n, k_t,
+                                           cutoff, min_distance_fraction)
+    return code, culprit
 
 
 #: listed pairs per block of the pair loop: gathered into contiguous buffers, then one SIMD loop
@@ -105,7 +106,8 @@ def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, A, B, k_
 def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff,
                         min_distance_fraction):
     """:func:`add_pair_forces` for the list rows ``start <= i < stop`` only (their partners j > i
-    anywhere); the culprit is the lowest such i.
+    anywhere); the culprit is the lowest such i. Returns ``(code, culprit, reach)``: ``f`` rows
+    ``reach`` and beyond were not touched (``reach >= stop``).
 
     Rows are taken in blocks of about :data:`PAIR_BLOCK` listed pairs: gather (scalar), forces
     (:func:`pair_forces_of_block`, vectorised), then i's sum in list order and j's share (Newton's
@@ -114,6 +116,7 @@ def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k
     rc2 = cutoff * cutoff
     code = STABLE
     culprit = -1
+    reach = stop
     buffers = np.empty((7, PAIR_BLOCK))
     first = start
     while first < stop:
@@ -162,10 +165,11 @@ def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k
                 fyi += gy[q]
                 f[j, 0] -= gx[q]
                 f[j, 1] -= gy[q]
+                reach = max(reach, j + 1)
             f[i, 0] += fxi
             f[i, 1] += fyi
         first = last
-    return code, culprit
+    return code, culprit, reach
 
 
 @njit(cache=True, fastmath=FASTMATH)

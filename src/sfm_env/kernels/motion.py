@@ -3,8 +3,9 @@
     kick:   v_i <- v_i + (h / m_i) F_i        [m/s]   (h [s]: dt/2 for Verlet, dt for Euler)
     drift:  x_i <- x_i + dt v_i               [m]
 
-The stepper calls each once per step with the whole range ``0 <= i < N``, also with the parallel
-force kernel (a parallel kick/drift was measured to gain nothing, docs/performance.md). Every
+The serial stepper calls each once per step with the whole range ``0 <= i < N``; the parallel one
+calls them per block of rows (:mod:`.parallel`), velocity Verlet's closing kick and the next
+step's opening kick and drift fused into one pass (:func:`close_and_open_rows`). Every
 pedestrian's update depends only on its own row; the speed guard reports the lowest offending index.
 """
 from __future__ import annotations
@@ -19,6 +20,18 @@ def kicked(vx, vy, fx, fy, h_over_m):
     """One kick ``v + (h/m) F`` [m/s]. Scalars in and out: a helper taking the arrays would cost
     reference counting per pedestrian."""
     return vx + h_over_m * fx, vy + h_over_m * fy
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def drifted(px, py, vx, vy, dt, on, ref_x, ref_y, half_skin2):
+    """One drift ``x + dt v`` [m] (``on`` False: ``x`` unchanged, selected so that loops stay
+    branch-free) and whether the new position is farther than ``sqrt(half_skin2)`` [m] from the
+    reference ``(ref_x, ref_y)`` of the last neighbour-list build. Scalars, as :func:`kicked`."""
+    xn = px + dt * vx if on else px
+    yn = py + dt * vy if on else py
+    dx = xn - ref_x
+    dy = yn - ref_y
+    return xn, yn, on and dx * dx + dy * dy > half_skin2
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -47,18 +60,11 @@ def kick_drift_rows(start, stop, x, v, f, mass, active, h, dt, check_speed, max_
         v[i, 0] = vx
         v[i, 1] = vy
         n_fast += 1 if (on and too_fast(vx, vy, max_speed2)) else 0
-        xo = x[i, 0]
-        yo = x[i, 1]
         if keep_old:
-            x_old[i, 0] = xo
-            x_old[i, 1] = yo
-        xn = xo + dt * vx if on else xo
-        yn = yo + dt * vy if on else yo
-        x[i, 0] = xn
-        x[i, 1] = yn
-        dx = xn - x_ref[i, 0]
-        dy = yn - x_ref[i, 1]
-        moved |= on and dx * dx + dy * dy > half_skin2
+            x_old[i, 0] = x[i, 0]
+            x_old[i, 1] = x[i, 1]
+        x[i, 0], x[i, 1], strayed = drifted(x[i, 0], x[i, 1], vx, vy, dt, on, x_ref[i, 0], x_ref[i, 1], half_skin2)
+        moved |= strayed
     first = first_too_fast(start, stop, v, active, max_speed2) if check_speed and n_fast > 0 else -1
     return first, moved
 
@@ -85,3 +91,45 @@ def first_too_fast(start, stop, v, active, max_speed2):
         if active[i] and too_fast(v[i, 0], v[i, 1], max_speed2):
             return i
     return -1
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def close_and_open_rows(start, stop, x, v, f, mass, active, h, dt, opening, max_speed2, x_old, keep_old, x_ref,
+                        half_skin2):
+    """Velocity Verlet across a step boundary for the pedestrians ``start <= i < stop``, in one pass:
+    the closing kick ``v += (h/m) F`` [m/s] (``h`` [s]) and, with ``opening``, already the next
+    step's opening kick ``v += (h/m) F`` and drift ``x += dt v`` [m] (``x_old`` gets the positions
+    before it when ``keep_old``). The same arithmetic as :func:`kick_rows` then :func:`kick_drift_rows`.
+
+    Returns ``(n_fast, moved)``: how many active pedestrians are faster than ``sqrt(max_speed2)``
+    [m/s] (or NaN) after the closing kick, and whether anyone drifted farther than
+    ``sqrt(half_skin2)`` [m] from ``x_ref``. Undo the opening with :func:`undo_opening_rows`."""
+    n_fast = 0
+    moved = False
+    for i in range(start, stop):
+        on = active[i]
+        h_over_m = h / mass[i]
+        vx, vy = kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], h_over_m)
+        n_fast += 1 if (on and too_fast(vx, vy, max_speed2)) else 0
+        if opening:
+            vx, vy = kicked(vx, vy, f[i, 0], f[i, 1], h_over_m)
+            if keep_old:
+                x_old[i, 0] = x[i, 0]
+                x_old[i, 1] = x[i, 1]
+            x[i, 0], x[i, 1], strayed = drifted(x[i, 0], x[i, 1], vx, vy, dt, on, x_ref[i, 0], x_ref[i, 1],
+                                                half_skin2)
+            moved |= strayed
+        v[i, 0] = vx
+        v[i, 1] = vy
+    return n_fast, moved
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def undo_opening_rows(start, stop, x, v, f, mass, active, h, dt):
+    """Take back :func:`close_and_open_rows`' opening kick and drift (``x -= dt v``, ``v -= (h/m) F``):
+    the step's end state to round-off (the state an unstable step is reported in)."""
+    for i in range(start, stop):
+        if active[i]:
+            x[i, 0] -= dt * v[i, 0]
+            x[i, 1] -= dt * v[i, 1]
+            v[i, 0], v[i, 1] = kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], -h / mass[i])

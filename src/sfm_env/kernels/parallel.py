@@ -1,19 +1,29 @@
-"""The force sum on several cores (numba ``prange``), equal to the serial kernel to round-off.
+"""The force sum and Verlet's kicks on several cores (numba ``prange``), equal to the serial
+kernel to round-off.
 
 Same physics as :func:`sfm_env.kernels.forces.total_forces` (the same row kernels, hence the
 same :func:`interaction_force`)::
 
     F_i = m_i (v_d,i e_i - v_i)/tau + sum_j f_ij + sum_W f_iW        [N]
 
-Race-free and deterministic: the pedestrians are cut into ``blocks`` fixed index ranges; block
-b walks the half neighbour list of its rows and adds every pair force (Newton's third law, one
-evaluation per pair) into its own buffer ``partial[b]`` (only rows from its first to its largest
-partner are touched). A second parallel loop over i then sums ``desire_i + sum_b partial[b, i] +
-walls_i`` in the fixed order b = 0, 1, ... Which thread runs
-which block never changes a single bit, so results are identical run to run for a given
-``blocks``; against the serial kernel they differ only in the order of the additions.
+Race-free and deterministic: the pedestrians are cut into ``blocks`` contiguous row ranges of
+about equal work (:func:`balanced_bounds`, from the neighbour lists alone). Block b puts the
+desire and wall forces of its rows and every pair force of its list rows (Newton's third law, one
+evaluation per pair) into its own buffer ``partial[b]`` (:func:`block_forces`); a second parallel
+loop then sums, for block b's rows, ``partial[b] + partial[b - 1] + ...`` in that fixed order,
+clearing the buffers as it reads them (:func:`sum_block_rows`). Which thread runs which block
+never changes a single bit, so results are identical run to run for a given ``blocks``; against
+the serial kernel they differ only in the order of the additions.
+
+In the velocity-Verlet time loop the second loop also kicks its rows and, when the step goes on,
+opens the next step (kick and drift, :func:`forces_kick_drift_parallel`): two parallel regions
+per step. Inside a ``parallel=True`` function numba makes every array expression or allocation a
+parallel region of its own (~1.5-2 us each, more than the work at N of a few thousand), so the
+kernels here allocate and reduce through small serial helpers.
 """
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
@@ -23,58 +33,199 @@ from ..errors import InvalidParameter
 
 from .forces import STABLE, add_pair_force_rows, add_wall_force_rows, desire_force_rows
 from .interactions import FASTMATH
+from .motion import close_and_open_rows, first_too_fast, kick_drift_rows, undo_opening_rows
 from .neighbors import prefix_sum, pair_rows, sort_into_cells, wall_rows
+
+
+# Helpers called from the ``parallel=True`` kernels below: there numba turns every array
+# expression and allocation (``np.zeros``, ``a.sum()``, ``a.any()``) into a parallel region of its
+# own, whose start (~1.5-2 us) cost more than the work; inside these plain kernels they stay loops.
+@njit(cache=True)
+def int_zeros(k):
+    """``np.zeros(k, np.int64)``, allocated serially."""
+    return np.zeros(k, np.int64)
+
+
+@njit(cache=True)
+def bool_zeros(k):
+    """``np.zeros(k, np.bool_)``, allocated serially."""
+    return np.zeros(k, np.bool_)
+
+
+@njit(cache=True)
+def total(counts):
+    """Sum of a short integer array (serially)."""
+    s = 0
+    for c in counts:
+        s += c
+    return s
+
+
+@njit(cache=True)
+def any_true(flags):
+    """Whether any entry of a short bool array is True (serially)."""
+    for flag in flags:
+        if flag:
+            return True
+    return False
+
+
+#: relative costs of the force pass's work items, for cutting it into blocks of equal work
+#: (measured single-thread at rho = 7: ~8.7 ns per listed pair, ~4.5 ns per pedestrian for the
+#: desire and the row overhead, ~25 ns per listed wall)
+PAIR_WEIGHT = 2
+ROW_WEIGHT = 1
+WALL_WEIGHT = 6
+
+
+@njit(cache=True, inline="always")
+def work_before(r, ptr, wall_ptr):
+    """Work of the force-pass rows ``i < r`` in units of :data:`ROW_WEIGHT` (monotonic in r)."""
+    return PAIR_WEIGHT * ptr[r] + ROW_WEIGHT * r + WALL_WEIGHT * wall_ptr[r]
+
+
+@njit(cache=True)
+def balanced_bounds(ptr, wall_ptr, blocks):
+    """Row bounds ``bounds[0] = 0 <= ... <= bounds[blocks] = N`` cutting the force pass into
+    ``blocks`` contiguous row ranges of about equal work (:func:`work_before`; listed pairs
+    dominate). Depends only on the neighbour lists, never on thread timing: deterministic."""
+    n = ptr.shape[0] - 1
+    total = work_before(n, ptr, wall_ptr)
+    bounds = np.empty(blocks + 1, np.int64)
+    bounds[0] = 0
+    bounds[blocks] = n
+    for b in range(1, blocks):
+        goal = b * total // blocks
+        lo = bounds[b - 1]  # smallest r >= lo with work_before(r) >= goal
+        hi = n
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if work_before(mid, ptr, wall_ptr) < goal:
+                lo = mid + 1
+            else:
+                hi = mid
+        bounds[b] = lo
+    return bounds
+
+
+@njit(cache=True, fastmath=FASTMATH, parallel=True)
+def block_forces(x, v, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin, route_ptr,
+                 route_kind, route_a, route_b, stage, walls, projection, period, model, min_distance_fraction, lists,
+                 partial):
+    """The parallel force pass: block b (rows ``bounds[b] <= i < bounds[b + 1]``, of about equal
+    work) puts the desire and wall forces of its rows and every pair force of its list rows (both
+    shares, Newton's third law) into its own buffer ``partial[b]`` (all zeros on entry).
+
+    Returns ``(bounds, reach, code, pedestrian)``: block b touched buffer rows ``bounds[b] <= i <
+    reach[b]`` only (its rows and their partners j > i; with spatially ordered indices little more
+    than the block); the overlap guard as the serial kernel's (a pair overlap before a wall one,
+    the lowest pedestrian index within each kind).
+    """
+    tau, A, B, k_n, k_t, cutoff = model
+    ptr, index, shift, wall_ptr, wall_index = lists
+    blocks = partial.shape[0]
+    bounds = balanced_bounds(ptr, wall_ptr, blocks)
+    pair_code = int_zeros(blocks)
+    pair_culprit = int_zeros(blocks)
+    wall_code = int_zeros(blocks)
+    wall_culprit = int_zeros(blocks)
+    reach = int_zeros(blocks)
+    for b in prange(blocks):
+        start = bounds[b]
+        stop = bounds[b + 1]
+        buffer = partial[b]
+        desire_force_rows(start, stop, x, v, buffer, mass, active, desired_speed, tau, heading_mode, heading_cos,
+                          heading_sin, route_ptr, route_kind, route_a, route_b, stage)  # overwrites its rows
+        if walls.shape[0] > 0:
+            wall_code[b], wall_culprit[b] = add_wall_force_rows(start, stop, x, v, buffer, radius, wall_ptr,
+                                                                wall_index, walls, projection, period, A, B, k_n,
+                                                                k_t, cutoff)
+        pair_code[b], pair_culprit[b], reach[b] = add_pair_force_rows(start, stop, x, v, buffer, radius, ptr,
+                                                                      index, shift, A, B, k_n, k_t, cutoff,
+                                                                      min_distance_fraction)
+    for codes, culprits in ((pair_code, pair_culprit), (wall_code, wall_culprit)):
+        for b in range(blocks):
+            if codes[b] != STABLE:
+                return bounds, reach, codes[b], culprits[b]
+    return bounds, reach, STABLE, -1
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def sum_block_rows(b, f, partial, bounds, reach):
+    """``f_i = sum_c partial[c, i]`` for block b's rows ``bounds[b] <= i < bounds[b + 1]``, over the
+    blocks c <= b that touched row i, in the fixed order c = b, b - 1, ... (the same bits whichever
+    thread runs what); the buffers' rows are cleared as they are read (vector loops)."""
+    start = bounds[b]
+    stop = bounds[b + 1]
+    own = partial[b]
+    for i in range(start, stop):
+        f[i, 0] = own[i, 0]
+        f[i, 1] = own[i, 1]
+        own[i, 0] = 0.0
+        own[i, 1] = 0.0
+    for c in range(b - 1, -1, -1):
+        earlier = partial[c]
+        for i in range(start, min(stop, reach[c])):
+            f[i, 0] += earlier[i, 0]
+            f[i, 1] += earlier[i, 1]
+            earlier[i, 0] = 0.0
+            earlier[i, 1] = 0.0
 
 
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
 def total_forces_parallel(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
                           route_ptr, route_kind, route_a, route_b, stage, walls, projection, period, model,
                           min_distance_fraction, lists, partial):
-    """F = desire + pairs + walls into ``f`` [N] using ``partial`` (blocks, N, 2) as scratch.
+    """F = desire + pairs + walls into ``f`` [N] using ``partial`` (blocks, N, 2) as scratch, which
+    must be all zeros on entry and is left so: :func:`block_forces`, then the block sums.
+    Returns ``(code, pedestrian)`` of the overlap guard, as the serial kernel does."""
+    bounds, reach, code, culprit = block_forces(x, v, radius, mass, active, desired_speed, heading_mode,
+                                                heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
+                                                stage, walls, projection, period, model, min_distance_fraction,
+                                                lists, partial)
+    for b in prange(partial.shape[0]):
+        sum_block_rows(b, f, partial, bounds, reach)
+    return code, culprit
 
-    Returns ``(code, pedestrian)`` of the overlap guard, as the serial kernel does (a pair
-    overlap before a wall one, the lowest pedestrian index within each kind).
+
+@njit(cache=True, fastmath=FASTMATH, parallel=True)
+def forces_kick_drift_parallel(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
+                               route_ptr, route_kind, route_a, route_b, stage, walls, projection, period, model,
+                               min_distance_fraction, lists, partial, h, max_speed2, dt, x_old, keep_old, x_ref,
+                               half_skin2):
+    """Velocity Verlet's middle on several cores: the forces (:func:`total_forces_parallel`), the
+    closing half kick ``v += h F/m`` [m/s] of each row as its force is summed and, when ``dt`` > 0
+    [s], already the next step's opening kick and drift ``x += dt v`` [m]
+    (:func:`~sfm_env.kernels.motion.close_and_open_rows`: one parallel region fewer per step,
+    every core updates the rows whose forces it summed).
+
+    The next step is opened only if the step is sound: after an overlap (code) it is not; if any
+    kicked speed exceeds ``sqrt(max_speed2)`` [m/s] the opening is taken back (to round-off) so
+    that the caller reports the step's end state. ``x_old`` gets the positions before the drift
+    when ``keep_old``. Returns ``(code, pedestrian, first_fast, opened, moved)``: the overlap
+    guard, the lowest active index too fast after the closing kick (-1: none), whether the next
+    step was opened and, if so, whether anyone is now farther than ``sqrt(half_skin2)`` [m] from
+    ``x_ref``.
     """
-    tau, A, B, k_n, k_t, cutoff = model
-    ptr, index, shift, wall_ptr, wall_index = lists
-    n = x.shape[0]
+    bounds, reach, code, culprit = block_forces(x, v, radius, mass, active, desired_speed, heading_mode,
+                                                heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
+                                                stage, walls, projection, period, model, min_distance_fraction,
+                                                lists, partial)
     blocks = partial.shape[0]
-    pair_code = np.zeros(blocks, np.int64)
-    pair_culprit = np.zeros(blocks, np.int64)
-    wall_code = np.zeros(blocks, np.int64)
-    wall_culprit = np.zeros(blocks, np.int64)
-    # block b touches rows start_b..reach_b-1 only (its rows and their partners j > i): zero and sum
-    # just that span (with spatially ordered indices it is little more than the block itself)
-    reach = np.empty(blocks, np.int64)
+    opening = dt > 0.0 and code == STABLE
+    n_fast = int_zeros(blocks)
+    moved = bool_zeros(blocks)
     for b in prange(blocks):
-        start = b * n // blocks
-        stop = (b + 1) * n // blocks
-        top = stop
-        for k in range(ptr[start], ptr[stop]):
-            top = max(top, index[k] + 1)
-        reach[b] = top
-        buffer = partial[b]
-        buffer[start:top, :] = 0.0
-        pair_code[b], pair_culprit[b] = add_pair_force_rows(start, stop, x, v, buffer, radius, ptr, index, shift,
-                                                            A, B, k_n, k_t, cutoff, min_distance_fraction)
-    for b in prange(blocks):
-        start = b * n // blocks
-        stop = (b + 1) * n // blocks
-        desire_force_rows(start, stop, x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos,
-                          heading_sin, route_ptr, route_kind, route_a, route_b, stage)
-        for i in range(start, stop):
-            for c in range(b + 1):  # blocks after b never touch row i < their start
-                if i < reach[c]:
-                    f[i, 0] += partial[c, i, 0]
-                    f[i, 1] += partial[c, i, 1]
-        if walls.shape[0] > 0:
-            wall_code[b], wall_culprit[b] = add_wall_force_rows(start, stop, x, v, f, radius, wall_ptr, wall_index,
-                                                                walls, projection, period, A, B, k_n, k_t, cutoff)
-    for codes, culprits in ((pair_code, pair_culprit), (wall_code, wall_culprit)):
-        for b in range(blocks):
-            if codes[b] != STABLE:
-                return codes[b], culprits[b]
-    return STABLE, -1
+        sum_block_rows(b, f, partial, bounds, reach)
+        n_fast[b], moved[b] = close_and_open_rows(bounds[b], bounds[b + 1], x, v, f, mass, active, h, dt, opening,
+                                                  max_speed2, x_old, keep_old, x_ref, half_skin2)
+    first_fast = -1
+    if total(n_fast) > 0:
+        if opening:  # back to the step's end: the caller reports it unstable
+            undo_opening_rows(0, x.shape[0], x, v, f, mass, active, h, dt)
+        first_fast = first_too_fast(0, x.shape[0], v, active, max_speed2)
+    opened = opening and first_fast < 0
+    return code, culprit, first_fast, opened, opened and any_true(moved)
 
 
 @njit(cache=True, parallel=True)
@@ -84,7 +235,7 @@ def build_neighbor_list_parallel(x, active, reach, period, walls, wall_reach, bl
     prefix sums stay serial, O(N))."""
     n = x.shape[0]
     cells = sort_into_cells(x, active, reach, period)
-    ptr = np.zeros(n + 1, np.int64)
+    ptr = int_zeros(n + 1)
     empty = np.empty(0, np.int64)
     for b in prange(blocks):
         pair_rows(False, b * n // blocks, (b + 1) * n // blocks, x, reach, period, cells, ptr, empty, empty,
@@ -94,7 +245,7 @@ def build_neighbor_list_parallel(x, active, reach, period, walls, wall_reach, bl
     shift = np.empty(ptr[n], np.float64)
     for b in prange(blocks):
         pair_rows(True, b * n // blocks, (b + 1) * n // blocks, x, reach, period, cells, ptr, pos, index, shift)
-    wall_ptr = np.zeros(n + 1, np.int64)
+    wall_ptr = int_zeros(n + 1)
     for b in prange(blocks):
         wall_rows(False, b * n // blocks, (b + 1) * n // blocks, x, active, walls, wall_reach, wall_ptr, empty, empty)
     wall_pos = prefix_sum(wall_ptr)
@@ -110,26 +261,51 @@ def scratch_for(n_pedestrians: int, blocks: int) -> np.ndarray:
     return np.zeros((blocks, n_pedestrians, 2))
 
 
-#: below this many pedestrians ``parallel="auto"`` uses the serial kernel. Measured on the 2-core
-#: dev machine, idle, corridor rho = 7 (benchmarks/scaling.py --parallel, docs/performance.md):
-#: N = 225 parallel 0.92x serial, N = 1000 1.24x, 2000 1.37x, 5000 1.54x, 50,000 1.59x
-BREAK_EVEN_PEDESTRIANS = 1000
-#: scratch blocks per thread: a few blocks each keep the threads busy when rows differ in length
-BLOCKS_PER_THREAD = 2
+#: below this much force-pass work (:func:`work_before` of all rows: listed pairs, pedestrians and
+#: listed walls) ``parallel="auto"`` uses the serial kernel: two parallel regions per step cost a
+#: few microseconds. Measured on the 2-core dev machine, idle, corridors, serial and parallel timed
+#: in alternation (benchmarks/scaling.py --parallel, docs/performance.md), parallel/serial speed-up
+#: against work: rho = 1: 1352 (N = 616): 0.89, 4564 (2000): 1.12, 11504 (5000): 1.31; rho = 7:
+#: 4675 (N = 225): 1.07-1.20, 21008 (1000): 1.63. The same threshold fits both densities.
+BREAK_EVEN_WORK = 4000
+#: scratch blocks per thread: one, since the blocks are cut to equal work (:func:`balanced_bounds`)
+BLOCKS_PER_THREAD = 1
 
 
-def force_scratch(*, parallel, n_pedestrians: int):
+def force_scratch(*, parallel, n_pedestrians: int, lists=None):
     """Scratch for :func:`total_forces_parallel`, or None where the serial kernel is to be used.
 
-    ``parallel``: True, False or ``"auto"`` (parallel from :data:`BREAK_EVEN_PEDESTRIANS` on,
-    when numba has more than one thread). The block count is fixed here, so a simulation's
-    results never depend on how the threads are scheduled.
+    ``parallel``: True, False or ``"auto"``: parallel when numba has more than one thread and the
+    force pass of the neighbour ``lists`` (required then) holds at least :data:`BREAK_EVEN_WORK`.
+    The block count is fixed here, so a simulation's results never depend on how the threads are
+    scheduled.
     """
     if parallel not in (True, False, "auto"):
         raise InvalidParameter(f"parallel must be True, False or 'auto', got {parallel!r}")
     threads = numba.get_num_threads()
     if parallel == "auto":
-        parallel = threads > 1 and n_pedestrians >= BREAK_EVEN_PEDESTRIANS
+        if lists is None:
+            raise InvalidParameter("parallel='auto' needs the neighbour lists to weigh the force pass")
+        ptr, _, _, wall_ptr, _ = lists
+        parallel = threads > 1 and work_before(n_pedestrians, ptr, wall_ptr) >= BREAK_EVEN_WORK
     if not parallel:
         return None
     return scratch_for(n_pedestrians, BLOCKS_PER_THREAD * threads)
+
+
+@njit(cache=True, fastmath=FASTMATH, parallel=True)
+def kick_drift_parallel(blocks, x, v, f, mass, active, h, dt, check_speed, max_speed2, x_old, keep_old, x_ref,
+                        half_skin2):
+    """:func:`~sfm_env.kernels.motion.kick_drift_rows` over all pedestrians in ``blocks`` row blocks
+    of equal size (the first step of a time-loop call; later ones are opened inside the force
+    pass); the same result."""
+    n = x.shape[0]
+    firsts = int_zeros(blocks)
+    moved = bool_zeros(blocks)
+    for b in prange(blocks):
+        firsts[b], moved[b] = kick_drift_rows(b * n // blocks, (b + 1) * n // blocks, x, v, f, mass, active, h, dt,
+                                              check_speed, max_speed2, x_old, keep_old, x_ref, half_skin2)
+    for b in range(blocks):
+        if firsts[b] >= 0:
+            return firsts[b], any_true(moved)
+    return -1, any_true(moved)

@@ -51,7 +51,7 @@ from .friction_split import collect_contacts, desire_relax, friction_solve, rela
 from .interactions import FASTMATH, side_of_line
 from .motion import kick_drift_rows, kick_rows, kicked, too_fast
 from .neighbors import build_neighbor_list, wrap_periodic
-from .parallel import build_neighbor_list_parallel
+from .parallel import build_neighbor_list_parallel, forces_kick_drift_parallel, kick_drift_parallel
 
 VELOCITY_VERLET = 0
 SEMI_IMPLICIT_EULER = 1
@@ -151,8 +151,9 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     ``model = (tau, A, B, k_n, k_t, cutoff)``; ``lists`` is the neighbour-list tuple from
     :func:`rebuild`. ``partial``: None for the serial force kernel, or the ``(blocks, N, 2)``
     scratch of the parallel one (:mod:`.parallel`), which then also rebuilds the neighbour lists
-    in ``blocks`` blocks on several cores. For velocity Verlet, ``f``
-    must hold the forces of the current state.
+    and kicks/drifts in ``blocks`` blocks on several cores (velocity Verlet: the closing kick and
+    the next step's opening inside the force pass). For velocity Verlet, ``f`` must hold the
+    forces of the current state.
     Returns ``(steps_done, t, event, pedestrian, instability_code, lists, rebuilds)``.
     """
     n = x.shape[0]
@@ -165,10 +166,12 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     remove = removal_distance >= 0.0
     rebuilds = 0
     need_rebuild = False
-    blocks = 0 if partial is None else partial.shape[0]
     implicit = integrator == SPLIT_IMPLICIT
     split = integrator == SPLIT or implicit  # exact desire, friction outside F_c
     euler = integrator == SEMI_IMPLICIT_EULER
+    blocks = 0 if partial is None else partial.shape[0]
+    # parallel Verlet: closing kick and the next opening kick + drift inside the force pass
+    fused = blocks > 0 and integrator == VELOCITY_VERLET
     if split:  # F_c: social + body force only (no desire: tau = inf, no friction: k_t = 0)
         conservative = (math.inf, model[1], model[2], model[3], 0.0, cutoff)
         tau = model[0]
@@ -194,6 +197,8 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     # SPLIT_IMPLICIT kicks before its friction sweep, outside the opening loop
     opening_kick = dt if euler else (0.0 if implicit else 0.5 * dt)
     x_old = np.empty((n, 2) if bookkeeping else (0, 2))
+    opened = False  # x, v already hold this step's opening kick and drift (done by the last force pass)
+    moved_in_pass = False
     for step in range(n_steps):
         t_new = t + dt
         exited = 0
@@ -207,10 +212,15 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
         elif split:
             relax_velocities(0.5 * dt, True, v, inv_mass, relaxing, target_velocity, tau, contacts)
         # opening kick (Verlet, split: dt/2 with the forces of the step start; Euler: dt), drift, bookkeeping
-        # (serial also with the parallel kernel: ~4 ns/pedestrian of memory traffic, which a parallel
-        # region's start-up costs more than it saves - measured)
-        first_too_fast, moved = kick_drift_rows(0, n, x, v, f, mass, active, opening_kick, dt, euler, max_speed2,
-                                                x_old, bookkeeping, x_ref, half_skin2)
+        if opened:
+            moved = moved_in_pass
+            opened = False
+        elif blocks > 0:
+            first_too_fast, moved = kick_drift_parallel(blocks, x, v, f, mass, active, opening_kick, dt, euler,
+                                                        max_speed2, x_old, bookkeeping, x_ref, half_skin2)
+        else:
+            first_too_fast, moved = kick_drift_rows(0, n, x, v, f, mass, active, opening_kick, dt, euler, max_speed2,
+                                                    x_old, bookkeeping, x_ref, half_skin2)
         need_rebuild = need_rebuild or moved
         if bookkeeping:
             exited = route_and_exit_bookkeeping(x, x_old, active, t_new, route_ptr, route_kind, route_a, route_b,
@@ -230,15 +240,27 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             rebuilds += 1
             need_rebuild = False
         # forces of the new positions (Euler: of the next step's start), then Euler's speed verdict
-        code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
-                                     heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
-                                     projection, period, conservative, min_distance_fraction, lists, partial)
+        kick_too_fast = -1
+        if partial is not None and fused:
+            open_next = step < n_steps - 1 and not (exited > 0 and stop_on_exit)
+            code, culprit, kick_too_fast, opened, moved_in_pass = forces_kick_drift_parallel(
+                x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin, route_ptr,
+                route_kind, route_a, route_b, stage, walls, projection, period, conservative,
+                min_distance_fraction, lists, partial, 0.5 * dt, max_speed2, dt if open_next else 0.0, x_old,
+                bookkeeping, x_ref, half_skin2)
+        else:
+            code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
+                                         heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
+                                         projection, period, conservative, min_distance_fraction, lists, partial)
         if first_too_fast >= 0:
             code = UNSTABLE_SPEED
             culprit = first_too_fast
         if not euler:  # closing half kick (split: speeds checked after its damping flows)
             check = not split and code == STABLE
-            first_too_fast = kick_rows(0, n, v, f, mass, active, 0.5 * dt, check, max_speed2)
+            if fused:
+                first_too_fast = kick_too_fast if check else -1
+            else:
+                first_too_fast = kick_rows(0, n, v, f, mass, active, 0.5 * dt, check, max_speed2)
             if first_too_fast >= 0:
                 code = UNSTABLE_SPEED
                 culprit = first_too_fast
