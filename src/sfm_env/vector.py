@@ -29,6 +29,7 @@ from numba.typed import List
 
 from .errors import InvalidParameter, require_positive
 from .kernels import stepper
+from .kernels.parallel import int_zeros
 from .scene import Scene
 from .simulator import HEADING_MODES, Simulator
 
@@ -90,7 +91,7 @@ def advance_batch_parallel(n_steps, dt, times, integrator, x, v, f, radius, mass
                            steps_done, events, culprits, codes):
     """:func:`advance_batch` with the scenes spread over the cores (``prange``): scenes are
     independent, so each evolves bit-for-bit as in the serial batch, whatever the thread count."""
-    rebuilds = np.zeros(x.shape[0], np.int64)
+    rebuilds = int_zeros(x.shape[0])  # (np.zeros here would be a parallel region of its own)
     for b in prange(x.shape[0]):
         _advance_scene(np.int64(b), n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
                        heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
