@@ -23,8 +23,6 @@ kernels here allocate and reduce through small serial helpers.
 """
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 from numba import njit, prange
@@ -90,12 +88,12 @@ def balanced_bounds(ptr, wall_ptr, blocks):
     ``blocks`` contiguous row ranges of about equal work (:func:`work_before`; listed pairs
     dominate). Depends only on the neighbour lists, never on thread timing: deterministic."""
     n = ptr.shape[0] - 1
-    total = work_before(n, ptr, wall_ptr)
+    all_work = work_before(n, ptr, wall_ptr)
     bounds = np.empty(blocks + 1, np.int64)
     bounds[0] = 0
     bounds[blocks] = n
     for b in range(1, blocks):
-        goal = b * total // blocks
+        goal = b * all_work // blocks
         lo = bounds[b - 1]  # smallest r >= lo with work_before(r) >= goal
         hi = n
         while lo < hi:
