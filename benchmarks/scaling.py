@@ -16,18 +16,34 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
+
 import sfm_env
 from sfm_env.vector import BatchedSimulator
 
 FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "scaling.png"
 
 
+def shuffled(corridor: sfm_env.Scene, seed: int = 0) -> sfm_env.Scene:
+    """The same corridor with its pedestrians' indices in random order (the physics is unchanged,
+    only the memory order of neighbours)."""
+    order = np.random.default_rng(seed).permutation(corridor.n_pedestrians)
+    return sfm_env.Scene(params=corridor.params, positions=corridor.positions[order],
+                         velocities=corridor.velocities[order], walls=corridor.walls.tolist(),
+                         targets=sfm_env.geometry.Direction(1.0, 0.0), periodic_x=corridor.periodic_x,
+                         radii=corridor.radii[order], masses=corridor.masses[order],
+                         desired_speeds=corridor.desired_speeds[order], max_initial_overlap=None)
+
+
 def cost_per_pedestrian_step(*, n: int, density: float, width: float, parallel: bool, work: float,
-                             repeats: int) -> list[dict]:
+                             repeats: int, shuffle: bool = False) -> list[dict]:
     """Fastest ns per pedestrian-step of a corridor holding ``n`` pedestrians at ``density``, for
     the serial kernel and (``parallel``) the parallel one; the two simulations are timed in
-    alternation, so that a slow spell of the machine hits both."""
+    alternation, so that a slow spell of the machine hits both. ``shuffle``: pedestrians in random
+    index order (:func:`shuffled`)."""
     scene = sfm_env.scenarios.corridor(density=density, seed=0, length=n / (density * width), width=width)
+    if shuffle:
+        scene = shuffled(scene)
     sims = [sfm_env.Simulator(scene, parallel=p) for p in ((False, True) if parallel else (False,))]
     for sim in sims:
         sim.step(2)
@@ -84,6 +100,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--work", type=float, default=2e6, help="pedestrian-steps per timed run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--parallel", action="store_true", help="also time the parallel kernel")
+    ap.add_argument("--shuffle", action="store_true", help="pedestrians in random index order")
     ap.add_argument("--batched", type=int, nargs="*", default=[], help="scene counts B to time")
     ap.add_argument("--steps", type=int, default=2000, help="steps per batched run")
     ap.add_argument("--plot", action="store_true")
@@ -91,7 +108,7 @@ def main(argv=None) -> dict:
     rows = []
     for n in args.sizes:
         timed = cost_per_pedestrian_step(n=n, density=args.density, width=args.width, parallel=args.parallel,
-                                         work=args.work, repeats=args.repeats)
+                                         work=args.work, repeats=args.repeats, shuffle=args.shuffle)
         if args.parallel:
             timed[1]["speedup"] = round(timed[0]["ns_per_ped_step"] / timed[1]["ns_per_ped_step"], 3)
         for row in timed:
@@ -104,7 +121,8 @@ def main(argv=None) -> dict:
             print(batched[-1], flush=True)
     if args.plot and rows:
         plot(rows, density=args.density, path=FIGURE)
-    result = {"benchmark": "scaling", "density": args.density, "scaling": rows, "batched": batched}
+    result = {"benchmark": "scaling", "density": args.density, "shuffle": args.shuffle, "scaling": rows,
+              "batched": batched}
     print(json.dumps(result))
     return result
 
