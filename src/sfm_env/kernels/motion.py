@@ -101,16 +101,16 @@ def close_and_open_rows(start, stop, x, v, f, mass, active, h, dt, opening, max_
     step's opening kick ``v += (h/m) F`` and drift ``x += dt v`` [m] (``x_old`` gets the positions
     before it when ``keep_old``). The same arithmetic as :func:`kick_rows` then :func:`kick_drift_rows`.
 
-    Returns ``(n_fast, moved)``: how many active pedestrians are faster than ``sqrt(max_speed2)``
-    [m/s] (or NaN) after the closing kick, and whether anyone drifted farther than
+    Returns ``(first, moved)``: the lowest active index faster than ``sqrt(max_speed2)`` [m/s] (or
+    NaN) after the closing kick (-1: none), and whether anyone drifted farther than
     ``sqrt(half_skin2)`` [m] from ``x_ref``. Undo the opening with :func:`undo_opening_rows`."""
-    n_fast = 0
+    first = -1
     moved = False
     for i in range(start, stop):
         on = active[i]
         h_over_m = h / mass[i]
         vx, vy = kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], h_over_m)
-        n_fast += 1 if (on and too_fast(vx, vy, max_speed2)) else 0
+        first = i if (first < 0 and on and too_fast(vx, vy, max_speed2)) else first
         if opening:
             vx, vy = kicked(vx, vy, f[i, 0], f[i, 1], h_over_m)
             if keep_old:
@@ -121,7 +121,7 @@ def close_and_open_rows(start, stop, x, v, f, mass, active, h, dt, opening, max_
             moved |= strayed
         v[i, 0] = vx
         v[i, 1] = vy
-    return n_fast, moved
+    return first, moved
 
 
 @njit(cache=True, fastmath=FASTMATH)

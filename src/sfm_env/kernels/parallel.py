@@ -31,7 +31,7 @@ from ..errors import InvalidParameter
 
 from .forces import STABLE, add_pair_force_rows, add_wall_force_rows, desire_force_rows
 from .interactions import FASTMATH
-from .motion import close_and_open_rows, first_too_fast, kick_drift_rows, undo_opening_rows
+from .motion import close_and_open_rows, kick_drift_rows, undo_opening_rows
 from .neighbors import prefix_sum, pair_rows, sort_into_cells, wall_rows
 
 
@@ -51,12 +51,12 @@ def bool_zeros(k):
 
 
 @njit(cache=True)
-def total(counts):
-    """Sum of a short integer array (serially)."""
-    s = 0
-    for c in counts:
-        s += c
-    return s
+def lowest_found(firsts):
+    """The first entry >= 0 of the blocks' lowest offending indices (blocks in row order), else -1."""
+    for first in firsts:
+        if first >= 0:
+            return first
+    return -1
 
 
 @njit(cache=True)
@@ -211,17 +211,15 @@ def forces_kick_drift_parallel(x, v, f, radius, mass, active, desired_speed, hea
                                                 lists, partial)
     blocks = partial.shape[0]
     opening = dt > 0.0 and code == STABLE
-    n_fast = int_zeros(blocks)
+    firsts = int_zeros(blocks)
     moved = bool_zeros(blocks)
     for b in prange(blocks):
         sum_block_rows(b, f, partial, bounds, reach)
-        n_fast[b], moved[b] = close_and_open_rows(bounds[b], bounds[b + 1], x, v, f, mass, active, h, dt, opening,
+        firsts[b], moved[b] = close_and_open_rows(bounds[b], bounds[b + 1], x, v, f, mass, active, h, dt, opening,
                                                   max_speed2, x_old, keep_old, x_ref, half_skin2)
-    first_fast = -1
-    if total(n_fast) > 0:
-        if opening:  # back to the step's end: the caller reports it unstable
-            undo_opening_rows(0, x.shape[0], x, v, f, mass, active, h, dt)
-        first_fast = first_too_fast(0, x.shape[0], v, active, max_speed2)
+    first_fast = lowest_found(firsts)
+    if first_fast >= 0 and opening:  # back to the step's end: the caller reports it unstable
+        undo_opening_rows(0, x.shape[0], x, v, f, mass, active, h, dt)
     opened = opening and first_fast < 0
     return code, culprit, first_fast, opened, opened and any_true(moved)
 
@@ -303,7 +301,4 @@ def kick_drift_parallel(blocks, x, v, f, mass, active, h, dt, check_speed, max_s
     for b in prange(blocks):
         firsts[b], moved[b] = kick_drift_rows(b * n // blocks, (b + 1) * n // blocks, x, v, f, mass, active, h, dt,
                                               check_speed, max_speed2, x_old, keep_old, x_ref, half_skin2)
-    for b in range(blocks):
-        if firsts[b] >= 0:
-            return firsts[b], any_true(moved)
-    return -1, any_true(moved)
+    return lowest_found(firsts), any_true(moved)
