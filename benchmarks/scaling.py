@@ -24,26 +24,25 @@ from sfm_env.vector import BatchedSimulator
 FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "scaling.png"
 
 
-def shuffled(corridor: sfm_env.Scene, seed: int = 0) -> sfm_env.Scene:
-    """The same corridor with its pedestrians' indices in random order (the physics is unchanged,
-    only the memory order of neighbours)."""
-    order = np.random.default_rng(seed).permutation(corridor.n_pedestrians)
-    return sfm_env.Scene(params=corridor.params, positions=corridor.positions[order],
-                         velocities=corridor.velocities[order], walls=corridor.walls.tolist(),
-                         targets=sfm_env.geometry.Direction(1.0, 0.0), periodic_x=corridor.periodic_x,
-                         radii=corridor.radii[order], masses=corridor.masses[order],
-                         desired_speeds=corridor.desired_speeds[order], max_initial_overlap=None)
+def reordered(corridor: sfm_env.Scene, order: str) -> sfm_env.Scene:
+    """The corridor with its pedestrians numbered ``"built"`` (as generated: lattice rows),
+    ``"shuffled"`` (random order, seed 0) or ``"sorted"`` (shuffled, then
+    :meth:`~sfm_env.Scene.sorted_spatially`). The physics is the same; only the memory order of
+    neighbours differs."""
+    if order == "built":
+        return corridor
+    scene = corridor.permuted(np.random.default_rng(0).permutation(corridor.n_pedestrians))
+    return scene.sorted_spatially()[0] if order == "sorted" else scene
 
 
 def cost_per_pedestrian_step(*, n: int, density: float, width: float, parallel: bool, work: float,
-                             repeats: int, shuffle: bool = False) -> list[dict]:
+                             repeats: int, order: str = "built") -> list[dict]:
     """Fastest ns per pedestrian-step of a corridor holding ``n`` pedestrians at ``density``, for
     the serial kernel and (``parallel``) the parallel one; the two simulations are timed in
-    alternation, so that a slow spell of the machine hits both. ``shuffle``: pedestrians in random
-    index order (:func:`shuffled`)."""
+    alternation, so that a slow spell of the machine hits both. ``order``: the pedestrians'
+    numbering (:func:`reordered`)."""
     scene = sfm_env.scenarios.corridor(density=density, seed=0, length=n / (density * width), width=width)
-    if shuffle:
-        scene = shuffled(scene)
+    scene = reordered(scene, order)
     sims = [sfm_env.Simulator(scene, parallel=p) for p in ((False, True) if parallel else (False,))]
     for sim in sims:
         sim.step(2)
@@ -100,7 +99,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--work", type=float, default=2e6, help="pedestrian-steps per timed run")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--parallel", action="store_true", help="also time the parallel kernel")
-    ap.add_argument("--shuffle", action="store_true", help="pedestrians in random index order")
+    ap.add_argument("--order", choices=("built", "shuffled", "sorted"), default="built",
+                    help="pedestrian numbering: as generated, random, or random then Scene.sorted_spatially")
     ap.add_argument("--batched", type=int, nargs="*", default=[], help="scene counts B to time")
     ap.add_argument("--steps", type=int, default=2000, help="steps per batched run")
     ap.add_argument("--plot", action="store_true")
@@ -108,7 +108,7 @@ def main(argv=None) -> dict:
     rows = []
     for n in args.sizes:
         timed = cost_per_pedestrian_step(n=n, density=args.density, width=args.width, parallel=args.parallel,
-                                         work=args.work, repeats=args.repeats, shuffle=args.shuffle)
+                                         work=args.work, repeats=args.repeats, order=args.order)
         if args.parallel:
             timed[1]["speedup"] = round(timed[0]["ns_per_ped_step"] / timed[1]["ns_per_ped_step"], 3)
         for row in timed:
@@ -121,7 +121,7 @@ def main(argv=None) -> dict:
             print(batched[-1], flush=True)
     if args.plot and rows:
         plot(rows, density=args.density, path=FIGURE)
-    result = {"benchmark": "scaling", "density": args.density, "shuffle": args.shuffle, "scaling": rows,
+    result = {"benchmark": "scaling", "density": args.density, "order": args.order, "scaling": rows,
               "batched": batched}
     print(json.dumps(result))
     return result

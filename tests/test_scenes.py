@@ -191,3 +191,41 @@ def test_same_seed_same_trajectory():
         return sim.positions
     a, b, c = run(7), run(7), run(8)
     assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test_permuted_scene_is_the_same_physics_renumbered():
+    rng = np.random.default_rng(3)
+    grid = np.array([(x, y) for x in np.arange(1.0, 9.0, 0.6) for y in np.arange(1.0, 9.0, 0.6)])
+    n = len(grid)
+    targets = [(10.0, float(y)) if i % 2 else sfm_env.geometry.Direction(0.0, 1.0) for i, y in
+               enumerate(rng.uniform(0, 10, n))]  # per-pedestrian targets must move with them
+    scene = sfm_env.Scene(params=SFMParams(), positions=grid + rng.normal(0, 0.05, (n, 2)),
+                          velocities=rng.normal(0, 0.3, (n, 2)), radii=rng.uniform(0.2, 0.26, n),
+                          desired_speeds=rng.uniform(0.5, 2.0, n), targets=targets,
+                          walls=[((0, 0), (10, 0)), ((0, 10), (10, 10))], max_initial_overlap=None)
+    order = rng.permutation(n)
+    renumbered = scene.permuted(order)
+    for field in ("positions", "velocities", "radii", "desired_speeds"):
+        assert np.array_equal(getattr(renumbered, field), getattr(scene, field)[order])
+    sims = [sfm_env.Simulator(s) for s in (scene, renumbered)]
+    np.testing.assert_allclose(sims[1].forces, sims[0].forces[order], rtol=1e-12, atol=1e-9)
+    for sim in sims:
+        sim.step(300)
+    np.testing.assert_allclose(sims[1].positions, sims[0].positions[order], rtol=0, atol=1e-9)
+    with pytest.raises(sfm_env.errors.InvalidParameter, match="permutation"):
+        scene.permuted(np.zeros(n, int))
+
+
+def test_sorted_spatially_puts_neighbours_next_to_each_other():
+    corridor = sfm_env.scenarios.corridor(density=7.0, seed=0, length=30.0, width=5.5)
+    shuffled = corridor.permuted(np.random.default_rng(0).permutation(corridor.n_pedestrians))
+    ordered, order = shuffled.sorted_spatially()
+    assert np.array_equal(ordered.positions, shuffled.positions[order])
+    step = np.abs(np.diff(ordered.positions[:, 0]))  # strips cut the long (x) side: x changes little
+
+    def median_step(p):
+        return float(np.median(np.hypot(*np.diff(p, axis=0).T)))
+    assert median_step(ordered.positions) < 0.5 < median_step(shuffled.positions)
+    assert np.median(step) < 0.4  # numbered across the 5.5 m side, strip by strip along the 30 m one
+    with pytest.raises(sfm_env.errors.InvalidParameter, match="strip"):
+        shuffled.sorted_spatially(strip=0.0)

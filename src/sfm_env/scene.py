@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidParameter, require_non_negative, require_positive
-from .geometry import encode_targets, encode_walls, point_segment_distance, projection_distance
+from .geometry import encode_targets, encode_walls, is_single_target, point_segment_distance, projection_distance
 from .params import SFMParams
 
 WALL_MODELS = ("projection", "segment")
@@ -148,6 +148,45 @@ class Scene:
     @property
     def n_pedestrians(self) -> int:
         return self.positions.shape[0]
+
+    def permuted(self, order) -> "Scene":
+        """The same scene with its pedestrians renumbered: pedestrian k of the result is pedestrian
+        ``order[k]`` of this one (positions, velocities, radii, masses, desired speeds and targets
+        move with it). The physics is unchanged; only the order of the force sums, hence round-off."""
+        n = self.n_pedestrians
+        order = np.asarray(order)
+        if order.shape != (n,) or order.dtype.kind not in "iu" or not np.array_equal(np.sort(order), np.arange(n)):
+            raise InvalidParameter(f"order must be a permutation of range({n}), got {order!r}")
+        targets = self.target_spec if is_single_target(self.target_spec) else [self.target_spec[i] for i in order]
+        return Scene(params=self.params, positions=self.positions[order], velocities=self.velocities[order],
+                     walls=self.walls.tolist(), targets=targets, periodic_x=self.periodic_x, radii=self.radii[order],
+                     masses=self.masses[order], desired_speeds=self.desired_speeds[order], exits=self.exits.tolist(),
+                     removal_distance=self.removal_distance, reinjection=self.reinjection,
+                     wall_model=self.wall_model, max_initial_overlap=None, bounds=self.bounds, seed=self.seed,
+                     name=self.name)
+
+    def sorted_spatially(self, strip: float = 0.4) -> tuple["Scene", np.ndarray]:
+        """This scene renumbered so that neighbours are close in memory: cut along its longer extent
+        into strips ``strip`` [m] wide (about one pedestrian), numbered strip by strip and, within a
+        strip, along the shorter extent. Returns ``(scene, order)`` as :meth:`permuted` (``order[k]``:
+        the old index of new pedestrian k).
+
+        Why: the force kernel gathers every pedestrian's neighbours; in random order they are spread
+        over memory (measured, 50,000 pedestrians at 7 p/m^2: 154 vs 99 ns per pedestrian-step,
+        docs/performance.md), and the parallel kernel's blocks, ranges of indices, then become thin
+        slabs across the short side (less data shared between the cores). Built-in scenes are
+        already in lattice order; this is for large scenes made in random order."""
+        strip = require_positive("strip", strip, "m")
+        x = self.positions.copy()
+        if self.periodic_x:
+            x[:, 0] = np.mod(x[:, 0], self.periodic_x)
+        if not len(x):
+            return self.permuted(np.arange(0)), np.arange(0)
+        extent_x = self.periodic_x or float(np.ptp(x[:, 0]))
+        along, across = (0, 1) if extent_x >= float(np.ptp(x[:, 1])) else (1, 0)
+        strips = np.floor((x[:, along] - x[:, along].min()) / strip)
+        order = np.lexsort((x[:, across], strips))
+        return self.permuted(order), order
 
     def wall_distances(self, points: np.ndarray) -> np.ndarray:
         """(N, W) distances [m] from points to each wall under this scene's wall model."""
