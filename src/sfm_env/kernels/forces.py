@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from .interactions import FASTMATH, desire_direction, interaction_force, wall_offset
+from .motion import row
 
 #: heading modes for the desire direction (set by policies / the RL environment)
 HEADING_TARGET = 0  # e_i points to the target
@@ -39,28 +40,29 @@ def desire_force_rows(start, stop, x, v, f, mass, active, desired_speed, tau, he
                       heading_sin, route_ptr, route_kind, route_a, route_b, stage):
     """:func:`desire_forces` for the pedestrians ``start <= i < stop`` only."""
     for i in range(start, stop):
-        if not active[i]:
-            f[i, 0] = 0.0
-            f[i, 1] = 0.0
+        u = row(i)
+        if not active[u]:
+            f[u, 0] = 0.0
+            f[u, 1] = 0.0
             continue
-        t = route_ptr[i] + stage[i]
+        t = route_ptr[u] + stage[u]
         kind = route_kind[t]
         if kind == 0:
-            f[i, 0] = 0.0
-            f[i, 1] = 0.0
+            f[u, 0] = 0.0
+            f[u, 1] = 0.0
             continue
-        ex, ey = desire_direction(x[i, 0], x[i, 1], kind, route_a[t, 0], route_a[t, 1],
+        ex, ey = desire_direction(x[u, 0], x[u, 1], kind, route_a[t, 0], route_a[t, 1],
                                   route_b[t, 0], route_b[t, 1])
         if heading_mode == HEADING_RELATIVE:
-            c = heading_cos[i]
-            s = heading_sin[i]
+            c = heading_cos[u]
+            s = heading_sin[u]
             ex, ey = c * ex - s * ey, s * ex + c * ey
         elif heading_mode == HEADING_ABSOLUTE:
-            ex = heading_cos[i]
-            ey = heading_sin[i]
-        k = mass[i] / tau
-        f[i, 0] = k * (desired_speed[i] * ex - v[i, 0])
-        f[i, 1] = k * (desired_speed[i] * ey - v[i, 1])
+            ex = heading_cos[u]
+            ey = heading_sin[u]
+        k = mass[u] / tau
+        f[u, 0] = k * (desired_speed[u] * ex - v[u, 0])
+        f[u, 1] = k * (desired_speed[u] * ey - v[u, 1])
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -134,14 +136,15 @@ def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k
         gx = buffers[5]
         gy = buffers[6]
         for i in range(first, last):
-            for k in range(ptr[i], ptr[i + 1]):
-                j = index[k]
-                q = k - k0
-                rx[q] = x[i, 0] - x[j, 0] + shift[k]
-                ry[q] = x[i, 1] - x[j, 1]
-                dvx[q] = v[j, 0] - v[i, 0]
-                dvy[q] = v[j, 1] - v[i, 1]
-                contact[q] = radius[i] + radius[j]
+            u = row(i)
+            for k in range(ptr[u], ptr[i + 1]):
+                j = row(index[row(k)])
+                q = row(k - k0)
+                rx[q] = x[u, 0] - x[j, 0] + shift[row(k)]
+                ry[q] = x[u, 1] - x[j, 1]
+                dvx[q] = v[j, 0] - v[u, 0]
+                dvy[q] = v[j, 1] - v[u, 1]
+                contact[q] = radius[u] + radius[j]
         m = ptr[last] - k0
         too_close = pair_forces_of_block(m, rx, ry, dvx, dvy, contact, gx, gy, A, B, k_n, k_t, has_contact, rc2,
                                          min_distance_fraction)
@@ -156,18 +159,20 @@ def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k
                             break
                     break
         for i in range(first, last):
+            u = row(i)
             fxi = 0.0
             fyi = 0.0
-            for k in range(ptr[i], ptr[i + 1]):
-                j = index[k]
-                q = k - k0
+            for k in range(ptr[u], ptr[i + 1]):
+                j = index[row(k)]
+                w = row(j)
+                q = row(k - k0)
                 fxi += gx[q]
                 fyi += gy[q]
-                f[j, 0] -= gx[q]
-                f[j, 1] -= gy[q]
+                f[w, 0] -= gx[q]
+                f[w, 1] -= gy[q]
                 reach = max(reach, j + 1)
-            f[i, 0] += fxi
-            f[i, 1] += fyi
+            f[u, 0] += fxi
+            f[u, 1] += fyi
         first = last
     return code, culprit, reach
 
@@ -193,11 +198,12 @@ def add_wall_force_rows(start, stop, x, v, f, radius, wall_ptr, wall_index, wall
     code = STABLE
     culprit = -1
     for i in range(start, stop):
-        px = x[i, 0]
+        u = row(i)
+        px = x[u, 0]
         if period > 0.0:
             px -= period * math.floor(px / period)
-        py = x[i, 1]
-        for k in range(wall_ptr[i], wall_ptr[i + 1]):
+        py = x[u, 1]
+        for k in range(wall_ptr[u], wall_ptr[i + 1]):
             w = wall_index[k]
             rx, ry, d = wall_offset(px, py, walls[w, 0, 0], walls[w, 0, 1], walls[w, 1, 0], walls[w, 1, 1],
                                     projection)
@@ -208,9 +214,9 @@ def add_wall_force_rows(start, stop, x, v, f, radius, wall_ptr, wall_index, wall
                     code = UNSTABLE_OVERLAP
                     culprit = i
                 continue
-            gx, gy = interaction_force(rx, ry, d, radius[i], -v[i, 0], -v[i, 1], A, B, k_n, k_t, has_contact)
-            f[i, 0] += gx
-            f[i, 1] += gy
+            gx, gy = interaction_force(rx, ry, d, radius[u], -v[u, 0], -v[u, 1], A, B, k_n, k_t, has_contact)
+            f[u, 0] += gx
+            f[u, 1] += gy
     return code, culprit
 
 

@@ -10,9 +10,22 @@ pedestrian's update depends only on its own row; the speed guard reports the low
 """
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from .interactions import FASTMATH
+
+
+@njit(cache=True, inline="always")
+def row(i):
+    """Row index ``i`` (>= 0) as an unsigned integer, for indexing in the row loops.
+
+    With a signed index numba guards every access against negative (wrap-around) indices; LLVM
+    removes the guards when the loop starts at a literal 0 but not from a run-time ``start``, and
+    the guarded loop is ~2x slower (measured: the fused kick/drift pass, 2000 rows: 7.35 us from
+    a run-time start, 3.12 from 0, 4.09 with this index). Use it only to index, never in arithmetic
+    (unsigned with signed mixes to float)."""
+    return np.uint64(i)
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -55,15 +68,16 @@ def kick_drift_rows(start, stop, x, v, f, mass, active, h, dt, check_speed, max_
     n_fast = 0
     moved = False
     for i in range(start, stop):
-        on = active[i]
-        vx, vy = kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], h / mass[i])
-        v[i, 0] = vx
-        v[i, 1] = vy
+        u = row(i)
+        on = active[u]
+        vx, vy = kicked(v[u, 0], v[u, 1], f[u, 0], f[u, 1], h / mass[u])
+        v[u, 0] = vx
+        v[u, 1] = vy
         n_fast += 1 if (on and too_fast(vx, vy, max_speed2)) else 0
         if keep_old:
-            x_old[i, 0] = x[i, 0]
-            x_old[i, 1] = x[i, 1]
-        x[i, 0], x[i, 1], strayed = drifted(x[i, 0], x[i, 1], vx, vy, dt, on, x_ref[i, 0], x_ref[i, 1], half_skin2)
+            x_old[u, 0] = x[u, 0]
+            x_old[u, 1] = x[u, 1]
+        x[u, 0], x[u, 1], strayed = drifted(x[u, 0], x[u, 1], vx, vy, dt, on, x_ref[u, 0], x_ref[u, 1], half_skin2)
         moved |= strayed
     first = first_too_fast(start, stop, v, active, max_speed2) if check_speed and n_fast > 0 else -1
     return first, moved
@@ -76,10 +90,11 @@ def kick_rows(start, stop, v, f, mass, active, h, check_speed, max_speed2):
     ``sqrt(max_speed2)`` [m/s] (or is NaN) when ``check_speed``, else -1."""
     n_fast = 0
     for i in range(start, stop):
-        vx, vy = kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], h / mass[i])
-        v[i, 0] = vx
-        v[i, 1] = vy
-        n_fast += 1 if (active[i] and too_fast(vx, vy, max_speed2)) else 0
+        u = row(i)
+        vx, vy = kicked(v[u, 0], v[u, 1], f[u, 0], f[u, 1], h / mass[u])
+        v[u, 0] = vx
+        v[u, 1] = vy
+        n_fast += 1 if (active[u] and too_fast(vx, vy, max_speed2)) else 0
     return first_too_fast(start, stop, v, active, max_speed2) if check_speed and n_fast > 0 else -1
 
 
@@ -88,7 +103,8 @@ def first_too_fast(start, stop, v, active, max_speed2):
     """The lowest active index in ``start <= i < stop`` whose speed exceeds ``sqrt(max_speed2)``
     [m/s] or is NaN; -1 if none."""
     for i in range(start, stop):
-        if active[i] and too_fast(v[i, 0], v[i, 1], max_speed2):
+        u = row(i)
+        if active[u] and too_fast(v[u, 0], v[u, 1], max_speed2):
             return i
     return -1
 
@@ -107,20 +123,21 @@ def close_and_open_rows(start, stop, x, v, f, mass, active, h, dt, opening, max_
     first = -1
     moved = False
     for i in range(start, stop):
-        on = active[i]
-        h_over_m = h / mass[i]
-        vx, vy = kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], h_over_m)
+        u = row(i)
+        on = active[u]
+        h_over_m = h / mass[u]
+        vx, vy = kicked(v[u, 0], v[u, 1], f[u, 0], f[u, 1], h_over_m)
         first = i if (first < 0 and on and too_fast(vx, vy, max_speed2)) else first
         if opening:
-            vx, vy = kicked(vx, vy, f[i, 0], f[i, 1], h_over_m)
+            vx, vy = kicked(vx, vy, f[u, 0], f[u, 1], h_over_m)
             if keep_old:
-                x_old[i, 0] = x[i, 0]
-                x_old[i, 1] = x[i, 1]
-            x[i, 0], x[i, 1], strayed = drifted(x[i, 0], x[i, 1], vx, vy, dt, on, x_ref[i, 0], x_ref[i, 1],
+                x_old[u, 0] = x[u, 0]
+                x_old[u, 1] = x[u, 1]
+            x[u, 0], x[u, 1], strayed = drifted(x[u, 0], x[u, 1], vx, vy, dt, on, x_ref[u, 0], x_ref[u, 1],
                                                 half_skin2)
             moved |= strayed
-        v[i, 0] = vx
-        v[i, 1] = vy
+        v[u, 0] = vx
+        v[u, 1] = vy
     return first, moved
 
 
@@ -129,7 +146,8 @@ def undo_opening_rows(start, stop, x, v, f, mass, active, h, dt):
     """Take back :func:`close_and_open_rows`' opening kick and drift (``x -= dt v``, ``v -= (h/m) F``):
     the step's end state to round-off (the state an unstable step is reported in)."""
     for i in range(start, stop):
-        if active[i]:
-            x[i, 0] -= dt * v[i, 0]
-            x[i, 1] -= dt * v[i, 1]
-            v[i, 0], v[i, 1] = kicked(v[i, 0], v[i, 1], f[i, 0], f[i, 1], -h / mass[i])
+        u = row(i)
+        if active[u]:
+            x[u, 0] -= dt * v[u, 0]
+            x[u, 1] -= dt * v[u, 1]
+            v[u, 0], v[u, 1] = kicked(v[u, 0], v[u, 1], f[u, 0], f[u, 1], -h / mass[u])

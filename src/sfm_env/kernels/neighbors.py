@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from .interactions import wall_offset
+from .motion import row
 
 
 @njit(cache=True)
@@ -115,13 +116,16 @@ def pair_rows(fill, start, stop, x, reach, period, cells, ptr, pos, index, shift
     ncx, ncy, cell_of, cell_start, items = cells
     reach2 = reach * reach
     for i in range(start, stop):
-        c = cell_of[i]
+        u = row(i)
+        c = cell_of[u]
         if c < 0:
             continue
         cx = c % ncx
         cy = c // ncx
         count = 0
-        at = pos[i] if fill else 0
+        at = pos[u] if fill else 0
+        xi = x[u, 0]
+        yi = x[u, 1]
         for oy in range(-1, 2):
             yy = cy + oy
             if yy < 0 or yy >= ncy:
@@ -136,24 +140,24 @@ def pair_rows(fill, start, stop, x, reach, period, cells, ptr, pos, index, shift
                 elif xx < 0 or xx >= ncx:
                     continue
                 cc = yy * ncx + xx
-                for k in range(cell_start[cc], cell_start[cc + 1]):
-                    j = items[k]
+                for k in range(cell_start[row(cc)], cell_start[row(cc + 1)]):
+                    j = items[row(k)]
                     if j <= i:
                         continue
-                    raw = x[i, 0] - x[j, 0]
+                    raw = xi - x[row(j), 0]
                     rx = raw
                     if period > 0.0:
                         rx -= period * np.rint(rx / period)
-                    ry = x[i, 1] - x[j, 1]
+                    ry = yi - x[row(j), 1]
                     if rx * rx + ry * ry < reach2:
                         if fill:
-                            index[at] = j
-                            shift[at] = rx - raw
+                            index[row(at)] = j
+                            shift[row(at)] = rx - raw
                             at += 1
                         else:
                             count += 1
         if not fill:
-            ptr[i + 1] = count
+            ptr[row(i + 1)] = count
 
 
 @njit(cache=True)
@@ -161,21 +165,22 @@ def wall_rows(fill, start, stop, x, active, walls, wall_reach, wall_ptr, wall_po
     """Rows ``start <= i < stop`` of the wall lists (count into ``wall_ptr[i + 1]``, or fill at
     ``wall_index[wall_pos[i]:]``): walls whose closed segment is within ``wall_reach`` [m]."""
     for i in range(start, stop):
-        if not active[i]:
+        u = row(i)
+        if not active[u]:
             continue
         count = 0
-        at = wall_pos[i] if fill else 0
+        at = wall_pos[u] if fill else 0
         for w in range(walls.shape[0]):
-            _, _, d = wall_offset(x[i, 0], x[i, 1], walls[w, 0, 0], walls[w, 0, 1],
+            _, _, d = wall_offset(x[u, 0], x[u, 1], walls[w, 0, 0], walls[w, 0, 1],
                                   walls[w, 1, 0], walls[w, 1, 1], False)
             if d < wall_reach:
                 if fill:
-                    wall_index[at] = w
+                    wall_index[row(at)] = w
                     at += 1
                 else:
                     count += 1
         if not fill:
-            wall_ptr[i + 1] = count
+            wall_ptr[row(i + 1)] = count
 
 
 @njit(cache=True)

@@ -31,7 +31,7 @@ from ..errors import InvalidParameter
 
 from .forces import STABLE, add_pair_force_rows, add_wall_force_rows, desire_force_rows
 from .interactions import FASTMATH
-from .motion import close_and_open_rows, kick_drift_rows, undo_opening_rows
+from .motion import close_and_open_rows, kick_drift_rows, row, undo_opening_rows
 from .neighbors import prefix_sum, pair_rows, sort_into_cells, wall_rows
 
 
@@ -157,17 +157,19 @@ def sum_block_rows(b, f, partial, bounds, reach):
     stop = bounds[b + 1]
     own = partial[b]
     for i in range(start, stop):
-        f[i, 0] = own[i, 0]
-        f[i, 1] = own[i, 1]
-        own[i, 0] = 0.0
-        own[i, 1] = 0.0
+        u = row(i)
+        f[u, 0] = own[u, 0]
+        f[u, 1] = own[u, 1]
+        own[u, 0] = 0.0
+        own[u, 1] = 0.0
     for c in range(b - 1, -1, -1):
         earlier = partial[c]
         for i in range(start, min(stop, reach[c])):
-            f[i, 0] += earlier[i, 0]
-            f[i, 1] += earlier[i, 1]
-            earlier[i, 0] = 0.0
-            earlier[i, 1] = 0.0
+            u = row(i)
+            f[u, 0] += earlier[u, 0]
+            f[u, 1] += earlier[u, 1]
+            earlier[u, 0] = 0.0
+            earlier[u, 1] = 0.0
 
 
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
