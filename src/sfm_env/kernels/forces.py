@@ -12,8 +12,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .indexing import row
 from .interactions import FASTMATH, desire_direction, interaction_force, wall_offset
-from .motion import row
 
 #: heading modes for the desire direction (set by policies / the RL environment)
 HEADING_TARGET = 0  # e_i points to the target

@@ -10,22 +10,10 @@ pedestrian's update depends only on its own row; the speed guard reports the low
 """
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
+from .indexing import row
 from .interactions import FASTMATH
-
-
-@njit(cache=True, inline="always")
-def row(i):
-    """Row index ``i`` (>= 0) as an unsigned integer, for indexing in the row loops.
-
-    With a signed index numba guards every access against negative (wrap-around) indices; LLVM
-    removes the guards when the loop starts at a literal 0 but not from a run-time ``start``, and
-    the guarded loop is ~2x slower (measured: the fused kick/drift pass, 2000 rows: 7.35 us from
-    a run-time start, 3.12 from 0, 4.09 with this index). Use it only to index, never in arithmetic
-    (unsigned with signed mixes to float)."""
-    return np.uint64(i)
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")

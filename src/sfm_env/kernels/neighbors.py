@@ -14,8 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .indexing import row
 from .interactions import wall_offset
-from .motion import row
 
 
 @njit(cache=True)

@@ -30,8 +30,9 @@ from numba import njit, prange
 from ..errors import InvalidParameter
 
 from .forces import STABLE, add_pair_force_rows, add_wall_force_rows, desire_force_rows
+from .indexing import row
 from .interactions import FASTMATH
-from .motion import close_and_open_rows, kick_drift_rows, row, undo_opening_rows
+from .motion import close_and_open_rows, kick_drift_rows, undo_opening_rows
 from .neighbors import prefix_sum, pair_rows, sort_into_cells, wall_rows
 
 
