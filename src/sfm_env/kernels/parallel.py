@@ -264,8 +264,8 @@ def scratch_for(n_pedestrians: int, blocks: int) -> np.ndarray:
 #: listed walls) ``parallel="auto"`` uses the serial kernel: two parallel regions per step cost a
 #: few microseconds. Measured on the 2-core dev machine, idle, corridors, serial and parallel timed
 #: in alternation (benchmarks/scaling.py --parallel, docs/performance.md), parallel/serial speed-up
-#: against work: rho = 1: 1352 (N = 616): 0.89, 4564 (2000): 1.12, 11504 (5000): 1.31; rho = 7:
-#: 4675 (N = 225): 1.07-1.20, 21008 (1000): 1.63. The same threshold fits both densities.
+#: against work: rho = 1: 1352 (N = 616): 0.89, 4564 (2000): 1.24, 11504 (5000): 1.48; rho = 7:
+#: ~5000 (N = 225): 0.97-1.17, 21008 (1000): 1.60-1.63. The same threshold fits both densities.
 BREAK_EVEN_WORK = 4000
 #: scratch blocks per thread: one, since the blocks are cut to equal work (:func:`balanced_bounds`)
 BLOCKS_PER_THREAD = 1
