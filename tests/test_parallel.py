@@ -53,9 +53,10 @@ def test_parallel_forces_equal_serial_without_contact_forces():
 def forces_with_scratch(sim, partial):
     """The simulator's force kernel on its current state with the given parallel scratch."""
     out = np.zeros_like(sim.positions)
-    code, _ = total_forces(sim._x, sim._v, out, sim._radius, sim._mass, sim._active, sim.desired_speed,
+    code, _, _ = total_forces(sim._x, sim._v, out, sim._radius, sim._mass, sim._active, sim.desired_speed,
                            sim._heading_mode, sim._heading_cos, sim._heading_sin, *sim._route, sim._stage,
-                           sim.scene.walls, sim._projection, sim._period, sim._model, 0.0, sim._lists, partial)
+                           sim.scene.walls, sim.scene.wall_properties, sim._projection, sim._period, sim._model, 0.0,
+                           sim._lists, partial)
     assert code == 0
     return out
 

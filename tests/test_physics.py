@@ -180,7 +180,7 @@ def _forces_with_lists(scene, lists):
     sim = sfm_env.Simulator(scene)
     f = np.zeros((scene.n_pedestrians, 2))
     total_forces(sim._x, sim._v, f, sim._radius, sim._mass, sim._active, sim.desired_speed, 0,
-                 sim._heading_cos, sim._heading_sin, *sim._route, sim._stage, scene.walls, sim._projection,
+                 sim._heading_cos, sim._heading_sin, *sim._route, sim._stage, scene.walls, scene.wall_properties, sim._projection,
                  sim._period, sim._model, 0.0, lists)
     return sim, f
 
@@ -256,7 +256,7 @@ def test_neighbor_list_survives_long_runs_periodic():
     ptr, idx, sh = all_pairs_list(scene.n_pedestrians, sim._active, sim._x, 9.0)
     f = np.zeros_like(cell)
     total_forces(sim._x, sim._v, f, sim._radius, sim._mass, sim._active, sim.desired_speed, 0,
-                 sim._heading_cos, sim._heading_sin, *sim._route, sim._stage, scene.walls, sim._projection,
+                 sim._heading_cos, sim._heading_sin, *sim._route, sim._stage, scene.walls, scene.wall_properties, sim._projection,
                  sim._period, sim._model, 0.0, (ptr, idx, sh) + sim._lists[3:])
     assert np.abs(cell - f).max() <= 1e-12 * np.abs(f).max()
 

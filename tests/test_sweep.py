@@ -174,3 +174,72 @@ def test_command_line_arguments_run_a_sweep(tmp_path, capsys):
     assert all(r["n_evacuated"] == 4 for r in rows)
     assert len(list((tmp_path / "trajectories").glob("*.txt"))) == 2
     assert "2 runs (0 failed)" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------------------- damaged results, two sweeps
+@pytest.mark.parametrize("damage", ["truncated", "empty", "not json", "foreign run", "other experiment", "list"])
+def test_a_damaged_result_file_is_quarantined_named_and_redone(tmp_path, damage):
+    """A truncated, empty or foreign JSON in runs/ counted as done; the sweep then died at the end
+    with JSONDecodeError / KeyError: 'run_id' naming no file, and the run was never redone."""
+    log = tmp_path / "calls.log"
+    kwargs = dict(experiment=toy_experiment, grid={"a": [1.0, 2.0]}, seeds=1, fixed={"log": str(log)},
+                  out_dir=tmp_path / "s", workers=1, progress=False)
+    first = sweep(**kwargs)
+    victim = tmp_path / "s" / RUNS_DIR / f"{first[1]['run_id']}.json"
+    record = json.loads(victim.read_text())
+    other = json.loads((tmp_path / "s" / RUNS_DIR / f"{first[0]['run_id']}.json").read_text())
+    victim.write_text({"truncated": victim.read_text()[:40], "empty": "", "not json": "<html>",
+                       "foreign run": json.dumps(other), "other experiment": json.dumps({**record, "experiment": "x"}),
+                       "list": "[1, 2]"}[damage])
+    with pytest.warns(UserWarning, match=str(victim.name)):
+        again = sweep(**kwargs)
+    assert len(log.read_text().splitlines()) == 3  # the damaged run, and only it, ran again
+    assert strip_wall_time(again) == strip_wall_time(first)
+    assert len(list((tmp_path / "s" / RUNS_DIR / "quarantine").iterdir())) == 1
+
+
+def test_load_row_names_a_damaged_file(tmp_path):
+    from sfm_env.sweep import load_row
+
+    path = tmp_path / "bad.json"
+    path.write_text("{")
+    with pytest.raises(InvalidParameter, match="bad.json"):
+        load_row(path)
+
+
+def test_two_sweeps_on_one_folder_compute_each_run_once(tmp_path):
+    """Two sweeps on one folder computed 17 of 20 runs twice: now each claims its runs."""
+    out, log = tmp_path / "shared", tmp_path / "calls.log"
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from test_sweep import toy_experiment
+        from sfm_env.sweep import sweep
+        rows = sweep(experiment=toy_experiment, grid={{"a": [float(a) for a in range(10)]}}, seeds=2,
+                     fixed={{"log": {str(log)!r}, "delay": 0.15}}, out_dir={str(out)!r}, workers=1, progress=False)
+        print(len(rows))
+    """)
+    processes = [subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    outputs = [p.communicate(timeout=120)[0] for p in processes]
+    assert all(p.returncode == 0 for p in processes)
+    assert [o.strip() for o in outputs] == ["20", "20"]  # both tables are whole
+    calls = log.read_text().splitlines()
+    assert len(calls) == 20 and len(set(calls)) == 20
+    assert not list((out / RUNS_DIR).glob("*.claim"))
+
+
+def test_a_claim_left_by_a_dead_sweep_is_taken_over(tmp_path):
+    import socket
+
+    from sfm_env.sweep import CLAIM_SUFFIX
+
+    kwargs = dict(experiment=toy_experiment, grid={"a": [1.0]}, seeds=1, out_dir=tmp_path, workers=1, progress=False)
+    rid = run_id(experiment_name=f"{toy_experiment.__module__}.{toy_experiment.__qualname__}",
+                 arguments={"a": 1.0}, seed=0)
+    (tmp_path / RUNS_DIR).mkdir()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    (tmp_path / RUNS_DIR / f"{rid}{CLAIM_SUFFIX}").write_text(
+        json.dumps({"host": socket.gethostname(), "pid": int(dead.stdout), "time": 0.0}))
+    rows = sweep(**kwargs)
+    assert rows[0]["run_id"] == rid and not rows[0][ERROR]
+    assert not (tmp_path / RUNS_DIR / f"{rid}{CLAIM_SUFFIX}").exists()

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, scenarios
-from .errors import SFMError
+from .errors import InvalidParameter, SFMError
 from .params import SFMParams
 
 #: help text and unit of every SFMParams field
@@ -122,6 +122,9 @@ def run_command(args) -> dict:
     from .simulator import Simulator
     from .trajectories import TrajectoryRecorder
 
+    for flag, path in (("--out", args.out), ("--plot", args.plot), ("--video", args.video)):
+        if path is not None and path.is_dir():
+            raise InvalidParameter(f"{flag} {str(path)!r} is a directory; give a file name (e.g. {path / 'run.npz'})")
     params = _params_from_args(args)
     scene = _make_scene(args, params)
     sim = Simulator(scene, dt=args.dt, integrator=args.integrator)

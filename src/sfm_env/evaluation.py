@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .analysis.evacuation import evacuated_needed, evacuation_time
-from .errors import InvalidParameter
+from .errors import InvalidParameter, require_finite, require_seed
 from .policies import POLICIES, Policy, act_on_dict, make_policy
 
 
@@ -74,14 +74,20 @@ def evaluate(policy: Policy, env_id: str, *, seeds=(0,), fraction: float = 0.8, 
     """
     from .envs import make
 
+    fraction = require_finite("fraction", fraction)
     if not 0.0 < fraction <= 1.0:
         raise InvalidParameter(f"fraction must be in (0, 1], got {fraction!r}")
     if not isinstance(policy, Policy):
         raise InvalidParameter(f"policy must have an act(observations) method, got {type(policy).__name__}")
+    if isinstance(seeds, (str, bytes)) or not hasattr(seeds, "__iter__"):
+        raise InvalidParameter(f"seeds must be a list of non-negative integers, got {seeds!r}")
+    seeds = [require_seed(f"seeds[{k}]", s) for k, s in enumerate(seeds)]
+    if not seeds:
+        raise InvalidParameter("seeds must name at least one episode seed, got none")
     env = make(env_id, **env_kwargs)
     times, curves, returns = [], [], []
     for seed in seeds:
-        t_e, curve, ret = run_episode(policy=policy, env=env, seed=int(seed), fraction=fraction,
+        t_e, curve, ret = run_episode(policy=policy, env=env, seed=seed, fraction=fraction,
                                       stop_at_fraction=stop_at_fraction)
         times.append(float(t_e))
         curves.append(curve)

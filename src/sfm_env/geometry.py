@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 
 from .errors import InvalidParameter
 
@@ -38,7 +39,10 @@ class Direction:
     y: float
 
     def __post_init__(self):
-        n = math.hypot(self.x, self.y)
+        try:
+            n = math.hypot(float(self.x), float(self.y))
+        except (TypeError, ValueError):
+            n = math.nan
         if not (math.isfinite(n) and n > 0):
             raise InvalidParameter(f"Direction must be a finite non-zero vector, got ({self.x!r}, {self.y!r})")
 
@@ -115,22 +119,44 @@ def encode_route(value, what: str) -> list[tuple[int, tuple, tuple]]:
     return encoded
 
 
-def is_single_target(value) -> bool:
-    """True if ``value`` is one target (applies to everyone) rather than a per-pedestrian list."""
+def is_single_target(value, n: int) -> bool:
+    """True if ``value`` is one target for all ``n`` pedestrians rather than a per-pedestrian list.
+
+    One target: None, a :class:`Direction`, a :class:`Route`, a point ``(x, y)`` or a segment
+    ``((x1, y1), (x2, y2))``. A list of ``n`` entries each of which is a target is per pedestrian;
+    that documented form wins where the two readings meet: with ``n = 2`` a *list* of two points is
+    one point per pedestrian. A tuple or array of two points with ``n = 2`` could be either and is
+    refused with the ways to say which is meant."""
     if value is None or isinstance(value, (Direction, Route)):
         return True
+    if isinstance(value, (list, tuple)) and any(v is None or isinstance(v, (Direction, Route)) for v in value):
+        return False
     try:
-        arr = np.asarray(value, dtype=float)
+        shape = np.asarray(value, dtype=float).shape
     except (TypeError, ValueError):
         return False
-    return arr.shape in ((2,), (2, 2))
+    if shape == (2,):
+        return True
+    if shape != (2, 2):
+        return False
+    if n != 2:
+        return True
+    if isinstance(value, list):
+        return False
+    raise InvalidParameter(
+        f"targets={value!r} with 2 pedestrians is ambiguous: one segment for both, or one point each? Write "
+        f"a list of one target per pedestrian - [(x1, y1), (x2, y2)] for a point each, or [segment, segment] "
+        f"for the same segment - or Route(segment) for one segment for everybody")
 
 
 def encode_targets(targets, n: int):
     """Per-pedestrian routes as CSR arrays: ``route_ptr (n+1,)``, ``kind (M,)``, ``a (M, 2)``, ``b (M, 2)``."""
-    if is_single_target(targets):
+    if is_single_target(targets, n):
         per_ped: Sequence = [targets] * n
     else:
+        if not isinstance(targets, (list, tuple, np.ndarray)):
+            raise InvalidParameter(f"targets must be None, a point (x, y), a segment, a Direction, a Route, or a "
+                                   f"list of one of those per pedestrian; got {targets!r}")
         per_ped = list(targets)
         if len(per_ped) != n:
             raise InvalidParameter(f"targets must be one target or a list of {n} (one per pedestrian), "
@@ -153,10 +179,80 @@ def encode_targets(targets, n: int):
             np.asarray(a_pts, float).reshape(-1, 2), np.asarray(b_pts, float).reshape(-1, 2))
 
 
-def encode_walls(walls) -> np.ndarray:
-    """Wall segments as a (W, 2, 2) float array (``walls=[]`` is an open plane)."""
-    segs = [as_segment(w, f"walls[{k}]") for k, w in enumerate(walls)]
-    return np.asarray(segs, float).reshape(-1, 2, 2)
+def encode_walls(walls, what: str = "walls", limit: float = math.inf) -> np.ndarray:
+    """Wall (or exit) segments as a (W, 2, 2) float array (``walls=[]`` is an open plane); every
+    coordinate within ``+-limit`` [m]."""
+    if isinstance(walls, np.ndarray):
+        walls = list(walls)
+    if not isinstance(walls, (list, tuple)):
+        raise InvalidParameter(f"{what} must be a list of segments ((x1, y1), (x2, y2)) ([] for none), got {walls!r}")
+    segs = [as_segment(w, f"{what}[{k}]") for k, w in enumerate(walls)]
+    arr = np.asarray(segs, float).reshape(-1, 2, 2)
+    if arr.size and np.abs(arr).max() > limit:
+        k = int(np.argmax(np.abs(arr).reshape(len(arr), -1).max(axis=1)))
+        raise InvalidParameter(f"{what}[{k}] = {arr[k].tolist()} reaches beyond +-{limit:g} m "
+                               f"(sfm_env.scene.MAX_COORDINATE); move the scene nearer the origin")
+    return arr
+
+
+def encode_wall_sides(wall_sides, n_walls: int) -> np.ndarray:
+    """(W,) float array of wall sides: 0 two-sided, +1 walkable on the left of a->b, -1 on its right."""
+    if wall_sides is None:
+        return np.zeros(n_walls)
+    if isinstance(wall_sides, (str, bytes)) or not hasattr(wall_sides, "__len__"):
+        raise InvalidParameter(f"wall_sides must be None or a list of {n_walls} entries in (-1, 0, +1), "
+                               f"got {wall_sides!r}")
+    sides = list(wall_sides)
+    if len(sides) != n_walls:
+        raise InvalidParameter(f"wall_sides must have one entry per wall ({n_walls}), got {len(sides)}")
+    for k, side in enumerate(sides):
+        if isinstance(side, bool) or side not in (-1, 0, 1):
+            raise InvalidParameter(f"wall_sides[{k}] must be 0 (two-sided), +1 (walkable on the left of the "
+                                   f"segment's direction) or -1 (on its right), got {side!r}")
+    return np.asarray(sides, float).reshape(n_walls)
+
+
+def free_wall_ends(walls: np.ndarray, period: float | None = None) -> np.ndarray:
+    """(W, 2) bool: whether each wall's end a / b is free, i.e. touches no other wall (neither its
+    end nor its interior; with ``period`` the periodic images of the walls count).
+
+    A free end is a jamb's tip: under the projection rule nothing acts there, and a centre can
+    round it (see :func:`sfm_env.kernels.interactions.crossed_segment`); ends joined to another
+    wall (room corners, a door wall standing on the outer wall) leave no such opening."""
+    walls = np.asarray(walls, float).reshape(-1, 2, 2)
+    free = np.ones((len(walls), 2), dtype=bool)
+    scale = max(1.0, float(np.abs(walls).max(initial=0.0)))
+    shifts = (0.0,) if not period else (-period, 0.0, period)
+    for w, wall in enumerate(walls):
+        for end in range(2):
+            point = wall[end]
+            for other_index, other in enumerate(walls):
+                for shift in shifts:
+                    if other_index == w and shift == 0.0:
+                        continue
+                    moved = other + np.array([shift, 0.0])
+                    if point_segment_distance(point[None, :], moved)[0] <= 1e-9 * scale:
+                        free[w, end] = False
+    return free
+
+
+def signed_wall_distance(point, segment, *, side: float, projection: bool) -> float:
+    """Distance [m] of a point from a wall segment under the wall model (``projection``: inf outside
+    its extent), negative when the point is on the other side of its line than ``side`` (+1 left of
+    a->b, -1 right, 0 unsigned)."""
+    point = np.asarray(point, float).reshape(1, 2)
+    segment = np.asarray(segment, float)
+    d = float((projection_distance if projection else point_segment_distance)(point, segment)[0])
+    if side and side * float(side_of_line(point, segment)[0]) < 0.0:
+        d = -d
+    return d
+
+
+def side_of_line(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Signed distance [m] of each point (N, 2) from the line through ``seg`` (positive on the left of a->b)."""
+    a, b = seg[0], seg[1]
+    ab = b - a
+    return ((points - a) @ np.array([-ab[1], ab[0]])) / np.hypot(*ab)
 
 
 def point_segment_distance(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
@@ -175,3 +271,90 @@ def projection_distance(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
     s = ((points - a) @ ab) / (ab @ ab)
     d = np.abs((points - a) @ np.array([-ab[1], ab[0]])) / np.hypot(*ab)
     return np.where((s >= 0.0) & (s <= 1.0), d, np.inf)
+
+
+#: most cells of the grid :func:`first_unenclosed` floods (coarser cells for larger scenes)
+ENCLOSURE_MAX_CELLS = 4_000_000
+
+
+@njit(cache=True)
+def _flood_escapes(blocked, seen, start_x, start_y):
+    """Flood the free cells 4-connected to (start_x, start_y), marking them in ``seen``; True if the
+    grid's border is reached."""
+    nx, ny = blocked.shape
+    stack = np.empty((nx * ny, 2), np.int64)
+    top = 0
+    stack[0, 0] = start_x
+    stack[0, 1] = start_y
+    seen[start_x, start_y] = True
+    top = 1
+    while top > 0:
+        top -= 1
+        cx = stack[top, 0]
+        cy = stack[top, 1]
+        if cx == 0 or cy == 0 or cx == nx - 1 or cy == ny - 1:
+            return True
+        for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            x = cx + dx
+            y = cy + dy
+            if not seen[x, y] and not blocked[x, y]:
+                seen[x, y] = True
+                stack[top, 0] = x
+                stack[top, 1] = y
+                top += 1
+    return False
+
+
+@njit(cache=True)
+def _rasterize(blocked, x0, y0, h, segments, clearance):
+    """Mark the cells whose centre is within ``clearance`` [m] of a segment."""
+    nx, ny = blocked.shape
+    for k in range(segments.shape[0]):
+        ax, ay, bx, by = segments[k, 0, 0], segments[k, 0, 1], segments[k, 1, 0], segments[k, 1, 1]
+        i0 = max(0, int((min(ax, bx) - clearance - x0) / h) - 1)
+        i1 = min(nx - 1, int((max(ax, bx) + clearance - x0) / h) + 1)
+        j0 = max(0, int((min(ay, by) - clearance - y0) / h) - 1)
+        j1 = min(ny - 1, int((max(ay, by) + clearance - y0) / h) + 1)
+        abx = bx - ax
+        aby = by - ay
+        ab2 = abx * abx + aby * aby
+        for i in range(i0, i1 + 1):
+            px = x0 + (i + 0.5) * h
+            for j in range(j0, j1 + 1):
+                py = y0 + (j + 0.5) * h
+                t = min(max(((px - ax) * abx + (py - ay) * aby) / ab2, 0.0), 1.0)
+                dx = px - ax - t * abx
+                dy = py - ay - t * aby
+                if dx * dx + dy * dy <= clearance * clearance:
+                    blocked[i, j] = True
+
+
+def first_unenclosed(points, segments, *, clearance: float):
+    """The first of ``points`` (N, 2) [m] from which a disc centre keeping ``clearance`` [m] from every
+    segment can reach infinity, or None if the segments enclose them all.
+
+    A flood fill on a grid of cells of about ``clearance / 2`` (coarser for large scenes, at most
+    :data:`ENCLOSURE_MAX_CELLS`) around the segments' bounding box: gaps narrower than about
+    ``2 clearance`` count as closed; a point whose own cell is within the clearance of a wall is
+    skipped (start overlaps are checked elsewhere)."""
+    points = np.asarray(points, float).reshape(-1, 2)
+    segments = np.asarray(segments, float).reshape(-1, 2, 2)
+    if not len(points):
+        return None
+    if not len(segments):
+        return points[0]
+    everything = np.concatenate([segments.reshape(-1, 2), points])
+    low = everything.min(axis=0) - 4.0 * clearance
+    high = everything.max(axis=0) + 4.0 * clearance
+    h = max(clearance / 2.0, math.sqrt(float(np.prod(high - low)) / ENCLOSURE_MAX_CELLS))
+    shape = np.maximum(np.ceil((high - low) / h).astype(int), 3)
+    blocked = np.zeros(tuple(shape), np.bool_)
+    _rasterize(blocked, float(low[0]), float(low[1]), h, segments, clearance)
+    seen = np.zeros(tuple(shape), np.bool_)  # cells of regions already found enclosed
+    for p in points:
+        i, j = (np.clip(((p - low) / h).astype(int), 0, shape - 1))
+        if blocked[i, j] or seen[i, j]:
+            continue
+        if _flood_escapes(blocked, seen, i, j):
+            return p
+    return None

@@ -44,7 +44,7 @@ NETWORK_METRICS = (MEAN_DEGREE, TRIANGLES_PER_NODE, GIANT_COMPONENT_FRACTION, ME
 
 def model_parameters(*, desired_speed: float, k_n: float, k_t: float) -> SFMParams:
     """Paper-default :class:`SFMParams` with v_d, k_n, k_t replaced."""
-    return SFMParams(desired_speed=float(desired_speed), k_n=float(k_n), k_t=float(k_t))
+    return SFMParams(desired_speed=desired_speed, k_n=k_n, k_t=k_t)
 
 
 def _sample_times(*, t_stationary: float, duration: float, sample_interval: float) -> np.ndarray:

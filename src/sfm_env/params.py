@@ -16,10 +16,15 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from .errors import InvalidParameter, require_non_negative, require_positive
+import functools
+
+from .errors import InvalidParameter, UnknownOption, require_at_most, require_non_negative, require_positive
 
 _POSITIVE = ("mass", "radius", "tau", "B", "cutoff")
 _NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t")
+#: largest desired speed accepted [m/s] (10x the paper's largest v_d): beyond it nothing the model
+#: describes is left, and speeds like 1e300 m/s would carry positions to 1e295 m without a word
+MAX_DESIRED_SPEED = 100.0
 
 
 @dataclass(frozen=True)
@@ -41,6 +46,8 @@ class SFMParams:
             object.__setattr__(self, name, require_positive(f"SFMParams.{name}", getattr(self, name)))
         for name in _NON_NEGATIVE:
             object.__setattr__(self, name, require_non_negative(f"SFMParams.{name}", getattr(self, name)))
+        require_at_most("SFMParams.desired_speed", self.desired_speed, MAX_DESIRED_SPEED, "m/s",
+                        "sfm_env.params.MAX_DESIRED_SPEED")
         if self.cutoff <= 2.0 * self.radius:
             raise InvalidParameter(
                 f"SFMParams.cutoff must exceed the contact distance 2*radius = {2 * self.radius:g} m, "
@@ -50,8 +57,8 @@ class SFMParams:
         """Return a copy with some fields changed (validated again)."""
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
         if unknown:
-            raise InvalidParameter(f"SFMParams has no field(s) {sorted(unknown)}; "
-                                   f"fields are {[f.name for f in dataclasses.fields(self)]}")
+            raise UnknownOption(f"SFMParams has no field(s) {sorted(unknown)}; "
+                                f"fields are {[f.name for f in dataclasses.fields(self)]}")
         return dataclasses.replace(self, **changes)
 
     def reduced(self) -> dict[str, float]:
@@ -86,3 +93,29 @@ class SFMParams:
         K_c = require_non_negative("reduced K_c", K_c)
         m, tau, vd, B = base.mass, base.tau, base.desired_speed, base.B
         return base.replace(A=A * m * vd / tau, k_t=K * m / (B * tau), k_n=K_c * m * vd / (B * tau))
+
+
+def _reject_unknown_fields(init):
+    """Wrap the dataclass ``__init__`` so that an unknown field is an :class:`UnknownOption` naming the fields."""
+    names = [f.name for f in dataclasses.fields(SFMParams)]
+
+    @functools.wraps(init)
+    def checked(self, *args, **fields):
+        unknown = sorted(set(fields) - set(names))
+        if unknown or len(args) > len(names):
+            raise UnknownOption(f"SFMParams has no field(s) {unknown or list(args[len(names):])}; fields are {names}")
+        init(self, *args, **fields)
+
+    return checked
+
+
+SFMParams.__init__ = _reject_unknown_fields(SFMParams.__init__)
+
+
+def require_params(params) -> SFMParams:
+    """``params`` if it is an :class:`SFMParams`, the paper defaults for None, else :class:`InvalidParameter`."""
+    if params is None:
+        return SFMParams()
+    if not isinstance(params, SFMParams):
+        raise InvalidParameter(f"params must be an SFMParams (or None for the paper defaults), got {params!r}")
+    return params

@@ -9,9 +9,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidParameter, require_non_negative, require_positive
-from .geometry import encode_targets, encode_walls, is_single_target, point_segment_distance, projection_distance
-from .params import SFMParams
+from .errors import (InvalidParameter, require_at_most, require_choice, require_finite, require_non_negative,
+                     require_positive, require_seed)
+from .geometry import (encode_targets, encode_wall_sides, encode_walls, free_wall_ends, is_single_target,
+                       point_segment_distance,
+                       projection_distance, side_of_line)
+from .kernels.neighbors import overlapping_pairs
+from .params import MAX_DESIRED_SPEED, SFMParams
+from .errors import reject_unknown_options
 
 WALL_MODELS = ("projection", "segment")
 
@@ -30,13 +35,26 @@ class Reinjection:
 
     def __post_init__(self):
         for name in ("x_range", "y_range"):
-            lo, hi = getattr(self, name)
-            if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+            try:
+                lo, hi = (require_finite(f"Reinjection.{name}", b) for b in getattr(self, name))
+            except (TypeError, ValueError):
+                lo, hi = math.nan, math.nan
+            if not hi > lo:
                 raise InvalidParameter(f"Reinjection.{name} must be a finite (low, high) with high > low, "
                                        f"got {getattr(self, name)!r}")
+            object.__setattr__(self, name, (lo, hi))
 
 
-def _array(name: str, value, shape: tuple, n: int | None = None) -> np.ndarray:
+#: largest coordinate accepted [m]: beyond ~1e6 m a step's drift (1e-4 s x 1 mm/s) falls below the
+#: float spacing of the position, and the physics can no longer be resolved
+MAX_COORDINATE = 1e6
+
+
+def _array(name: str, value, shape: tuple, limit: float | None = None) -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (None: any length), every entry within
+    ``+-limit`` when given; else :class:`InvalidParameter` naming the first bad entry."""
+    if value is None or isinstance(value, (str, bytes)):
+        raise InvalidParameter(f"{name} must be a float array of shape {shape}, got {value!r}")
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -47,13 +65,24 @@ def _array(name: str, value, shape: tuple, n: int | None = None) -> np.ndarray:
     if bad.any():
         idx = np.argwhere(bad)[0]
         raise InvalidParameter(f"{name} must be finite; {name}[{', '.join(map(str, idx))}] = {float(arr[tuple(idx)])!r}")
+    if limit is not None and arr.size and np.abs(arr).max() > limit:
+        idx = np.unravel_index(np.argmax(np.abs(arr)), arr.shape)
+        raise InvalidParameter(f"{name}[{', '.join(map(str, idx))}] = {float(arr[idx])!r} is beyond +-{limit:g} "
+                               f"(sfm_env.scene.MAX_COORDINATE: farther out a step's drift is below the float "
+                               f"spacing of the position); move the scene nearer the origin")
     return arr
 
 
 def _per_pedestrian(name: str, value, default: float, n: int, unit: str) -> np.ndarray:
+    """A per-pedestrian float array: None -> ``default``; a scalar or an (N,) array [unit]."""
     if value is None:
         return np.full(n, default)
-    arr = _array(name, np.broadcast_to(np.asarray(value, dtype=float), (n,)), (n,))
+    arr = _array(name, value, (None,) * np.ndim(value) if not isinstance(value, (str, bytes)) else (n,))
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InvalidParameter(f"{name} must be a number or have shape ({n},) (one per pedestrian) [{unit}], "
+                               f"got shape {arr.shape}")
     return arr
 
 
@@ -68,6 +97,13 @@ class Scene:
     positions : (N, 2) array [m]
     velocities : (N, 2) array [m/s], default zeros.
     walls : list of segments ``((x1, y1), (x2, y2))`` [m]; ``[]`` is an open plane.
+    wall_sides : None (every wall two-sided, the paper's) or one entry per wall: ``0`` two-sided,
+        ``+1`` one-sided with the walkable side on the left of ``(x1, y1) -> (x2, y2)``, ``-1`` on
+        its right. A centre that crosses a two-sided wall segment raises
+        :class:`~sfm_env.SimulationUnstable` in that step (the projection rule would push it further
+        out); a one-sided wall acts through the signed distance, so a centre pushed beyond its line
+        is pushed back, ever harder (docs/model.md, "Walls"). Use it for walls with nothing walkable
+        behind them (the corridor's).
     targets : one target for all or a list with one per pedestrian: a point ``(x, y)``, a
         segment, a :class:`~sfm_env.geometry.Direction`, a :class:`~sfm_env.geometry.Route`, or
         ``None`` (no desire force).
@@ -88,7 +124,8 @@ class Scene:
     name : a label.
     """
 
-    def __init__(self, *, params: SFMParams, positions, velocities=None, walls=(), targets=None,
+    @reject_unknown_options
+    def __init__(self, *, params: SFMParams, positions, velocities=None, walls=(), wall_sides=None, targets=None,
                  periodic_x: float | None = None, radii=None, masses=None, desired_speeds=None,
                  exits=(), removal_distance: float | None = None, reinjection: Reinjection | None = None,
                  wall_model: str = "projection", max_initial_overlap: float | None = 0.01,
@@ -96,7 +133,7 @@ class Scene:
         if not isinstance(params, SFMParams):
             raise InvalidParameter(f"params must be an SFMParams, got {type(params).__name__}")
         self.params = params
-        self.positions = _array("positions", positions, (None, 2))
+        self.positions = _array("positions", positions, (None, 2), limit=MAX_COORDINATE)
         n = self.positions.shape[0]
         self.velocities = np.zeros((n, 2)) if velocities is None else _array("velocities", velocities, (n, 2))
         self.radii = _per_pedestrian("radii", radii, params.radius, n, "m")
@@ -104,14 +141,20 @@ class Scene:
         self.desired_speeds = _per_pedestrian("desired_speeds", desired_speeds, params.desired_speed, n, "m/s")
         for name_, arr, check in (("radii", self.radii, require_positive), ("masses", self.masses, require_positive),
                                   ("desired_speeds", self.desired_speeds, require_non_negative)):
-            for i, value in enumerate(arr):
-                check(f"{name_}[{i}]", value)
+            bad = np.flatnonzero(~(arr > 0.0) if check is require_positive else ~(arr >= 0.0))
+            if len(bad):
+                check(f"{name_}[{bad[0]}]", arr[bad[0]])
+        if len(self.desired_speeds) and self.desired_speeds.max() > MAX_DESIRED_SPEED:
+            i = int(np.argmax(self.desired_speeds))
+            require_at_most(f"desired_speeds[{i}]", self.desired_speeds[i], MAX_DESIRED_SPEED, "m/s",
+                            "sfm_env.params.MAX_DESIRED_SPEED")
         if np.any(2.0 * self.radii >= params.cutoff):
             i = int(np.argmax(self.radii))
             raise InvalidParameter(f"radii[{i}] = {self.radii[i]!r} m: the contact distance 2R must be below "
                                    f"the cut-off {params.cutoff} m")
-        self.walls = encode_walls(walls)
-        self.exits = encode_walls(exits)
+        self.walls = encode_walls(walls, "walls", limit=MAX_COORDINATE)
+        self.wall_sides = encode_wall_sides(wall_sides, self.walls.shape[0])
+        self.exits = encode_walls(exits, "exits", limit=MAX_COORDINATE)
         self.target_spec = targets
         self.route_ptr, self.route_kind, self.route_a, self.route_b = encode_targets(targets, n)
         if periodic_x is not None:
@@ -119,6 +162,9 @@ class Scene:
             if self.exits.shape[0]:
                 raise InvalidParameter("exits are not supported in a periodic scene (periodic_x is set)")
         self.periodic_x = periodic_x
+        #: (W, 3) what the kernels know of each wall: its side (see ``wall_sides``) and whether its
+        #: ends a and b are free (1.0: a jamb's tip, touching no other wall; :func:`free_wall_ends`)
+        self.wall_properties = np.column_stack([self.wall_sides, free_wall_ends(self.walls, periodic_x)]).astype(float)
         self.removal_distance = (None if removal_distance is None
                                  else require_non_negative("removal_distance", removal_distance, "m"))
         if reinjection is not None and not isinstance(reinjection, Reinjection):
@@ -126,11 +172,9 @@ class Scene:
         if reinjection is not None and not self.exits.shape[0]:
             raise InvalidParameter("reinjection needs at least one exit")
         self.reinjection = reinjection
-        if wall_model not in WALL_MODELS:
-            raise InvalidParameter(f"wall_model must be one of {WALL_MODELS}, got {wall_model!r}")
-        self.wall_model = wall_model
-        self.seed = seed
-        self.name = name
+        self.wall_model = require_choice("wall_model", wall_model, WALL_MODELS)
+        self.seed = require_seed("seed", seed, allow_none=True)
+        self.name = str(name)
         self.bounds = None
         if bounds is not None:
             try:
@@ -157,9 +201,9 @@ class Scene:
         order = np.asarray(order)
         if order.shape != (n,) or order.dtype.kind not in "iu" or not np.array_equal(np.sort(order), np.arange(n)):
             raise InvalidParameter(f"order must be a permutation of range({n}), got {order!r}")
-        targets = self.target_spec if is_single_target(self.target_spec) else [self.target_spec[i] for i in order]
+        targets = self.target_spec if is_single_target(self.target_spec, n) else [self.target_spec[i] for i in order]
         return Scene(params=self.params, positions=self.positions[order], velocities=self.velocities[order],
-                     walls=self.walls.tolist(), targets=targets, periodic_x=self.periodic_x, radii=self.radii[order],
+                     walls=self.walls.tolist(), wall_sides=self.wall_sides.tolist(), targets=targets, periodic_x=self.periodic_x, radii=self.radii[order],
                      masses=self.masses[order], desired_speeds=self.desired_speeds[order], exits=self.exits.tolist(),
                      removal_distance=self.removal_distance, reinjection=self.reinjection,
                      wall_model=self.wall_model, max_initial_overlap=None, bounds=self.bounds, seed=self.seed,
@@ -189,29 +233,33 @@ class Scene:
         return self.permuted(order), order
 
     def wall_distances(self, points: np.ndarray) -> np.ndarray:
-        """(N, W) distances [m] from points to each wall under this scene's wall model."""
+        """(N, W) distances [m] from points to each wall under this scene's wall model (negative:
+        on the wrong side of a one-sided wall, within its reach)."""
         measure = projection_distance if self.wall_model == "projection" else point_segment_distance
-        pts = points.copy()
+        pts = np.array(points, dtype=float)
         if self.periodic_x:
             pts[:, 0] = np.mod(pts[:, 0], self.periodic_x)
-        return np.stack([measure(pts, w) for w in self.walls], axis=1) if len(self.walls) else np.empty((len(pts), 0))
+        if not len(self.walls):
+            return np.empty((len(pts), 0))
+        columns = []
+        for w, side in zip(self.walls, self.wall_sides):
+            d = measure(pts, w)
+            if side != 0.0:
+                d = np.where(side * side_of_line(pts, w) < 0.0, -d, d)
+            columns.append(d)
+        return np.stack(columns, axis=1)
 
     def _check_overlaps(self, tol: float) -> None:
+        """Refuse start overlaps deeper than ``tol`` [m]: pairs found with the engine's cell grid
+        (O(N): 50,000 pedestrians in well under a second, where all pairs took 91 s and 1.35 GB)."""
         x, r = self.positions, self.radii
         n = len(x)
-        for start in range(0, n, 512):  # blocks keep memory small for large N
-            d = x[start:start + 512, None, :] - x[None, :, :]
-            if self.periodic_x:
-                d[..., 0] -= self.periodic_x * np.rint(d[..., 0] / self.periodic_x)
-            dist = np.hypot(d[..., 0], d[..., 1])
-            overlap = r[start:start + 512, None] + r[None, :] - dist
-            rows = np.arange(start, min(start + 512, n))
-            overlap[rows - start, rows] = -np.inf
-            bad = np.argwhere(overlap > tol)
-            if len(bad):
-                i, j = int(bad[0, 0] + start), int(bad[0, 1])
+        if n > 1:
+            i, j, overlap = overlapping_pairs(x, r, period=self.periodic_x or 0.0, tolerance=tol)
+            if len(i):
+                k = int(np.lexsort((j, i))[0])
                 raise InvalidParameter(
-                    f"pedestrians {i} and {j} overlap by {overlap[bad[0, 0], j]:.4g} m at start "
+                    f"pedestrians {i[k]} and {j[k]} overlap by {overlap[k]:.4g} m at start "
                     f"(> max_initial_overlap = {tol} m); move them apart or raise max_initial_overlap")
         if len(self.walls):
             wall_overlap = r[:, None] - self.wall_distances(x)

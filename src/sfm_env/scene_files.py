@@ -26,15 +26,18 @@ except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
 from . import scenarios
-from .errors import InvalidParameter, UnknownOption, require_non_negative
-from .geometry import Route
+from .errors import (InvalidParameter, SFMError, UnknownOption, require_finite, require_integer, require_non_negative,
+                     require_seed)
+from .geometry import Route, encode_walls, first_unenclosed
 from .params import SFMParams
 from .scene import Scene
 
 BUILTINS = {"bottleneck": scenarios.bottleneck, "corridor": scenarios.corridor}
 TOP_KEYS = {"id", "description", "params", "env", "scene"}
-CUSTOM_KEYS = {"walls", "exits", "route", "removal_distance", "wall_model", "crowd"}
+CUSTOM_KEYS = {"walls", "wall_sides", "exits", "route", "removal_distance", "wall_model", "crowd"}
 CROWD_KEYS = {"n_pedestrians", "x_range", "y_range", "initial_speed_sigma"}
+#: largest scene file read [bytes]: a scene is a few kB; reading /dev/zero must not run out of memory
+MAX_FILE_BYTES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -58,8 +61,8 @@ class SceneFile:
             raise UnknownOption(f"scene file {self.path}: unknown option(s) {unknown}; a custom scene takes "
                                 f"n_pedestrians and the SFMParams fields")
         crowd.update(overrides)
-        return custom_scene(params=params, seed=seed, name=self.path.stem, **{k: v for k, v in options.items()
-                                                                               if k != "crowd"}, crowd=crowd)
+        return custom_scene(params=params, seed=seed, name=self.path.stem, where=f"scene file {self.path}",
+                            **{k: v for k, v in options.items() if k != "crowd"}, crowd=crowd)
 
 
 def _reject_unknown(table: dict, valid: set, where: str, path) -> None:
@@ -68,34 +71,94 @@ def _reject_unknown(table: dict, valid: set, where: str, path) -> None:
         raise UnknownOption(f"scene file {path}: unknown key(s) {unknown} in {where}; valid: {sorted(valid)}")
 
 
-def load_scene_file(path) -> SceneFile:
-    """Parse and check a scene file (raises :class:`InvalidParameter` naming the file and key)."""
-    path = Path(path)
+def _require_table(value, where: str, path) -> dict:
+    if not isinstance(value, dict):
+        raise InvalidParameter(f"scene file {path}: {where} must be a table, got {value!r}")
+    return value
+
+
+def read_scene_text(path: Path) -> str:
+    """The file's text, at most :data:`MAX_FILE_BYTES` (a larger or unreadable file is an error)."""
     try:
-        data = tomllib.loads(path.read_text())
+        with open(path, "rb") as handle:
+            raw = handle.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise InvalidParameter(f"scene file {str(path)!r} does not exist") from None
+    except OSError as error:
+        raise InvalidParameter(f"scene file {str(path)!r} cannot be read: {error}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise InvalidParameter(f"scene file {path} is larger than {MAX_FILE_BYTES} bytes "
+                               f"(sfm_env.scene_files.MAX_FILE_BYTES): not a scene file")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise InvalidParameter(f"scene file {path} is not UTF-8 text: {error}") from None
+
+
+def parse_scene_file(path) -> dict:
+    """The TOML tables of a scene file with its ``id`` and ``description`` checked (no scene built)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(read_scene_text(path))
     except tomllib.TOMLDecodeError as error:
         raise InvalidParameter(f"scene file {path} is not valid TOML: {error}") from None
     _reject_unknown(data, TOP_KEYS, "the top level", path)
-    scene = data.get("scene")
-    if not isinstance(scene, dict):
-        raise InvalidParameter(f"scene file {path} needs a [scene] table")
+    env_id = data.get("id")
+    if env_id is not None and (not isinstance(env_id, str) or "/" not in env_id or env_id.count("/") != 1):
+        raise InvalidParameter(f"scene file {path}: id must be a string 'namespace/Name-vN' (e.g. "
+                               f"'sfm_env/SmallRoom-v0'), got {env_id!r}")
+    if not isinstance(data.get("description", ""), str):
+        raise InvalidParameter(f"scene file {path}: description must be a string, got {data['description']!r}")
+    return data
+
+
+def load_scene_file(path) -> SceneFile:
+    """Parse and check a scene file (raises :class:`InvalidParameter` naming the file and key).
+
+    Every value is checked here, and the scene is built once (seed 0) so that a start outside the
+    walls, walls that do not enclose the crowd or a crowd that does not fit are reported when the
+    file is loaded, not in the middle of a training run."""
+    path = Path(path)
+    data = parse_scene_file(path)
+    scene = _require_table(data.get("scene"), "[scene]", path)
     if "builtin" in scene:
-        if scene["builtin"] not in BUILTINS:
+        if not isinstance(scene["builtin"], str) or scene["builtin"] not in BUILTINS:
             raise InvalidParameter(f"scene file {path}: [scene] builtin must be one of {sorted(BUILTINS)}, "
                                    f"got {scene['builtin']!r}")
     else:
         _reject_unknown(scene, CUSTOM_KEYS, "[scene]", path)
-        _reject_unknown(scene.get("crowd", {}), CROWD_KEYS, "[scene.crowd]", path)
         for key in ("walls", "exits", "route", "crowd"):
             if key not in scene:
                 raise InvalidParameter(f"scene file {path}: a custom [scene] needs {key!r}")
-    params = data.get("params", {})
+        _reject_unknown(_require_table(scene["crowd"], "[scene.crowd]", path), CROWD_KEYS, "[scene.crowd]", path)
+    params = _require_table(data.get("params", {}), "[params]", path)
     _reject_unknown(params, {f.name for f in dataclasses.fields(SFMParams)}, "[params]", path)
-    SFMParams(**params)  # validates the names and values now
-    return SceneFile(path=path, id=data.get("id"), description=data.get("description", ""), params=params,
-                     env=data.get("env", {}), scene=scene)
+    env = _require_table(data.get("env", {}), "[env]", path)
+    from .envs.base import ENV_OPTIONS  # the env's own keyword arguments
+
+    _reject_unknown(env, set(ENV_OPTIONS), "[env]", path)
+    for key, value in env.items():
+        _check_env_value(key, value, ENV_OPTIONS[key], path)
+    spec = SceneFile(path=path, id=data.get("id"), description=data.get("description", ""), params=params,
+                     env=env, scene=scene)
+    try:
+        spec.make_scene(params=SFMParams(**params), seed=0)
+    except SFMError as error:
+        text = str(error)
+        raise type(error)(text if str(path) in text else f"scene file {path}: {text}") from None
+    return spec
+
+
+def _check_env_value(key: str, value, annotation: str, path) -> None:
+    """An [env] value of the type the environment's argument is annotated with (``float``, ``int``,
+    ``str``, optionally ``| None``); the values themselves are checked when the env is made."""
+    kinds = {part.strip() for part in annotation.split("|")}
+    ok = ((value is None and "None" in kinds)
+          or ("str" in kinds and isinstance(value, str))
+          or ("int" in kinds and isinstance(value, int) and not isinstance(value, bool))
+          or ("float" in kinds and isinstance(value, (int, float)) and not isinstance(value, bool)))
+    if not ok:
+        raise InvalidParameter(f"scene file {path}: [env] {key} must be {annotation}, got {value!r}")
 
 
 def lattice_in_rectangle(*, n: int, x_range, y_range, radius: float) -> np.ndarray:
@@ -114,17 +177,53 @@ def lattice_in_rectangle(*, n: int, x_range, y_range, radius: float) -> np.ndarr
     return np.c_[gx.ravel(), gy.ravel()][:n]
 
 
+def _range(value, name: str, where: str) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise InvalidParameter(f"{where}: [scene.crowd] {name} must be [low, high] in m, got {value!r}")
+    return require_finite(f"{where}: {name}[0]", value[0]), require_finite(f"{where}: {name}[1]", value[1])
+
+
+def _targets(route, where: str) -> list:
+    if not isinstance(route, (list, tuple)) or not route:
+        raise InvalidParameter(f"{where}: route must be a non-empty list of targets (segments, then a final point "
+                               f"or segment), got {route!r}")
+    stages = []
+    for k, stage in enumerate(route):
+        if not isinstance(stage, (list, tuple)) or not stage:
+            raise InvalidParameter(f"{where}: route[{k}] must be a point [x, y] or a segment [[x1, y1], [x2, y2]], "
+                                   f"got {stage!r}")
+        stages.append(tuple(map(tuple, stage)) if isinstance(stage[0], (list, tuple)) else tuple(stage))
+    return stages
+
+
 def custom_scene(*, params: SFMParams, seed: int, walls, exits, route, crowd: dict, removal_distance=None,
-                 wall_model: str = "projection", name: str = "custom") -> Scene:
-    """A room from a scene file: a lattice crowd in a rectangle heading along ``route`` (list of targets)."""
-    n = crowd.get("n_pedestrians")
-    if not isinstance(n, int) or n < 1:
-        raise InvalidParameter(f"[scene.crowd] n_pedestrians must be a positive integer, got {n!r}")
-    positions = lattice_in_rectangle(n=n, x_range=crowd["x_range"], y_range=crowd["y_range"], radius=params.radius)
+                 wall_model: str = "projection", wall_sides=None, name: str = "custom",
+                 where: str = "custom scene") -> Scene:
+    """A room from a scene file: a lattice crowd in a rectangle heading along ``route`` (list of targets).
+
+    The walls must enclose the crowd: a start from which a pedestrian could walk off to infinity (an
+    open room, or a crowd placed outside the walls) is an error; with ``removal_distance`` the
+    exits count as closing the room (who crosses one is removed beyond it)."""
+    n = require_integer(f"{where}: [scene.crowd] n_pedestrians", crowd.get("n_pedestrians"), minimum=1)
+    x_range = _range(crowd.get("x_range"), "x_range", where)
+    y_range = _range(crowd.get("y_range"), "y_range", where)
+    positions = lattice_in_rectangle(n=n, x_range=x_range, y_range=y_range, radius=params.radius)
+    seed = require_seed("seed", seed)
     rng = np.random.default_rng(seed)
-    sigma = require_non_negative("initial_speed_sigma", crowd.get("initial_speed_sigma", 0.1), "m/s")
+    sigma = require_non_negative(f"{where}: initial_speed_sigma", crowd.get("initial_speed_sigma", 0.1), "m/s")
     velocities = rng.normal(0.0, sigma, (n, 2))
-    stages = [tuple(map(tuple, s)) if isinstance(s[0], list) else tuple(s) for s in route]
-    return Scene(params=params, positions=positions, velocities=velocities, walls=walls, exits=exits,
-                 targets=Route(*stages), removal_distance=removal_distance, wall_model=wall_model,
-                 seed=int(rng.integers(2**63)), name=name)
+    wall_array = encode_walls(walls, f"{where}: walls")
+    exit_array = encode_walls(exits, f"{where}: exits")
+    barriers = np.concatenate([wall_array, exit_array]) if removal_distance is not None else wall_array
+    opening = first_unenclosed(positions, barriers, clearance=0.9 * params.radius)
+    if opening is not None:
+        raise InvalidParameter(
+            f"{where}: the walls do not enclose the crowd - from {tuple(round(float(c), 3) for c in opening)} a "
+            f"pedestrian can walk off to infinity (the crowd rectangle x {x_range}, y {y_range} is outside the "
+            f"walls, or the walls leave a gap wider than a pedestrian{'' if removal_distance is not None else ' and no removal_distance removes those who leave'})")
+    points = wall_array.reshape(-1, 2)
+    bounds = ((float(points[:, 0].min()), float(points[:, 0].max())),
+              (float(points[:, 1].min()), float(points[:, 1].max()))) if removal_distance is None and len(points) else None
+    return Scene(params=params, positions=positions, velocities=velocities, walls=walls, wall_sides=wall_sides,
+                 exits=exits, targets=Route(*_targets(route, where)), removal_distance=removal_distance,
+                 wall_model=wall_model, bounds=bounds, seed=int(rng.integers(2**63)), name=name)

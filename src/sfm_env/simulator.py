@@ -6,12 +6,15 @@ import math
 import numpy as np
 
 from .analysis.evacuation import evacuated_needed, evacuation_time
-from .errors import InvalidParameter, SimulationUnstable, require_non_negative, require_positive
-from .geometry import TARGET_SEGMENT
+from .errors import (InvalidParameter, InvalidType, SimulationUnstable, require_at_most, require_bool, require_choice,
+                     require_integer, require_non_negative, require_positive, require_seed)
+from .params import MAX_DESIRED_SPEED
+from .geometry import TARGET_SEGMENT, signed_wall_distance
 from . import stability
 from .kernels import stepper
 from .kernels.parallel import force_scratch
-from .kernels.forces import HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, desire_forces, total_forces
+from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, WALL_CROSSING,
+                             desire_forces, total_forces)
 from .progress import ProgressBar
 from .scene import Scene
 
@@ -22,6 +25,15 @@ INTEGRATORS = {
     "split_implicit": stepper.SPLIT_IMPLICIT,  # exact desire, backward-Euler friction inside the kicks
 }
 HEADING_MODES = {"target": HEADING_TARGET, "relative": HEADING_RELATIVE, "absolute": HEADING_ABSOLUTE}
+#: longest time step accepted [s]: no step longer than a second resolves pedestrian dynamics
+MAX_DT = 1.0
+
+
+def _float_array(name: str, value) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidType(f"{name} must be an array of numbers, got {value!r}") from None
 
 
 class Simulator:
@@ -66,13 +78,14 @@ class Simulator:
                  seed: int | None = None, parallel: bool | str = False):
         if not isinstance(scene, Scene):
             raise InvalidParameter(f"scene must be a Scene, got {type(scene).__name__}")
-        if integrator not in INTEGRATORS:
-            raise InvalidParameter(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
+        require_choice("integrator", integrator, INTEGRATORS)
         self.scene = scene
         self.auto_dt = isinstance(dt, str)
         if self.auto_dt and dt != "auto":
             raise InvalidParameter(f"dt must be a positive number of seconds or 'auto', got {dt!r}")
-        self.dt = stability.DT_MAX if self.auto_dt else require_positive("dt", dt, "s")
+        self.dt = stability.DT_MAX if self.auto_dt else require_at_most(
+            "dt", require_positive("dt", dt, "s"), MAX_DT, "s", "sfm_env.simulator.MAX_DT: no step resolves "
+            "pedestrian dynamics beyond it (tau = 0.5 s)")
         self.dt_history: list[tuple[float, float]] = []
         self.integrator = integrator
         self._integrator_code = INTEGRATORS[integrator]
@@ -89,7 +102,7 @@ class Simulator:
         vmax = max(50.0, 10.0 * float(scene.desired_speeds.max(initial=0.0)))
         self.max_speed = require_positive("max_speed", vmax if max_speed is None else max_speed, "m/s")
         self.min_distance_fraction = require_non_negative("min_distance_fraction", min_distance_fraction)
-        self._rng = np.random.default_rng(scene.seed if seed is None else seed)
+        self._rng = np.random.default_rng(scene.seed if seed is None else require_seed("seed", seed))
 
         n = scene.n_pedestrians
         self._x = scene.positions.copy()
@@ -203,17 +216,17 @@ class Simulator:
             (the plain SFM) ignores ``heading``. The change takes effect at the next force
             evaluation.
         """
-        if mode not in HEADING_MODES:
-            raise InvalidParameter(f"mode must be one of {sorted(HEADING_MODES)}, got {mode!r}")
+        require_choice("mode", mode, HEADING_MODES)
         n = self.n_pedestrians
         if speed is not None:
-            s = np.asarray(speed, dtype=float)
-            if s.shape != (n,) or not np.isfinite(s).all() or (s < 0).any():
-                raise InvalidParameter(f"speed must be a finite non-negative (N,) array with N = {n}")
+            s = _float_array("speed", speed)
+            if s.shape != (n,) or not np.isfinite(s).all() or (s < 0).any() or (s > MAX_DESIRED_SPEED).any():
+                raise InvalidParameter(f"speed must be a finite (N,) array in [0, {MAX_DESIRED_SPEED:g}] m/s with "
+                                       f"N = {n}")
             self.desired_speed[:] = s
         self._heading_mode = HEADING_MODES[mode]
         if mode != "target":
-            h = np.asarray(heading, dtype=float)
+            h = _float_array("heading", heading)
             if h.shape != (n,) or not np.isfinite(h).all():
                 raise InvalidParameter(f"heading must be a finite (N,) array with N = {n} for mode {mode!r}")
             np.cos(h, out=self._heading_cos)
@@ -224,13 +237,12 @@ class Simulator:
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
         """Advance ``n`` steps of ``dt``."""
-        if int(n) != n or n < 0:
-            raise InvalidParameter(f"n must be a non-negative integer, got {n!r}")
-        self._advance(int(n))
+        self._advance(require_integer("n", n, minimum=0))
 
     def run(self, duration: float, *, progress: bool = False) -> None:
         """Advance ``duration`` [s] of simulated time (rounded to whole steps)."""
         duration = require_non_negative("duration", duration, "s")
+        progress = require_bool("progress", progress)
         if self.auto_dt:
             self._run_auto(duration)
             return
@@ -255,6 +267,7 @@ class Simulator:
         if self.scene.reinjection is not None:
             raise InvalidParameter("run_until_evacuated needs a scene without re-injection")
         t_max = require_positive("t_max", t_max, "s")
+        progress = require_bool("progress", progress)
         needed = evacuated_needed(n_pedestrians=self.n_pedestrians, fraction=fraction)
         bar = ProgressBar(total=needed, start=self.n_evacuated, enabled=progress, unit="out")
         chunk = max(1, int(round(0.5 / self.dt)))
@@ -273,13 +286,13 @@ class Simulator:
         self.rebuilds += 1
 
     def _evaluate_forces(self, out: np.ndarray) -> None:
-        code, culprit = total_forces(
+        code, culprit, wall = total_forces(
             self._x, self._v, out, self._radius, self._mass, self._active, self.desired_speed,
             self._heading_mode, self._heading_cos, self._heading_sin, *self._route, self._stage,
-            self.scene.walls, self._projection, self._period, self._model, self.min_distance_fraction,
-            self._lists, self._partial)
+            self.scene.walls, self.scene.wall_properties, self._projection, self._period, self._model,
+            self.min_distance_fraction, self._lists, self._partial)
         if code:
-            self._raise_unstable(culprit, code)
+            self._raise_unstable(culprit, code, wall)
 
     def _ensure_forces(self) -> None:
         if not self._forces_valid:
@@ -291,14 +304,25 @@ class Simulator:
         self.dt_history.append((self.time, self.dt))
 
     def _run_auto(self, duration: float) -> None:
-        """Advance exactly ``duration`` [s] with automatic steps (the last ones shortened to land on it)."""
+        """Advance exactly ``duration`` [s] with automatic steps, the last ones shortened to land on it.
+
+        The shortened landing step is used for those steps only: the next choice starts again from
+        the automatic step (a landing step kept as the next start made ``run()`` in chunks ratchet
+        dt down without limit: 30 x ``run(0.1)`` of a v_d = 4 bottleneck took 7x the steps of one
+        ``run(3.0)``)."""
         end = self.time + duration
         while self.time < end - 1e-12 * max(1.0, end):
             self._choose_dt()
             k = math.ceil((end - self.time) / self.dt - 1e-9)
-            if k <= stability.AUTO_INTERVAL:
-                self.dt = (end - self.time) / k
-            self._advance_fixed(min(k, stability.AUTO_INTERVAL))
+            if k > stability.AUTO_INTERVAL:
+                self._advance_fixed(stability.AUTO_INTERVAL)
+                continue
+            chosen = self.dt
+            self.dt = (end - self.time) / k
+            try:
+                self._advance_fixed(k)
+            finally:
+                self.dt = chosen
 
     def _advance(self, n_steps: int, stop_on_exit: bool = False) -> None:
         if not self.auto_dt:
@@ -317,12 +341,12 @@ class Simulator:
         while n_steps > 0:
             if self._integrator_code == stepper.VELOCITY_VERLET:
                 self._ensure_forces()
-            done, t, event, culprit, code, self._lists, rebuilds = stepper.advance(
+            done, t, event, culprit, code, wall, self._lists, rebuilds = stepper.advance(
                 n_steps, self.dt, self.time, self._integrator_code, want_exit_events,
                 self._x, self._v, self._f, self._radius, self._mass, self._active,
                 self.desired_speed, self._heading_mode, self._heading_cos, self._heading_sin,
                 *self._route, self._stage, self._stage_side,
-                self.scene.walls, self._projection, self._period,
+                self.scene.walls, self.scene.wall_properties, self._projection, self._period,
                 self.scene.exits, self._removal, self._evacuated, self._exit_time, self._exit_id, self._exit_side,
                 self._model, self.max_speed, self.min_distance_fraction, self.skin, self._x_ref, self._lists,
                 self._partial)
@@ -332,7 +356,7 @@ class Simulator:
             n_steps -= done
             self._forces_valid = self._integrator_code == stepper.VELOCITY_VERLET
             if event == stepper.EVENT_UNSTABLE:
-                self._raise_unstable(culprit, code)
+                self._raise_unstable(culprit, code, wall)
             if event == stepper.EVENT_EXIT:
                 self._handle_exits()
                 if stop_on_exit:
@@ -382,15 +406,71 @@ class Simulator:
         raise SimulationUnstable(time=self.time, pedestrian=i, dt=self.dt,
                                  reason=f"no free spot to re-inject it in x {spec.x_range}, y {spec.y_range}")
 
-    def _raise_unstable(self, culprit: int, code: int) -> None:
+    def _wall_distance(self, i: int, wall: int) -> float:
+        """Distance [m] of pedestrian i from a wall as the force uses it (negative: beyond a one-sided
+        wall's line)."""
+        x = self._x[i].copy()
+        if self._period:
+            x[0] = np.mod(x[0], self._period)
+        side = float(self.scene.wall_sides[wall])
+        return float(signed_wall_distance(x, self.scene.walls[wall], side=side,
+                                          projection=self.scene.wall_model == "projection"))
+
+    def _raise_unstable(self, culprit: int, code: int, wall: int = -1) -> None:
+        x = self._x[culprit].copy()
+        if self._period:
+            x[0] = np.mod(x[0], self._period)
         v = self._v[culprit]
         speed = float(np.hypot(*v))
-        if code == UNSTABLE_OVERLAP:
+        suggested = stability.suggest_dt(self, failed_dt=self.dt)
+        where = f"at ({x[0]:.6g}, {x[1]:.6g}) m"
+        hint = None
+        p = self.scene.params
+        wall_push = p.A * math.exp(p.radius / p.B) + p.k_n * p.radius  # a wall's force at d = 0 [N]
+        if code == WALL_CROSSING:
+            reason = (f"its centre crossed wall {wall} {self.scene.walls[wall].tolist()} in this step and is now "
+                      f"{where}, beyond it (the projection rule would push it further out: the escape would be "
+                      f"permanent)")
+            limit = stability.state_dt_limit(self)
+            jump = speed * self.dt
+            radius = float(self._radius[culprit])
+            if jump > 0.5 * radius:
+                suggested = min(suggested, 0.25 * radius / speed)
+                hint = (f"the step carries it {jump:.3g} m at {speed:.3g} m/s, more than half its radius: "
+                        f"too long a step to resolve walls - use dt <= {suggested:.3g} s or dt='auto'")
+            elif math.isfinite(limit) and self.dt <= stability.SAFETY * limit:
+                suggested = self.dt
+                hint = (f"dt = {self.dt:.3g} s is within the stability estimate of this state ({limit:.3g} s): "
+                        f"the crowd pushed it through the wall, and a smaller step will not help - a wall's push "
+                        f"is bounded (A e^(R/B) + k_n R = {wall_push:.3g} N when the centre reaches the line). "
+                        f"Make walls with nothing walkable behind them one-sided (Scene(wall_sides=...), "
+                        f"docs/model.md 'Walls'), or lower the desired speed or the density: in this model the "
+                        f"crowd's pressure exceeds what the wall can hold")
+            else:
+                hint = (f"the step is beyond the stability estimate of this state ({limit:.3g} s): use a smaller "
+                        f"time step (dt <= {suggested:.3g} s) or dt='auto'")
+        elif code == UNSTABLE_OVERLAP and wall >= 0 and self._wall_distance(culprit, wall) < 0.0:
+            reason = (f"centre more than its radius beyond the line of one-sided wall {wall} "
+                      f"{self.scene.walls[wall].tolist()} ({where})")
+            limit = stability.state_dt_limit(self)
+            if math.isfinite(limit) and self.dt > stability.SAFETY * limit:
+                hint = (f"the step is beyond the stability estimate of this state ({limit:.3g} s): use a "
+                        f"smaller time step (dt <= {suggested:.3g} s) or dt='auto'")
+            else:
+                suggested = self.dt
+                hint = (f"dt = {self.dt:.3g} s is within the stability estimate of this state ({limit:.3g} s): "
+                        f"the crowd pushed it into the wall, whose push at the line is A e^(R/B) + k_n R = "
+                        f"{wall_push:.3g} N; lower the density or the desired speed, or stiffen the body force (k_n)")
+        elif code == UNSTABLE_OVERLAP and wall >= 0:
+            reason = (f"centre exactly on the line of wall {wall} {self.scene.walls[wall].tolist()} ({where}): "
+                      f"no normal is defined")
+        elif code == UNSTABLE_OVERLAP:
             reason = (f"centre came closer than {self.min_distance_fraction:g} x the contact distance "
-                      f"to another pedestrian or a wall")
+                      f"to another pedestrian ({where})")
         elif not np.isfinite(v).all() or not np.isfinite(self._x[culprit]).all():
             reason = "non-finite position or velocity (NaN/inf)"
         else:
-            reason = f"speed {speed:.4g} m/s exceeds the physical limit {self.max_speed:.4g} m/s"
+            reason = f"speed {speed:.4g} m/s exceeds the physical limit {self.max_speed:.4g} m/s ({where})"
         raise SimulationUnstable(time=self.time, pedestrian=culprit, reason=reason, dt=self.dt,
-                                 suggested_dt=stability.suggest_dt(self, failed_dt=self.dt))
+                                 suggested_dt=suggested, wall=None if wall < 0 else wall,
+                                 position=tuple(float(c) for c in x), hint=hint)

@@ -60,7 +60,7 @@ def _normal_stiffness(d, contact_distance, A, B, k_n):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def contact_rates(x, radius, mass, active, lists, walls, projection, period, model, lookahead):
+def contact_rates(x, radius, mass, active, lists, walls, wall_props, projection, period, model, lookahead):
     """Per-pedestrian ``(omega^2 [1/s^2], lambda [1/s])`` of the current state (see the module)."""
     tau, A, B, k_n, k_t, cutoff = model
     ptr, index, shift, wall_ptr, wall_index = lists
@@ -93,10 +93,13 @@ def contact_rates(x, radius, mass, active, lists, walls, projection, period, mod
         for k in range(wall_ptr[i], wall_ptr[i + 1]):
             wl = wall_index[k]
             _, _, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0], walls[wl, 1, 1],
-                                  projection)
+                                  projection, wall_props[wl, 0])
             if d >= cutoff or d == 0.0:
                 continue
-            de = max(d - lookahead, 1e-6)
+            if d > 0.0:
+                de = max(d - lookahead, 1e-6)
+            else:  # beyond a one-sided wall's line (signed distance): deeper, and stiffer
+                de = d - lookahead
             omega2[i] += _normal_stiffness(de, radius[i], A, B, k_n) / mass[i]
             gamma, _, _ = _friction_rate(de, 0.0, de, radius[i], B, k_t)
             rate[i] += gamma / mass[i]
@@ -120,7 +123,7 @@ def state_dt_limit(sim, *, integrator: str | None = None, lookahead: float = LOO
     """The stability limit [s] (no safety factor) of the simulator's current state for
     ``integrator`` (default: the simulator's own)."""
     omega2, rate = contact_rates(sim._x, sim._radius, sim._mass, sim._active, sim._lists, sim.scene.walls,
-                                 sim._projection, sim._period, sim._model, lookahead)
+                                 sim.scene.wall_properties, sim._projection, sim._period, sim._model, lookahead)
     if not (np.isfinite(omega2).all() and np.isfinite(rate).all()):
         return math.nan
     exact = (integrator or sim.integrator) in EXACT_DAMPING

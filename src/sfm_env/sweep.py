@@ -8,8 +8,15 @@ Properties:
 
 - **Resumable.** Each finished run is written atomically (temporary file + ``os.replace``) to
   ``out_dir/runs/<run_id>.json``, where ``run_id`` is a hash of the experiment name, its
-  arguments and the seed. A re-run skips every run whose file exists, so a killed sweep
-  loses at most the runs in flight and never duplicates one.
+  arguments and the seed. A re-run skips every run whose file holds a valid record of that run,
+  so a killed sweep loses at most the runs in flight and never duplicates one. A damaged file
+  (truncated, empty, not JSON, another run's or another experiment's record) is moved to
+  ``out_dir/runs/quarantine/`` with a warning naming it, and its run is done again.
+- **One folder, several sweeps.** Before running a job a sweep claims it
+  (``runs/<run_id>.claim``, created exclusively, holding its host and process id); a second
+  sweep on the same folder skips the runs claimed by a live sweep and waits for their results
+  instead of computing them again. A claim left by a process that died (same host, pid gone) is
+  taken over.
 - **Deterministic.** Rows are ordered by the grid (``itertools.product`` over the grid keys in
   the given order, seeds innermost), not by completion; every metric depends only on the
   arguments and the seed, so serial and parallel sweeps give the same table except for the
@@ -32,19 +39,25 @@ from __future__ import annotations
 import argparse
 import csv
 import hashlib
+import inspect
 import itertools
 import json
-import math
 import os
+import socket
 import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
-from .errors import InvalidParameter, SFMError, UnknownOption
+from .errors import InvalidParameter, SFMError, UnknownOption, require_integer, require_seed
 from .progress import ProgressBar
 
 RESULTS_FILE = "results.csv"
 RUNS_DIR = "runs"
+QUARANTINE_DIR = "quarantine"
+CLAIM_SUFFIX = ".claim"
+WAIT_POLL_S = 1.0  # [s] how often a sweep looks for the results of runs another sweep claimed
+RECORD_KEYS = ("experiment", "run_id", "arguments", "seed", "metrics", "error", "wall_time_s", "sfm_env_version")
 TRAJECTORIES_DIR = "trajectories"
 BACKENDS = ("process", "dask")
 WALL_TIME = "wall_time_s"
@@ -69,9 +82,18 @@ def expand_grid(*, grid: Mapping[str, Sequence], seeds: int | Iterable[int],
 
     ``seeds`` is a count (seeds 0..n-1) or an explicit list; ``fixed`` arguments join every run.
     """
-    seed_list = list(range(seeds)) if isinstance(seeds, int) else [int(s) for s in seeds]
+    if isinstance(seeds, (int, float)) and not isinstance(seeds, bool):
+        seed_list = list(range(require_integer("seeds", seeds, minimum=1)))
+    elif isinstance(seeds, Iterable) and not isinstance(seeds, (str, bytes)):
+        seed_list = [require_seed(f"seeds[{k}]", s) for k, s in enumerate(seeds)]
+    else:
+        raise InvalidParameter(f"seeds must be a positive count or a list of non-negative integers, got {seeds!r}")
     if not seed_list:
         raise InvalidParameter("seeds must be a positive count or a non-empty list of seeds")
+    if not isinstance(grid, Mapping):
+        raise InvalidParameter(f"grid must be a mapping {{argument: [values, ...]}}, got {grid!r}")
+    if fixed is not None and not isinstance(fixed, Mapping):
+        raise InvalidParameter(f"fixed must be a mapping {{argument: value}}, got {fixed!r}")
     fixed = dict(fixed or {})
     overlap = set(fixed) & set(grid)
     if overlap or "seed" in grid or "seed" in fixed:
@@ -79,7 +101,7 @@ def expand_grid(*, grid: Mapping[str, Sequence], seeds: int | Iterable[int],
                                "twice (in grid and fixed, or 'seed' outside seeds=)")
     keys = list(grid)
     for key in keys:
-        if isinstance(grid[key], (str, bytes)) or len(grid[key]) == 0:
+        if isinstance(grid[key], (str, bytes)) or not isinstance(grid[key], Sequence) or len(grid[key]) == 0:
             raise InvalidParameter(f"grid[{key!r}] must be a non-empty list of values, got {grid[key]!r}")
     return [({**dict(zip(keys, values)), **fixed}, seed)
             for values in itertools.product(*(grid[k] for k in keys)) for seed in seed_list]
@@ -116,9 +138,113 @@ def write_json_atomically(path: Path, record: Mapping) -> None:
 
 
 def _run_files(out_dir: Path) -> Path:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InvalidParameter(f"out_dir {str(out_dir)!r} exists and is not a directory")
     runs = out_dir / RUNS_DIR
-    runs.mkdir(parents=True, exist_ok=True)
+    try:
+        runs.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InvalidParameter(f"cannot create the sweep folder {str(runs)!r}: {error}") from None
     return runs
+
+
+def check_arguments(function: Callable, names: Iterable[str]) -> None:
+    """Refuse argument names the experiment does not take (an :class:`UnknownOption` listing those it does)."""
+    parameters = inspect.signature(function).parameters
+    if any(p.kind is p.VAR_KEYWORD for p in parameters.values()):
+        return
+    valid = [n for n, p in parameters.items() if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)
+             and n not in ("seed", "trajectory_path")]
+    unknown = sorted(set(names) - set(valid))
+    if unknown:
+        raise UnknownOption(f"experiment {getattr(function, '__name__', function)!r} takes no argument(s) {unknown}; "
+                            f"valid: {valid}")
+
+
+def validate_record(path: Path, *, rid: str, experiment_name: str, arguments: Mapping, seed: int) -> str:
+    """Why the run file at ``path`` is not a valid record of run ``rid`` ('' if it is)."""
+    try:
+        with open(path) as handle:
+            record = json.load(handle)
+    except (OSError, UnicodeDecodeError, ValueError) as error:
+        return f"unreadable ({type(error).__name__}: {error})"
+    if not isinstance(record, dict):
+        return f"not a run record (a JSON {type(record).__name__})"
+    missing = [k for k in RECORD_KEYS if k not in record]
+    if missing:
+        return f"missing key(s) {missing}"
+    if record["run_id"] != rid:
+        return f"the record of another run ({record['run_id']!r})"
+    if record["experiment"] != experiment_name:
+        return f"a record of experiment {record['experiment']!r}"
+    if record["seed"] != seed or json.dumps(record["arguments"], sort_keys=True, default=repr) != json.dumps(
+            dict(arguments), sort_keys=True, default=repr):
+        return "its arguments or seed differ from the run's"
+    if not isinstance(record["metrics"], dict) or not isinstance(record["error"], str):
+        return "malformed metrics or error"
+    return ""
+
+
+def quarantine(path: Path, reason: str) -> Path:
+    """Move a damaged run file into ``runs/quarantine/`` (warning with its name and why); returns the new path."""
+    folder = path.parent / QUARANTINE_DIR
+    folder.mkdir(exist_ok=True)
+    target = folder / f"{path.name}.{time.strftime('%Y%m%dT%H%M%S')}.{os.getpid()}"
+    os.replace(path, target)
+    warnings.warn(f"sweep: {path} is {reason}; moved to {target} and the run is done again", stacklevel=3)
+    return target
+
+
+def _claim_path(runs_dir: Path, rid: str) -> Path:
+    return runs_dir / f"{rid}{CLAIM_SUFFIX}"
+
+
+def _claimer_alive(claim: Path) -> bool:
+    """Whether the process that wrote ``claim`` may still be running (unknown hosts count as alive)."""
+    try:
+        owner = json.loads(claim.read_text())
+        host, pid = owner["host"], int(owner["pid"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return False  # unreadable: a claim half-written by a process that died
+    if host != socket.gethostname():
+        return True
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def try_claim(runs_dir: Path, rid: str) -> bool:
+    """Claim run ``rid`` for this process; False if a live sweep holds it (a dead one's claim is taken over)."""
+    claim = _claim_path(runs_dir, rid)
+    owner = json.dumps({"host": socket.gethostname(), "pid": os.getpid(), "time": time.time()})
+    for _ in range(2):
+        try:
+            fd = os.open(claim, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            if _claimer_alive(claim):
+                return False
+            try:
+                claim.unlink()
+            except FileNotFoundError:
+                pass
+            continue
+        with os.fdopen(fd, "w") as handle:
+            handle.write(owner)
+        return True
+    return False
+
+
+def release_claim(runs_dir: Path, rid: str) -> None:
+    try:
+        _claim_path(runs_dir, rid).unlink()
+    except FileNotFoundError:
+        pass
 
 
 def _record(*, experiment_name: str, rid: str, arguments: Mapping, seed: int, result: Mapping) -> dict:
@@ -183,45 +309,98 @@ def sweep(*, experiment: str | Callable, grid: Mapping[str, Sequence], seeds: in
     trajectories : also write ``out_dir/trajectories/<run_id>.txt`` (PedPy text format).
     progress : draw the progress bar on stderr.
     """
-    if backend not in BACKENDS:
+    if not isinstance(backend, str) or backend not in BACKENDS:
         raise UnknownOption(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
     if scheduler is not None and backend != "dask":
         raise InvalidParameter(f"scheduler={scheduler!r} needs backend='dask' (got backend={backend!r})")
-    workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    if workers < 1:
-        raise InvalidParameter(f"workers must be >= 1, got {workers!r}")
+    workers = (os.cpu_count() or 1) if workers is None else require_integer("workers", workers, minimum=1)
     name, function = resolve_experiment(experiment)
+    if not isinstance(out_dir, (str, os.PathLike)):
+        raise InvalidParameter(f"out_dir must be a path, got {out_dir!r}")
     out_dir = Path(out_dir)
+    combinations = expand_grid(grid=grid, seeds=seeds, fixed=fixed)
+    check_arguments(function, combinations[0][0])
     runs_dir = _run_files(out_dir)
-    planned = [(run_id(experiment_name=name, arguments=a, seed=s), a, s)
-               for a, s in expand_grid(grid=grid, seeds=seeds, fixed=fixed)]
-    pending = []
+    planned = [(run_id(experiment_name=name, arguments=a, seed=s), a, s) for a, s in combinations]
+    missing = []
     for rid, arguments, seed in planned:
-        if not (runs_dir / f"{rid}.json").exists():
+        path = runs_dir / f"{rid}.json"
+        if path.exists():
+            reason = validate_record(path, rid=rid, experiment_name=name, arguments=arguments, seed=seed)
+            if not reason:
+                continue
+            quarantine(path, reason)
+        missing.append((rid, arguments, seed))
+    bar = ProgressBar(total=len(planned), start=len(planned) - len(missing), enabled=progress, unit="runs")
+    claimed, elsewhere = [], []
+    try:
+        for rid, arguments, seed in missing:
+            if try_claim(runs_dir, rid):
+                trajectory = str(out_dir / TRAJECTORIES_DIR / f"{rid}.txt") if trajectories else None
+                claimed.append((rid, arguments, seed, trajectory))
+            else:
+                elsewhere.append((rid, arguments, seed))
+        done = len(planned) - len(missing)
+        if claimed:
+            by_id = {rid: (arguments, seed) for rid, arguments, seed, _ in claimed}
+            results = (_submit_process(function, claimed, workers) if backend == "process"
+                       else _submit_dask(function, claimed, scheduler, workers))
+            for rid, result in results:
+                arguments, seed = by_id[rid]
+                write_json_atomically(runs_dir / f"{rid}.json", _record(experiment_name=name, rid=rid,
+                                                                        arguments=arguments, seed=seed, result=result))
+                release_claim(runs_dir, rid)
+                done += 1
+                bar.update(done)
+        for rid, arguments, seed in _wait_for_others(runs_dir, elsewhere, name, bar, done):
+            # the sweep that claimed it is gone without its result: do it here
             trajectory = str(out_dir / TRAJECTORIES_DIR / f"{rid}.txt") if trajectories else None
-            pending.append((rid, arguments, seed, trajectory))
-    bar = ProgressBar(total=len(planned), start=len(planned) - len(pending), enabled=progress, unit="runs")
-    if pending:
-        by_id = {rid: (arguments, seed) for rid, arguments, seed, _ in pending}
-        results = (_submit_process(function, pending, workers) if backend == "process"
-                   else _submit_dask(function, pending, scheduler, workers))
-        done = len(planned) - len(pending)
-        for rid, result in results:
-            arguments, seed = by_id[rid]
+            result = execute_run(function, arguments, seed, trajectory)
             write_json_atomically(runs_dir / f"{rid}.json", _record(experiment_name=name, rid=rid,
                                                                     arguments=arguments, seed=seed, result=result))
-            done += 1
-            bar.update(done)
+            release_claim(runs_dir, rid)
+    finally:
+        for rid, *_ in claimed:
+            release_claim(runs_dir, rid)
     bar.close()
     rows = [load_row(runs_dir / f"{rid}.json") for rid, _, _ in planned]
     write_table(out_dir / RESULTS_FILE, rows)
     return rows
 
 
+def _wait_for_others(runs_dir: Path, elsewhere: list, name: str, bar: ProgressBar, done: int):
+    """Wait for the runs another live sweep claimed; yield those whose claimer died without a result
+    (claimed for this process, to be run by the caller)."""
+    waiting = list(elsewhere)
+    while waiting:
+        still = []
+        for rid, arguments, seed in waiting:
+            path = runs_dir / f"{rid}.json"
+            if path.exists() and not validate_record(path, rid=rid, experiment_name=name, arguments=arguments,
+                                                     seed=seed):
+                done += 1
+                bar.update(done)
+            elif try_claim(runs_dir, rid):
+                yield rid, arguments, seed
+                done += 1
+                bar.update(done)
+            else:
+                still.append((rid, arguments, seed))
+        waiting = still
+        if waiting:
+            time.sleep(WAIT_POLL_S)
+
+
 def load_row(path: Path) -> dict:
     """One flat table row from a per-run file: run id, arguments, seed, metrics, error, wall time, version."""
-    with open(path) as handle:
-        record = json.load(handle)
+    try:
+        with open(path) as handle:
+            record = json.load(handle)
+        if not isinstance(record, dict) or any(k not in record for k in RECORD_KEYS):
+            raise ValueError(f"not a run record (keys {sorted(record) if isinstance(record, dict) else None})")
+    except (OSError, ValueError) as error:
+        raise InvalidParameter(f"sweep result file {path} is damaged ({error}); delete it and run the sweep "
+                               f"again to redo that run") from None
     return {"experiment": record["experiment"], "run_id": record["run_id"], **record["arguments"],
             "seed": record["seed"], **record["metrics"], ERROR: record[ERROR], WALL_TIME: record[WALL_TIME],
             VERSION: record[VERSION]}
@@ -306,7 +485,10 @@ def run_sweep_from_args(args: argparse.Namespace) -> list[dict]:
     """Run the sweep described by parsed :func:`add_sweep_arguments` options; prints where the table is."""
     grid = dict(_parse_assignment(g, many=True) for g in args.grid)
     fixed = dict(_parse_assignment(f, many=False) for f in args.fixed)
-    seeds = [int(s) for s in args.seeds.split(",")] if "," in args.seeds else int(args.seeds)
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")] if "," in args.seeds else int(args.seeds)
+    except ValueError:
+        raise InvalidParameter(f"--seeds takes a count n or a comma list of seeds, got {args.seeds!r}") from None
     rows = sweep(experiment=args.experiment, grid=grid, seeds=seeds, out_dir=args.out, fixed=fixed,
                  backend=args.backend, workers=args.workers, scheduler=args.scheduler,
                  trajectories=args.trajectories, progress=not args.no_progress)
@@ -320,12 +502,6 @@ def sweep_main(argv: Sequence[str] | None = None) -> int:
     parser = add_sweep_arguments(argparse.ArgumentParser(prog="sfm-env sweep", description=__doc__.split("\n")[0]))
     run_sweep_from_args(parser.parse_args(argv))
     return 0
-
-
-def finite_mean(values: Iterable[float]) -> float:
-    """Mean of the finite values (NaN if none): evacuation times of runs that never finished are ``inf``."""
-    finite = [float(v) for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
-    return sum(finite) / len(finite) if finite else float("nan")
 
 
 if __name__ == "__main__":

@@ -42,16 +42,16 @@ OBSERVATION_SIZE = 5  # x, y, vx, vy, active
 @njit(cache=True)
 def _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed, heading_mode,
                    heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage, stage_side,
-                   walls, projection, period, exits, removal_distance, evacuated, exit_time, exit_id, exit_side,
-                   model, max_speed, min_distance_fraction, skin, x_ref, lists, steps_done, events, culprits,
-                   codes, rebuilds):
+                   walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time, exit_id,
+                   exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists, steps_done, events, culprits,
+                   codes, culprit_walls, rebuilds):
     """Scene b of the batch: the engine's own time loop on its slices; results into slot b."""
     m = model[b]
-    done, t, event, culprit, code, new_lists, r = stepper.advance(
+    done, t, event, culprit, code, wall, new_lists, r = stepper.advance(
         n_steps, dt, times[b], integrator, False, x[b], v[b], f[b], radius[b], mass[b], active[b],
         desired_speed[b], heading_mode[b], heading_cos[b], heading_sin[b],
         route_ptr[b], route_kind[b], route_a[b], route_b[b], stage[b], stage_side[b],
-        walls, projection, period, exits, removal_distance[b], evacuated[b], exit_time[b], exit_id[b],
+        walls, wall_props, projection, period, exits, removal_distance[b], evacuated[b], exit_time[b], exit_id[b],
         exit_side[b], (m[0], m[1], m[2], m[3], m[4], m[5]), max_speed[b], min_distance_fraction, skin,
         x_ref[b], lists[b])
     lists[b] = new_lists
@@ -60,14 +60,15 @@ def _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, act
     events[b] = event
     culprits[b] = culprit
     codes[b] = code
+    culprit_walls[b] = wall
     rebuilds[b] = r
 
 
 @njit(cache=True)
 def advance_batch(n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed, heading_mode,
                   heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage, stage_side,
-                  walls, projection, period, exits, removal_distance, evacuated, exit_time, exit_id, exit_side,
-                  model, max_speed, min_distance_fraction, skin, x_ref, lists, steps_done, events, culprits, codes):
+                  walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time, exit_id,
+                  exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists, steps_done, events, culprits, codes, culprit_walls):
     """``n_steps`` steps of every scene b (state arrays ``(B, ...)``, ``model`` (B, 6), per-scene
     ``times``, ``heading_mode``, ``removal_distance``, ``max_speed``; ``lists`` a typed list of the
     scenes' neighbour lists, replaced in place). A scene stops early only if it became unstable;
@@ -77,27 +78,27 @@ def advance_batch(n_steps, dt, times, integrator, x, v, f, radius, mass, active,
     for b in range(x.shape[0]):
         _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
                        heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
-                       stage_side, walls, projection, period, exits, removal_distance, evacuated, exit_time,
+                       stage_side, walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time,
                        exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
-                       steps_done, events, culprits, codes, rebuilds)
+                       steps_done, events, culprits, codes, culprit_walls, rebuilds)
     return rebuilds
 
 
 @njit(cache=True, parallel=True)
 def advance_batch_parallel(n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
                            heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
-                           stage_side, walls, projection, period, exits, removal_distance, evacuated, exit_time,
+                           stage_side, walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time,
                            exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
-                           steps_done, events, culprits, codes):
+                           steps_done, events, culprits, codes, culprit_walls):
     """:func:`advance_batch` with the scenes spread over the cores (``prange``): scenes are
     independent, so each evolves bit-for-bit as in the serial batch, whatever the thread count."""
     rebuilds = int_zeros(x.shape[0])  # (np.zeros here would be a parallel region of its own)
     for b in prange(x.shape[0]):
         _advance_scene(np.int64(b), n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
                        heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
-                       stage_side, walls, projection, period, exits, removal_distance, evacuated, exit_time,
+                       stage_side, walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time,
                        exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
-                       steps_done, events, culprits, codes, rebuilds)
+                       steps_done, events, culprits, codes, culprit_walls, rebuilds)
     return rebuilds
 
 
@@ -126,7 +127,7 @@ class BatchedSimulator:
         self._check_same_geometry(scenes)
         first = self.sims[0]
         self._integrator_code = first._integrator_code
-        self._shared = (first.scene.walls, first._projection, first._period, first.scene.exits)
+        self._shared = (first.scene.walls, first.scene.wall_properties, first._projection, first._period, first.scene.exits)
         self._batch = {name: np.stack([getattr(sim, name) for sim in self.sims]) for name in STACKED}
         self._routes = [np.stack([sim._route[k] for sim in self.sims]) for k in range(4)]
         self._lists = List([sim._lists for sim in self.sims])
@@ -199,17 +200,18 @@ class BatchedSimulator:
         events = np.zeros(n_scenes, np.int64)
         culprits = np.zeros(n_scenes, np.int64)
         codes = np.zeros(n_scenes, np.int64)
-        walls, projection, period, exits = self._shared
+        culprit_walls = np.zeros(n_scenes, np.int64)
+        walls, wall_props, projection, period, exits = self._shared
         s = self._batch
         rebuilds = (advance_batch_parallel if self.parallel else advance_batch)(
             int(n), self.dt, times, self._integrator_code, s["_x"], s["_v"], s["_f"], s["_radius"], s["_mass"],
             s["_active"], s["desired_speed"], np.array([sim._heading_mode for sim in self.sims], np.int64),
             s["_heading_cos"], s["_heading_sin"], *self._routes, s["_stage"], s["_stage_side"],
-            walls, projection, period, exits, np.array([sim._removal for sim in self.sims]),
+            walls, wall_props, projection, period, exits, np.array([sim._removal for sim in self.sims]),
             s["_evacuated"], s["_exit_time"], s["_exit_id"], s["_exit_side"],
             np.array([sim._model for sim in self.sims]), np.array([sim.max_speed for sim in self.sims]),
             self.sims[0].min_distance_fraction, self.sims[0].skin, s["_x_ref"], self._lists,
-            steps_done, events, culprits, codes)
+            steps_done, events, culprits, codes, culprit_walls)
         unstable = events == stepper.EVENT_UNSTABLE
         for b, sim in enumerate(self.sims):
             sim.time = float(times[b])
@@ -222,7 +224,7 @@ class BatchedSimulator:
                 sim.exit_events.append((float(sim._exit_time[i]), int(i)))
         if raise_unstable and unstable.any():
             b = int(np.argmax(unstable))
-            self.sims[b]._raise_unstable(int(culprits[b]), int(codes[b]))
+            self.sims[b]._raise_unstable(int(culprits[b]), int(codes[b]), int(culprit_walls[b]))
         return unstable
 
     def _bind(self, b: int, sim: Simulator) -> None:
@@ -237,6 +239,7 @@ class BatchedSimulator:
                 raise InvalidParameter("BatchedSimulator does not batch scenes with re-injection "
                                        "(it runs in Python between compiled calls); use reinject=False")
             same = (scene.n_pedestrians == ref.n_pedestrians and np.array_equal(scene.walls, ref.walls)
+                    and np.array_equal(scene.wall_sides, ref.wall_sides)
                     and np.array_equal(scene.exits, ref.exits) and scene.periodic_x == ref.periodic_x
                     and scene.wall_model == ref.wall_model and scene.route_kind.shape == ref.route_kind.shape)
             if not same:

@@ -5,11 +5,12 @@ import math
 
 import numpy as np
 
-from ..errors import InvalidParameter
+from ..errors import InvalidParameter, require_finite
 
 
 def evacuated_needed(*, n_pedestrians: int, fraction: float) -> int:
     """Number of pedestrians that must be out: ``ceil(fraction * N)`` (180 of 225 at 80 %)."""
+    fraction = require_finite("fraction", fraction)
     if not (0.0 < fraction <= 1.0):
         raise InvalidParameter(f"fraction must be in (0, 1], got {fraction!r}")
     return max(1, math.ceil(fraction * n_pedestrians - 1e-9))

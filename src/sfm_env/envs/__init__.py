@@ -10,6 +10,7 @@ Scene files in the repository's ``envs/`` folder that declare an ``id`` are regi
 from __future__ import annotations
 
 import functools
+import warnings
 from pathlib import Path
 
 import pettingzoo
@@ -30,15 +31,67 @@ def _scene_file_env(path: Path, **kwargs):
     return SceneFileEnv(scene=path, **kwargs)
 
 
+def _conflicting_id(env_id: str, paths: list, **kwargs):
+    from ..errors import InvalidParameter
+
+    raise InvalidParameter(f"environment id {env_id!r} is declared by several scene files: "
+                           f"{[str(p) for p in paths]}; give each file its own id")
+
+
 def register_scene_file(path) -> str | None:
-    """Register a scene file under the ``id = "..."`` it declares; returns the id (None: no id, not registered)."""
+    """Register a scene file under the ``id = "..."`` it declares; returns the id (None: no id, not registered).
+
+    The file is checked whole (:func:`~sfm_env.scene_files.load_scene_file`); an id that is
+    already registered (a built-in one, or another file's) is refused with an
+    :class:`~sfm_env.InvalidParameter` naming both."""
+    from ..errors import InvalidParameter
     from ..scene_files import load_scene_file
 
     spec = load_scene_file(path)
-    if spec.id and spec.id not in _REGISTERED:
-        pettingzoo.register("parallel", spec.id, entry_point=functools.partial(_scene_file_env, Path(path)))
-        _REGISTERED[spec.id] = Path(path)
+    if spec.id is None:
+        return None
+    owner = _REGISTERED.get(spec.id)
+    if owner is not None:
+        if isinstance(owner, Path) and owner.resolve() == Path(path).resolve():
+            return spec.id
+        raise InvalidParameter(f"scene file {path} declares id {spec.id!r}, already registered by {owner}; "
+                               f"give it another id")
+    pettingzoo.register("parallel", spec.id, entry_point=functools.partial(_scene_file_env, Path(path)))
+    _REGISTERED[spec.id] = Path(path)
     return spec.id
+
+
+def _register_folder(folder: Path) -> None:
+    """Register the scene files of ``folder`` that declare an id, at import: only their ``id`` is read
+    now (the file is checked whole when the env is made). A file that cannot be parsed is skipped
+    with a warning, never breaking ``import sfm_env``; an id declared by two files is registered as
+    an error naming both; a file claiming a built-in id is skipped with a warning."""
+    from ..scene_files import parse_scene_file
+
+    declared: dict[str, list[Path]] = {}
+    for path in sorted(folder.glob("*.toml")):
+        try:
+            env_id = parse_scene_file(path).get("id")
+        except Exception as error:  # noqa: BLE001 - a broken file must not break the import
+            warnings.warn(f"sfm_env: skipping scene file {path}: {error}", stacklevel=3)
+            continue
+        if env_id is None:
+            continue
+        if env_id in BUILTIN_IDS:
+            warnings.warn(f"sfm_env: skipping scene file {path}: it declares the built-in id {env_id!r}", stacklevel=3)
+            continue
+        declared.setdefault(env_id, []).append(path)
+    for env_id, paths in declared.items():
+        if env_id in _REGISTERED:
+            continue
+        if len(paths) > 1:
+            warnings.warn(f"sfm_env: environment id {env_id!r} is declared by {len(paths)} scene files "
+                          f"{[str(p) for p in paths]}; none is registered under it", stacklevel=3)
+            entry = functools.partial(_conflicting_id, env_id, paths)
+        else:
+            entry = functools.partial(_scene_file_env, paths[0])
+        pettingzoo.register("parallel", env_id, entry_point=entry)
+        _REGISTERED[env_id] = paths[0] if len(paths) == 1 else tuple(paths)
 
 
 def register_envs() -> None:
@@ -48,8 +101,7 @@ def register_envs() -> None:
             pettingzoo.register("parallel", env_id, entry_point=entry_point)
             _REGISTERED[env_id] = entry_point
     if SCENE_DIR.is_dir():
-        for path in sorted(SCENE_DIR.glob("*.toml")):
-            register_scene_file(path)
+        _register_folder(SCENE_DIR)
 
 
 def registered_ids() -> list[str]:
@@ -58,7 +110,12 @@ def registered_ids() -> list[str]:
 
 
 def make(env_id: str, **kwargs):
-    """``pettingzoo.make("parallel", env_id, **kwargs)`` for an sfm_env id."""
+    """``pettingzoo.make("parallel", env_id, **kwargs)`` for an sfm_env id (an unknown id is an
+    :class:`~sfm_env.UnknownOption` listing the registered ones)."""
+    if env_id not in _REGISTERED:
+        from ..errors import UnknownOption
+
+        raise UnknownOption(f"unknown environment id {env_id!r}; sfm_env registers {registered_ids()}")
     return pettingzoo.make("parallel", env_id, **kwargs)
 
 

@@ -6,6 +6,7 @@ observations, rewards and episode bookkeeping live here.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 
 import numpy as np
@@ -13,10 +14,11 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from ..analysis.contacts import minimum_image_x
-from ..errors import InvalidParameter, require_positive
-from ..params import SFMParams
+from ..errors import (InvalidParameter, InvalidType, require_at_most, require_choice, require_integer,
+                      require_positive, require_seed)
+from ..params import MAX_DESIRED_SPEED, SFMParams
 from ..scene import Scene
-from ..simulator import Simulator
+from ..simulator import INTEGRATORS, Simulator
 from . import observations as obs_layout
 
 ACTION_MODES = ("relative", "velocity")
@@ -101,43 +103,35 @@ class SFMParallelEnv(ParallelEnv):
         if self.substeps < 1 or abs(self.substeps * self.dt - self.control_interval) > 1e-9 * self.control_interval:
             raise InvalidParameter(f"control_interval = {control_interval} s must be a whole number of physics "
                                    f"steps dt = {dt} s")
-        self.integrator = integrator
-        self.max_cycles = int(self.default_max_cycles if max_cycles is None else max_cycles)
-        if self.max_cycles < 1:
-            raise InvalidParameter(f"max_cycles must be >= 1, got {max_cycles!r}")
-        if render_mode not in (None, *self.metadata["render_modes"]):
+        self.integrator = require_choice("integrator", integrator, INTEGRATORS)
+        self.max_cycles = require_integer("max_cycles", self.default_max_cycles if max_cycles is None else max_cycles,
+                                          minimum=1)
+        if render_mode is not None and (not isinstance(render_mode, str)
+                                        or render_mode not in self.metadata["render_modes"]):
             raise InvalidParameter(f"render_mode must be one of {self.metadata['render_modes']} or None, "
                                    f"got {render_mode!r}")
         self.render_mode = render_mode
-        if action_mode not in ACTION_MODES:
-            raise InvalidParameter(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
-        self.action_mode = action_mode
-        self.reward_kind = self.default_reward if reward is None else reward
-        if self.reward_kind not in REWARDS:
-            raise InvalidParameter(f"reward must be one of {REWARDS}, got {reward!r}")
-        self.n_neighbors = int(n_neighbors)
-        if self.n_neighbors < 0 or self.n_neighbors != n_neighbors:
-            raise InvalidParameter(f"n_neighbors must be a non-negative integer, got {n_neighbors!r}")
+        self.action_mode = require_choice("action_mode", action_mode, ACTION_MODES)
+        self.reward_kind = require_choice("reward", self.default_reward if reward is None else reward, REWARDS)
+        self.n_neighbors = require_integer("n_neighbors", n_neighbors, minimum=0)
         self.sensing_radius = require_positive("sensing_radius", sensing_radius, "m")
         if self.sensing_radius < obs_layout.DENSITY_RADIUS:
             raise InvalidParameter(f"sensing_radius must be >= {obs_layout.DENSITY_RADIUS} m (the density "
                                    f"circle), got {sensing_radius!r}")
-        if color_by not in ("speed", "contacts"):
-            raise InvalidParameter(f"color_by must be 'speed' or 'contacts', got {color_by!r}")
-        self.color_by = color_by
+        self.color_by = require_choice("color_by", color_by, ("speed", "contacts"))
         params = {k: scene_options.pop(k) for k in PARAM_FIELDS if k in scene_options}
         self.params = SFMParams(**params)
         self.scene_options = scene_options
-        self._next_seed = int(seed)
+        self._next_seed = require_seed("seed", seed)
         scene = self._scene(self._next_seed)  # validates the options, fixes the agents and spaces
         n = scene.n_pedestrians
         self.possible_agents = [f"ped_{i}" for i in range(n)]
         self.agent_index = {a: i for i, a in enumerate(self.possible_agents)}
         self.default_speed = scene.desired_speeds.copy()
-        self.max_desired_speed = require_positive(
+        self.max_desired_speed = require_at_most("max_desired_speed", require_positive(
             "max_desired_speed",
             2.0 * max(float(self.default_speed.max()), 0.5) if max_desired_speed is None else max_desired_speed,
-            "m/s")
+            "m/s"), MAX_DESIRED_SPEED, "m/s", "sfm_env.params.MAX_DESIRED_SPEED")
         probe = Simulator(scene, dt=self.dt, integrator=self.integrator)
         self.speed_limit = probe.max_speed
         self.extent = obs_layout.scene_extent(scene.walls)
@@ -182,7 +176,7 @@ class SFMParallelEnv(ParallelEnv):
         """Start an episode from the scene built with ``seed`` (None: the constructor's seed, then +1 per episode)."""
         if seed is None:
             seed = self._next_seed
-        self.seed_used = int(seed)
+        self.seed_used = require_seed("seed", seed)
         self._next_seed = self.seed_used + 1
         self.sim = Simulator(self._scene(self.seed_used), dt=self.dt, integrator=self.integrator)
         self.agents = list(self.possible_agents)
@@ -195,6 +189,9 @@ class SFMParallelEnv(ParallelEnv):
         """Advance ``control_interval`` seconds of physics with the agents' desires."""
         if self.sim is None:
             raise InvalidParameter("call reset() before step()")
+        if not isinstance(actions, dict):
+            raise InvalidType(f"actions must be a dict {{agent: action}} (PettingZoo parallel API), got "
+                              f"{type(actions).__name__}")
         if not self.agents:
             return {}, {}, {}, {}, {}
         alive = np.flatnonzero(self._alive)
@@ -326,3 +323,9 @@ class SFMParallelEnv(ParallelEnv):
             plt.close(self._figure)
             self._figure = None
 
+
+
+#: the environment's own keyword arguments (beyond SFMParams fields and the scene's options) and
+#: their annotations ("float", "int | None", ...)
+ENV_OPTIONS = {name: str(p.annotation) for name, p in inspect.signature(SFMParallelEnv.__init__).parameters.items()
+               if p.kind is p.KEYWORD_ONLY}

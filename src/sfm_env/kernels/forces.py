@@ -13,7 +13,8 @@ import numpy as np
 from numba import njit
 
 from .indexing import row
-from .interactions import FASTMATH, desire_direction, interaction_force, wall_offset
+from .interactions import (FASTMATH, crossing_point, desire_direction, interaction_force, rounds_free_end,
+                           wall_offset)
 
 #: heading modes for the desire direction (set by policies / the RL environment)
 HEADING_TARGET = 0  # e_i points to the target
@@ -24,6 +25,7 @@ HEADING_ABSOLUTE = 2  # e_i = (cos, sin) of the pedestrian's heading angle, what
 STABLE = 0
 UNSTABLE_OVERLAP = 1
 UNSTABLE_SPEED = 2
+WALL_CROSSING = 3  # a centre crossed a two-sided wall segment in the last drift
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -178,25 +180,36 @@ def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, projection, period,
-                    A, B, k_n, k_t, cutoff):
+def add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, wall_props, projection, period,
+                    A, B, k_n, k_t, cutoff, crossing_dt):
     """Add the force of every listed wall within ``cutoff`` [m] (walls are at rest).
 
-    Returns ``(code, pedestrian)`` like :func:`add_pair_forces`; only a centre exactly on a wall
-    is reported (under the projection rule a centre inside a door gap may legitimately slide up
-    to a jamb's line and be kicked back - that is the paper's wall model, not an instability).
+    ``wall_props`` (W, 3): per wall its side (0 two-sided, the paper's; +-1 one-sided, acting
+    through the signed distance, :func:`~.interactions.wall_offset`) and whether its ends are free
+    (:attr:`sfm_env.Scene.wall_properties`).
+
+    Returns ``(code, pedestrian, wall)``. ``UNSTABLE_OVERLAP``: a centre exactly on a wall's line
+    (no normal) or more than its radius beyond a one-sided wall. With ``crossing_dt`` > 0 [s] the
+    drift just made (``x_old = x - crossing_dt v``) is checked too: a centre whose path crossed a
+    two-sided wall segment gives ``WALL_CROSSING`` (the projection rule would push it further
+    out: the escape would be permanent, so it is caught in the step it happens), unless it crossed
+    within its radius of a free end (:func:`~.interactions.rounds_free_end`: a jamb's tip). Under
+    the projection rule a centre inside a door gap may slide up to a jamb's line and be kicked back:
+    that is the paper's wall model, not an instability. The culprit is the lowest offending
+    pedestrian (a crossing before an overlap), ``wall`` its wall (-1 when stable).
     """
-    return add_wall_force_rows(0, x.shape[0], x, v, f, radius, wall_ptr, wall_index, walls, projection, period,
-                               A, B, k_n, k_t, cutoff)
+    return add_wall_force_rows(0, x.shape[0], x, v, f, radius, wall_ptr, wall_index, walls, wall_props, projection,
+                               period, A, B, k_n, k_t, cutoff, crossing_dt)
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def add_wall_force_rows(start, stop, x, v, f, radius, wall_ptr, wall_index, walls, projection, period,
-                        A, B, k_n, k_t, cutoff):
+def add_wall_force_rows(start, stop, x, v, f, radius, wall_ptr, wall_index, walls, wall_props, projection, period,
+                        A, B, k_n, k_t, cutoff, crossing_dt):
     """:func:`add_wall_forces` for the pedestrians ``start <= i < stop`` only."""
     has_contact = k_n > 0.0 or k_t > 0.0
     code = STABLE
     culprit = -1
+    culprit_wall = -1
     for i in range(start, stop):
         u = row(i)
         px = x[u, 0]
@@ -205,48 +218,66 @@ def add_wall_force_rows(start, stop, x, v, f, radius, wall_ptr, wall_index, wall
         py = x[u, 1]
         for k in range(wall_ptr[u], wall_ptr[i + 1]):
             w = wall_index[k]
-            rx, ry, d = wall_offset(px, py, walls[w, 0, 0], walls[w, 0, 1], walls[w, 1, 0], walls[w, 1, 1],
-                                    projection)
+            ax = walls[w, 0, 0]
+            ay = walls[w, 0, 1]
+            bx = walls[w, 1, 0]
+            by = walls[w, 1, 1]
+            side = wall_props[w, 0]
+            if crossing_dt > 0.0 and side == 0.0 and code != WALL_CROSSING:
+                at = crossing_point(px, py, crossing_dt * v[u, 0], crossing_dt * v[u, 1], ax, ay, bx, by, period)
+                if at >= 0.0 and not rounds_free_end(at, math.sqrt((bx - ax) ** 2 + (by - ay) ** 2), radius[u],
+                                                     wall_props[w, 1], wall_props[w, 2]):
+                    code = WALL_CROSSING
+                    culprit = i
+                    culprit_wall = w
+            rx, ry, d = wall_offset(px, py, ax, ay, bx, by, projection, side)
             if d >= cutoff:
                 continue
-            if d == 0.0:  # centre exactly on the wall line: no normal is defined
+            if d == 0.0 or d < -radius[u]:  # on the line (no normal), or a radius beyond a one-sided wall
                 if code == STABLE:
                     code = UNSTABLE_OVERLAP
                     culprit = i
+                    culprit_wall = w
                 continue
             gx, gy = interaction_force(rx, ry, d, radius[u], -v[u, 0], -v[u, 1], A, B, k_n, k_t, has_contact)
             f[u, 0] += gx
             f[u, 1] += gy
-    return code, culprit
+    return code, culprit, culprit_wall
 
 
 @njit(cache=True, fastmath=FASTMATH)
 def total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
-                 route_ptr, route_kind, route_a, route_b, stage, walls, projection, period, model,
-                 min_distance_fraction, lists, partial=None):
-    """F = desire + pairs + walls into ``f`` [N]; returns ``(code, pedestrian)`` of the overlap guard.
+                 route_ptr, route_kind, route_a, route_b, stage, walls, wall_props, projection, period, model,
+                 min_distance_fraction, lists, partial=None, crossing_dt=0.0):
+    """F = desire + pairs + walls into ``f`` [N]; returns ``(code, pedestrian, wall)`` of the guards
+    (a pair overlap first, then a wall crossing or overlap; ``wall`` -1 unless a wall's).
 
-    ``partial`` None: the serial kernel. ``partial`` a ``(blocks, N, 2)`` scratch array: the
-    parallel kernel :func:`sfm_env.kernels.parallel.total_forces_parallel` (equal to round-off).
+    ``crossing_dt`` > 0 [s]: the positions were just reached by a drift ``x += crossing_dt v``;
+    wall crossings in it are reported (:func:`add_wall_forces`). ``partial`` None: the serial
+    kernel. ``partial`` a ``(blocks, N, 2)`` scratch array: the parallel kernel
+    :func:`sfm_env.kernels.parallel.total_forces_parallel` (equal to round-off).
     """
     if partial is not None:
         return parallel.total_forces_parallel(x, v, f, radius, mass, active, desired_speed, heading_mode,
                                               heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
-                                              stage, walls, projection, period, model, min_distance_fraction,
-                                              lists, partial)
+                                              stage, walls, wall_props, projection, period, model,
+                                              min_distance_fraction, lists, partial, crossing_dt)
     tau, A, B, k_n, k_t, cutoff = model
     ptr, index, shift, wall_ptr, wall_index = lists
     desire_forces(x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos, heading_sin,
                   route_ptr, route_kind, route_a, route_b, stage)
     code, culprit = add_pair_forces(x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff,
                                     min_distance_fraction)
+    wall = -1
     if walls.shape[0] > 0:
-        wcode, wculprit = add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, projection, period,
-                                          A, B, k_n, k_t, cutoff)
+        wcode, wculprit, wall = add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, wall_props, projection,
+                                                period, A, B, k_n, k_t, cutoff, crossing_dt)
         if code == STABLE:
             code = wcode
             culprit = wculprit
-    return code, culprit
+        else:
+            wall = -1
+    return code, culprit, wall
 
 
 from . import parallel  # noqa: E402  (parallel.py builds on the row kernels above; resolved when compiled)

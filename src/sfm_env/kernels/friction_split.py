@@ -45,7 +45,8 @@ def _friction_rate(rx, ry, d, contact_distance, B, k_t):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def collect_contacts(h, x, radius, inv_mass, active, lists, walls, projection, period, B, k_t, implicit=False):
+def collect_contacts(h, x, radius, inv_mass, active, lists, walls, wall_props, projection, period, B, k_t,
+                     implicit=False):
     """Every touching pair and wall contact of the current positions, in sweep order, with its
     tangent and its exact-flow factor over ``h`` [s]: ``expm1(-gamma w h)/w`` for a pair
     (``w = 1/m_i + 1/m_j``; the impulse is ``-u`` times it), ``expm1(-gamma h/m_i)`` for a wall
@@ -87,7 +88,7 @@ def collect_contacts(h, x, radius, inv_mass, active, lists, walls, projection, p
         for k in range(wall_ptr[i], wall_ptr[i + 1]):
             wl = wall_index[k]
             rx, ry, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0],
-                                    walls[wl, 1, 1], projection)
+                                    walls[wl, 1, 1], projection, wall_props[wl, 0])
             if d >= radius[i] or d == 0.0:
                 continue
             gamma, tx, ty = _friction_rate(rx, ry, d, radius[i], B, k_t)

@@ -71,25 +71,76 @@ def interaction_force(rx, ry, dist, contact_distance, dvx, dvy, A, B, k_n, k_t, 
     return fn * nx, fn * ny
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def wall_offset(px, py, ax, ay, bx, by, projection):
-    """Vector (rx, ry) [m] from the wall segment a-b to the point p, and its length.
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def wall_vector(px, py, ax, ay, bx, by, projection):
+    """``(rx, ry, |r|, t)``: the vector [m] from the wall segment a-b to the point p, its length [m],
+    and p's position along the wall, ``t = (p - a).(b - a)/|b - a|^2`` (in [0, 1] within its extent).
 
     ``projection=True`` (the paper's rule): the segment acts only on points whose projection
     falls on it, through the perpendicular distance; otherwise the length returned is ``inf``
     (segment ends and corners exert nothing). ``projection=False``: the nearest point of the
-    closed segment, ends included (corners repel).
-    """
+    closed segment, ends included (corners repel)."""
     abx = bx - ax
     aby = by - ay
-    s = ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
+    t = ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
+    s = t
     if s < 0.0 or s > 1.0:
         if projection:
-            return 0.0, 0.0, math.inf
+            return 0.0, 0.0, math.inf, t
         s = 0.0 if s < 0.0 else 1.0
     rx = px - (ax + s * abx)
     ry = py - (ay + s * aby)
-    return rx, ry, math.sqrt(rx * rx + ry * ry)
+    return rx, ry, math.sqrt(rx * rx + ry * ry), t
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def wall_offset(px, py, ax, ay, bx, by, projection, side):
+    """``(rx, ry, d)``: :func:`wall_vector` with the distance signed by the side the pedestrian belongs to.
+
+    ``side`` +1 / -1: a one-sided wall whose walkable side is the left / right of a->b; on the
+    other side ``d = -|r|``, so that :func:`interaction_force` (``n = r/d``, overlap ``R - d``)
+    pushes the centre back with an overlap deeper than ``R``: the wall cannot be crossed for good.
+    ``side`` 0 (two-sided): ``d = |r|``. On the walkable side the result is bit for bit the two-sided one.
+    """
+    rx, ry, d, _ = wall_vector(px, py, ax, ay, bx, by, projection)
+    if side != 0.0 and side * ((bx - ax) * ry - (by - ay) * rx) < 0.0:
+        d = -d
+    return rx, ry, d
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def crossing_point(px, py, dx, dy, ax, ay, bx, by, period):
+    """Where the straight path from ``p - (dx, dy)`` to ``p`` [m] crossed the segment a-b: the
+    crossing point's position along it, ``t`` in [0, 1] (0 at a, 1 at b), or -1 if it did not.
+
+    The side of the wall's line changes (``s_old > 0 >= s_new`` or ``s_old < 0 <= s_new`` with
+    ``s = (b - a) x (p - a)``) and the crossing point, ``p - (1 - s_old/(s_old - s_new)) (dx, dy)``,
+    projects onto the segment (ends included). ``period`` > 0: the crossing point's x is wrapped
+    into [0, period) first (walls of a periodic scene lie in one period). A path through a door
+    gap crosses the door wall's *line* but no segment of it: not a crossing.
+    """
+    abx = bx - ax
+    aby = by - ay
+    s_new = abx * (py - ay) - aby * (px - ax)
+    s_old = s_new - (abx * dy - aby * dx)
+    if not ((s_old > 0.0 and s_new <= 0.0) or (s_old < 0.0 and s_new >= 0.0)):
+        return -1.0
+    rest = 1.0 - s_old / (s_old - s_new)  # fraction of the path after the line
+    cx = px - rest * dx
+    cy = py - rest * dy
+    if period > 0.0:
+        cx -= period * math.floor(cx / period)
+    t = ((cx - ax) * abx + (cy - ay) * aby) / (abx * abx + aby * aby)
+    return t if 0.0 <= t <= 1.0 else -1.0
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def rounds_free_end(t, length, radius, a_free, b_free):
+    """Whether a crossing at ``t`` along a wall of ``length`` [m] (:func:`crossing_point`) passes
+    within ``radius`` [m] of a free end (``a_free``/``b_free`` 1.0): the body rounds a jamb's tip,
+    which the projection rule allows (no force acts at segment ends, so a centre arriving at the
+    tip diagonally slips past it) - a door passage, not an escape through the wall."""
+    return (a_free > 0.0 and t * length <= radius) or (b_free > 0.0 and (1.0 - t) * length <= radius)
 
 
 @njit(cache=True, fastmath=FASTMATH)

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from .indexing import row
-from .interactions import wall_offset
+from .interactions import wall_vector
 
 
 @njit(cache=True)
@@ -29,7 +29,13 @@ def wrap_periodic(x, active, period):
 
 @njit(cache=True)
 def _grid(x, active, reach, period):
-    """Cell grid covering the active pedestrians: origin, cell sizes and counts."""
+    """Cell grid covering the active pedestrians: origin, cell sizes and counts.
+
+    Never more than ~4 cells per pedestrian (``4 count + 64``), whatever the extent: cell counts
+    are worked out in floating point, so a pedestrian thrown 1e19 m away (or a scene spanning
+    billions of metres) coarsens the grid instead of overflowing its integer size; the pairs are
+    then found by longer scans of fewer, larger cells - the same list. Non-finite coordinates (a
+    blown-up step, reported by the step's guards) are left out of the extent."""
     n = x.shape[0]
     xmin = math.inf
     xmax = -math.inf
@@ -39,33 +45,46 @@ def _grid(x, active, reach, period):
     for i in range(n):
         if active[i]:
             count += 1
-            xmin = min(xmin, x[i, 0])
-            xmax = max(xmax, x[i, 0])
-            ymin = min(ymin, x[i, 1])
-            ymax = max(ymax, x[i, 1])
-    if count == 0:
+            if math.isfinite(x[i, 0]) and math.isfinite(x[i, 1]):
+                xmin = min(xmin, x[i, 0])
+                xmax = max(xmax, x[i, 0])
+                ymin = min(ymin, x[i, 1])
+                ymax = max(ymax, x[i, 1])
+    if count == 0 or not xmin <= xmax:
         return 0.0, 0.0, 1.0, 1.0, 1, 1
-    # never more cells than ~4 per pedestrian, even if someone wandered far away
-    max_cells = 4 * count + 64
+    max_cells = float(4 * count + 64)
+    csy = reach
     if period > 0.0:
-        ncx = max(1, int(period / reach))
+        ncx = int(max(1.0, min(math.floor(period / reach), max_cells)))
         csx = period / ncx
         xmin = 0.0
+        columns = float(ncx)
     else:
         csx = reach
-        ncx = int((xmax - xmin) / csx) + 1
-    csy = reach
-    ncy = int((ymax - ymin) / csy) + 1
-    while ncx * ncy > max_cells:
+        columns = math.floor((xmax - xmin) / csx) + 1.0
+    rows = math.floor((ymax - ymin) / csy) + 1.0
+    while columns * rows > max_cells:
         if period > 0.0:
             ncx = max(1, ncx // 2)
             csx = period / ncx
+            columns = float(ncx)
         else:
             csx *= 2.0
-            ncx = int((xmax - xmin) / csx) + 1
+            columns = math.floor((xmax - xmin) / csx) + 1.0
         csy *= 2.0
-        ncy = int((ymax - ymin) / csy) + 1
-    return xmin, ymin, csx, csy, ncx, ncy
+        rows = math.floor((ymax - ymin) / csy) + 1.0
+    return xmin, ymin, csx, csy, int(columns), int(rows)
+
+
+@njit(cache=True, inline="always")
+def cell_of_coordinate(value, origin, size, cells):
+    """Cell index of a coordinate along one axis, clamped into ``0 .. cells - 1`` (NaN -> 0)."""
+    q = (value - origin) / size
+    if not q >= 0.0:
+        return 0
+    if q >= cells:
+        return cells - 1
+    return int(q)
 
 
 @njit(cache=True)
@@ -89,8 +108,8 @@ def sort_into_cells(x, active, reach, period):
     cell_start = np.zeros(ncell + 1, np.int64)
     for i in range(n):
         if active[i]:
-            cx = min(int((x[i, 0] - xmin) / csx), ncx - 1)
-            cy = min(int((x[i, 1] - ymin) / csy), ncy - 1)
+            cx = cell_of_coordinate(x[i, 0], xmin, csx, ncx)
+            cy = cell_of_coordinate(x[i, 1], ymin, csy, ncy)
             c = cy * ncx + cx
             cell_of[i] = c
             cell_start[c + 1] += 1
@@ -171,8 +190,8 @@ def wall_rows(fill, start, stop, x, active, walls, wall_reach, wall_ptr, wall_po
         count = 0
         at = wall_pos[u] if fill else 0
         for w in range(walls.shape[0]):
-            _, _, d = wall_offset(x[u, 0], x[u, 1], walls[w, 0, 0], walls[w, 0, 1],
-                                  walls[w, 1, 0], walls[w, 1, 1], False)
+            _, _, d, _ = wall_vector(x[u, 0], x[u, 1], walls[w, 0, 0], walls[w, 0, 1],
+                                     walls[w, 1, 0], walls[w, 1, 1], False)
             if d < wall_reach:
                 if fill:
                     wall_index[row(at)] = w
@@ -208,6 +227,31 @@ def build_neighbor_list(x, active, reach, period, walls, wall_reach):
     wall_index = np.empty(wall_ptr[n], np.int64)
     wall_rows(True, 0, n, x, active, walls, wall_reach, wall_ptr, wall_pos, wall_index)
     return ptr, index, shift, wall_ptr, wall_index
+
+
+def overlapping_pairs(positions: np.ndarray, radii: np.ndarray, *, period: float, tolerance: float):
+    """Pairs (i < j) whose discs overlap by more than ``tolerance`` [m]: ``(i, j, overlap)`` arrays.
+
+    Found on the neighbour list's cell grid with reach ``2 max(R) + tolerance``, so O(N). A
+    periodic strip shorter than 3 reaches (the grid's minimum) is checked pair by pair instead."""
+    x = np.array(positions, dtype=float)
+    n = len(x)
+    reach = 2.0 * float(radii.max()) + tolerance
+    active = np.ones(n, dtype=np.bool_)
+    if period > 0.0 and period < 3.0 * reach:
+        i, j = np.triu_indices(n, 1)
+        d = x[i] - x[j]
+        d[:, 0] -= period * np.rint(d[:, 0] / period)
+    else:
+        wrap_periodic(x, active, period)
+        ptr, index, shift, _, _ = build_neighbor_list(x, active, reach, period, np.zeros((0, 2, 2)), 0.0)
+        i = np.repeat(np.arange(n), np.diff(ptr))
+        j = index
+        d = x[i] - x[j]
+        d[:, 0] += shift
+    overlap = radii[i] + radii[j] - np.hypot(d[:, 0], d[:, 1])
+    bad = overlap > tolerance
+    return i[bad], j[bad], overlap[bad]
 
 
 def all_pairs_list(n: int, active: np.ndarray, positions: np.ndarray, period: float):

@@ -109,16 +109,16 @@ def balanced_bounds(ptr, wall_ptr, blocks):
 
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
 def block_forces(x, v, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin, route_ptr,
-                 route_kind, route_a, route_b, stage, walls, projection, period, model, min_distance_fraction, lists,
-                 partial):
+                 route_kind, route_a, route_b, stage, walls, wall_props, projection, period, model,
+                 min_distance_fraction, lists, partial, crossing_dt):
     """The parallel force pass: block b (rows ``bounds[b] <= i < bounds[b + 1]``, of about equal
     work) puts the desire and wall forces of its rows and every pair force of its list rows (both
     shares, Newton's third law) into its own buffer ``partial[b]`` (all zeros on entry).
 
-    Returns ``(bounds, reach, code, pedestrian)``: block b touched buffer rows ``bounds[b] <= i <
+    Returns ``(bounds, reach, code, pedestrian, wall)``: block b touched buffer rows ``bounds[b] <= i <
     reach[b]`` only (its rows and their partners j > i; with spatially ordered indices little more
-    than the block); the overlap guard as the serial kernel's (a pair overlap before a wall one,
-    the lowest pedestrian index within each kind).
+    than the block); the guards as the serial kernel's (a pair overlap before a wall's, the lowest
+    pedestrian index within each kind; ``crossing_dt`` as for :func:`~.forces.total_forces`).
     """
     tau, A, B, k_n, k_t, cutoff = model
     ptr, index, shift, wall_ptr, wall_index = lists
@@ -128,6 +128,7 @@ def block_forces(x, v, radius, mass, active, desired_speed, heading_mode, headin
     pair_culprit = int_zeros(blocks)
     wall_code = int_zeros(blocks)
     wall_culprit = int_zeros(blocks)
+    wall_hit = int_zeros(blocks)
     reach = int_zeros(blocks)
     for b in prange(blocks):
         start = bounds[b]
@@ -136,17 +137,19 @@ def block_forces(x, v, radius, mass, active, desired_speed, heading_mode, headin
         desire_force_rows(start, stop, x, v, buffer, mass, active, desired_speed, tau, heading_mode, heading_cos,
                           heading_sin, route_ptr, route_kind, route_a, route_b, stage)  # overwrites its rows
         if walls.shape[0] > 0:
-            wall_code[b], wall_culprit[b] = add_wall_force_rows(start, stop, x, v, buffer, radius, wall_ptr,
-                                                                wall_index, walls, projection, period, A, B, k_n,
-                                                                k_t, cutoff)
+            wall_code[b], wall_culprit[b], wall_hit[b] = add_wall_force_rows(
+                start, stop, x, v, buffer, radius, wall_ptr, wall_index, walls, wall_props, projection, period, A, B,
+                k_n, k_t, cutoff, crossing_dt)
         pair_code[b], pair_culprit[b], reach[b] = add_pair_force_rows(start, stop, x, v, buffer, radius, ptr,
                                                                       index, shift, A, B, k_n, k_t, cutoff,
                                                                       min_distance_fraction)
-    for codes, culprits in ((pair_code, pair_culprit), (wall_code, wall_culprit)):
-        for b in range(blocks):
-            if codes[b] != STABLE:
-                return bounds, reach, codes[b], culprits[b]
-    return bounds, reach, STABLE, -1
+    for b in range(blocks):
+        if pair_code[b] != STABLE:
+            return bounds, reach, pair_code[b], pair_culprit[b], -1
+    for b in range(blocks):
+        if wall_code[b] != STABLE:
+            return bounds, reach, wall_code[b], wall_culprit[b], wall_hit[b]
+    return bounds, reach, STABLE, -1, -1
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -175,25 +178,25 @@ def sum_block_rows(b, f, partial, bounds, reach):
 
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
 def total_forces_parallel(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
-                          route_ptr, route_kind, route_a, route_b, stage, walls, projection, period, model,
-                          min_distance_fraction, lists, partial):
+                          route_ptr, route_kind, route_a, route_b, stage, walls, wall_props, projection, period,
+                          model, min_distance_fraction, lists, partial, crossing_dt):
     """F = desire + pairs + walls into ``f`` [N] using ``partial`` (blocks, N, 2) as scratch, which
     must be all zeros on entry and is left so: :func:`block_forces`, then the block sums.
-    Returns ``(code, pedestrian)`` of the overlap guard, as the serial kernel does."""
-    bounds, reach, code, culprit = block_forces(x, v, radius, mass, active, desired_speed, heading_mode,
-                                                heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
-                                                stage, walls, projection, period, model, min_distance_fraction,
-                                                lists, partial)
+    Returns ``(code, pedestrian, wall)`` of the guards, as the serial kernel does."""
+    bounds, reach, code, culprit, wall = block_forces(x, v, radius, mass, active, desired_speed, heading_mode,
+                                                      heading_cos, heading_sin, route_ptr, route_kind, route_a,
+                                                      route_b, stage, walls, wall_props, projection, period, model,
+                                                      min_distance_fraction, lists, partial, crossing_dt)
     for b in prange(partial.shape[0]):
         sum_block_rows(b, f, partial, bounds, reach)
-    return code, culprit
+    return code, culprit, wall
 
 
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
 def forces_kick_drift_parallel(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
-                               route_ptr, route_kind, route_a, route_b, stage, walls, projection, period, model,
-                               min_distance_fraction, lists, partial, h, max_speed2, dt, x_old, keep_old, x_ref,
-                               half_skin2):
+                               route_ptr, route_kind, route_a, route_b, stage, walls, wall_props, projection, period,
+                               model, min_distance_fraction, lists, partial, crossing_dt, h, max_speed2, dt, x_old,
+                               keep_old, x_ref, half_skin2):
     """Velocity Verlet's middle on several cores: the forces (:func:`total_forces_parallel`), the
     closing half kick ``v += h F/m`` [m/s] of each row as its force is summed and, when ``dt`` > 0
     [s], already the next step's opening kick and drift ``x += dt v`` [m]
@@ -203,15 +206,16 @@ def forces_kick_drift_parallel(x, v, f, radius, mass, active, desired_speed, hea
     The next step is opened only if the step is sound: after an overlap (code) it is not; if any
     kicked speed exceeds ``sqrt(max_speed2)`` [m/s] the opening is taken back (to round-off) so
     that the caller reports the step's end state. ``x_old`` gets the positions before the drift
-    when ``keep_old``. Returns ``(code, pedestrian, first_fast, opened, moved)``: the overlap
-    guard, the lowest active index too fast after the closing kick (-1: none), whether the next
+    when ``keep_old``. ``crossing_dt``: the drift that led to ``x`` (wall crossings, as for
+    :func:`total_forces_parallel`). Returns ``(code, pedestrian, wall, first_fast, opened, moved)``: the
+    guards, the lowest active index too fast after the closing kick (-1: none), whether the next
     step was opened and, if so, whether anyone is now farther than ``sqrt(half_skin2)`` [m] from
     ``x_ref``.
     """
-    bounds, reach, code, culprit = block_forces(x, v, radius, mass, active, desired_speed, heading_mode,
-                                                heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
-                                                stage, walls, projection, period, model, min_distance_fraction,
-                                                lists, partial)
+    bounds, reach, code, culprit, wall = block_forces(x, v, radius, mass, active, desired_speed, heading_mode,
+                                                      heading_cos, heading_sin, route_ptr, route_kind, route_a,
+                                                      route_b, stage, walls, wall_props, projection, period, model,
+                                                      min_distance_fraction, lists, partial, crossing_dt)
     blocks = partial.shape[0]
     opening = dt > 0.0 and code == STABLE
     firsts = int_zeros(blocks)
@@ -224,7 +228,7 @@ def forces_kick_drift_parallel(x, v, f, radius, mass, active, desired_speed, hea
     if first_fast >= 0 and opening:  # back to the step's end: the caller reports it unstable
         undo_opening_rows(0, x.shape[0], x, v, f, mass, active, h, dt)
     opened = opening and first_fast < 0
-    return code, culprit, first_fast, opened, opened and any_true(moved)
+    return code, culprit, wall, first_fast, opened, opened and any_true(moved)
 
 
 @njit(cache=True, parallel=True)

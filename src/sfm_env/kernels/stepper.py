@@ -143,7 +143,7 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             x, v, f, radius, mass, active,
             desired_speed, heading_mode, heading_cos, heading_sin,
             route_ptr, route_kind, route_a, route_b, stage, stage_side,
-            walls, projection, period,
+            walls, wall_props, projection, period,
             exits, removal_distance, evacuated, exit_time, exit_id, exit_side,
             model, max_speed, min_distance_fraction, skin, x_ref, lists, partial=None):
     """Integrate up to ``n_steps`` steps of ``dt`` [s] from time ``t`` [s].
@@ -154,7 +154,10 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     and kicks/drifts in ``blocks`` blocks on several cores (velocity Verlet: the closing kick and
     the next step's opening inside the force pass). For velocity Verlet, ``f`` must hold the
     forces of the current state.
-    Returns ``(steps_done, t, event, pedestrian, instability_code, lists, rebuilds)``.
+    ``wall_props`` (W, 3): each wall's side and free ends (:attr:`sfm_env.Scene.wall_properties`).
+    Every force evaluation after a drift also checks that drift for wall crossings
+    (:func:`~sfm_env.kernels.forces.add_wall_forces`). Returns ``(steps_done, t, event, pedestrian,
+    instability_code, wall, lists, rebuilds)`` (``wall``: the wall of a wall instability, else -1).
     """
     n = x.shape[0]
     cutoff = model[5]
@@ -186,14 +189,15 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
     else:
         conservative = model
     if integrator != VELOCITY_VERLET:  # split: F_c; Euler: F(x, v) (again every call: the desire may have changed)
-        code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
-                                     heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
-                                     projection, period, conservative, min_distance_fraction, lists, partial)
+        code, culprit, wall = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
+                                           heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
+                                           wall_props, projection, period, conservative, min_distance_fraction, lists,
+                                           partial)
         if code != STABLE:
-            return 0, t, EVENT_UNSTABLE, culprit, code, lists, rebuilds
+            return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds
     if split:
-        contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, projection, period,
-                                    model[2], k_t, implicit)
+        contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, wall_props, projection,
+                                    period, model[2], k_t, implicit)
     # SPLIT_IMPLICIT kicks before its friction sweep, outside the opening loop
     opening_kick = dt if euler else (0.0 if implicit else 0.5 * dt)
     x_old = np.empty((n, 2) if bookkeeping else (0, 2))
@@ -243,18 +247,21 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
         kick_too_fast = -1
         if partial is not None and fused:
             open_next = step < n_steps - 1 and not (exited > 0 and stop_on_exit)
-            code, culprit, kick_too_fast, opened, moved_in_pass = forces_kick_drift_parallel(
+            next_drift = dt if open_next else 0.0
+            code, culprit, wall, kick_too_fast, opened, moved_in_pass = forces_kick_drift_parallel(
                 x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin, route_ptr,
-                route_kind, route_a, route_b, stage, walls, projection, period, conservative,
-                min_distance_fraction, lists, partial, 0.5 * dt, max_speed2, dt if open_next else 0.0, x_old,
+                route_kind, route_a, route_b, stage, walls, wall_props, projection, period, conservative,
+                min_distance_fraction, lists, partial, dt, 0.5 * dt, max_speed2, next_drift, x_old,
                 bookkeeping, x_ref, half_skin2)
         else:
-            code, culprit = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos,
-                                         heading_sin, route_ptr, route_kind, route_a, route_b, stage, walls,
-                                         projection, period, conservative, min_distance_fraction, lists, partial)
+            code, culprit, wall = total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode,
+                                               heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
+                                               stage, walls, wall_props, projection, period, conservative,
+                                               min_distance_fraction, lists, partial, dt)
         if first_too_fast >= 0:
             code = UNSTABLE_SPEED
             culprit = first_too_fast
+            wall = -1
         if not euler:  # closing half kick (split: speeds checked after its damping flows)
             check = not split and code == STABLE
             if fused:
@@ -264,12 +271,13 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
             if first_too_fast >= 0:
                 code = UNSTABLE_SPEED
                 culprit = first_too_fast
+                wall = -1
         if split:
             desire_targets(x, active, desired_speed, heading_mode, heading_cos, heading_sin,
                            route_ptr, route_kind, route_a, route_b, stage, target_velocity, relaxing, at_rest,
                            unit_mass)
-            contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, projection, period,
-                                        model[2], k_t, implicit)
+            contacts = collect_contacts(0.5 * dt, x, radius, inv_mass, active, lists, walls, wall_props, projection,
+                                        period, model[2], k_t, implicit)
             if implicit:
                 friction_solve(False, IMPLICIT_SWEEPS, IMPLICIT_TOLERANCE, v, inv_mass, contacts)
                 desire_relax(0.5 * dt, v, target_velocity, relaxing, tau)
@@ -285,7 +293,7 @@ def advance(n_steps, dt, t, integrator, stop_on_exit,
                 lists = rebuild(x, active, walls, period, cutoff, skin, x_ref, blocks)
                 rebuilds += 1
             if code != STABLE:
-                return step + 1, t, EVENT_UNSTABLE, culprit, code, lists, rebuilds
+                return step + 1, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds
             if exited > 0 and stop_on_exit:
-                return step + 1, t, EVENT_EXIT, -1, code, lists, rebuilds
-    return n_steps, t, EVENT_NONE, -1, STABLE, lists, rebuilds
+                return step + 1, t, EVENT_EXIT, -1, code, -1, lists, rebuilds
+    return n_steps, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds

@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InvalidParameter, require_positive
+from ..errors import (InvalidParameter, require_at_most, require_bool, require_integer, require_non_negative,
+                      require_positive, require_seed)
 from ..geometry import Route
-from ..params import SFMParams
+from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
 from ..scene import Reinjection, Scene
-from ._options import reject_unknown_options
+from ..errors import reject_unknown_options
 
 ROOM_SIZE = 20.0  # room side [m]
 OUTSIDE_END = 40.0  # far wall of the outside region [m]
@@ -60,10 +61,12 @@ def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians:
         as in the authors' runs.
     initial_speed_sigma : standard deviation [m/s] of each initial velocity component.
     """
-    params = SFMParams() if params is None else params
-    n = int(n_pedestrians)
-    if n != n_pedestrians or n < 1:
-        raise InvalidParameter(f"n_pedestrians must be a positive integer, got {n_pedestrians!r}")
+    params = require_params(params)
+    seed = require_seed("seed", seed)
+    n = require_integer("n_pedestrians", n_pedestrians, minimum=1)
+    reinject = require_bool("reinject", reinject)
+    initial_speed_sigma = require_at_most("initial_speed_sigma", require_non_negative(
+        "initial_speed_sigma", initial_speed_sigma, "m/s"), MAX_DESIRED_SPEED, "m/s")
     door_width = require_positive("door_width", door_width, "m")
     if door_width >= ROOM_SIZE:
         raise InvalidParameter(f"door_width must be < {ROOM_SIZE} m, got {door_width!r}")

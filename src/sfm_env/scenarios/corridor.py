@@ -8,18 +8,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InvalidParameter, require_positive
+from ..errors import InvalidParameter, require_at_most, require_bool, require_non_negative, require_positive, require_seed
 from ..geometry import Direction
-from ..params import SFMParams
-from ..scene import Scene
-from ._options import reject_unknown_options
+from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
+from ..scene import MAX_COORDINATE, Scene
+from ..errors import reject_unknown_options
 
 LENGTH = 28.0  # corridor period [m]
 WIDTH = 22.0  # corridor width [m]
+LATTICE_MARGIN = 0.25  # start lattice's distance from each wall [m]
+MAX_DENSITY = 12.0  # [p/m^2]: centres would nearly coincide beyond it
+MAX_PEDESTRIANS = 10_000_000  # largest corridor built (memory: ~1 kB per pedestrian with its lists)
 
 
 def corridor_lattice(*, n: int, length: float, width: float, rng: np.random.Generator,
-                     margin: float = 0.25, jitter: float = 0.01) -> np.ndarray:
+                     margin: float = LATTICE_MARGIN, jitter: float = 0.01) -> np.ndarray:
     """n positions on a lattice of spacing sqrt(length (width - 2 margin)/n), jittered by +-jitter [m]."""
     a = np.sqrt(length * (width - 2 * margin) / n)
     nx = int(np.ceil(length / a))
@@ -32,21 +35,41 @@ def corridor_lattice(*, n: int, length: float, width: float, rng: np.random.Gene
 @reject_unknown_options
 def corridor(*, params: SFMParams | None = None, density: float = 1.0, seed: int = 0,
              length: float = LENGTH, width: float = WIDTH, wall_model: str = "projection",
-             initial_speed_sigma: float = 0.1) -> Scene:
-    """The corridor scene at global density ``density`` = N/(length width) [p/m^2] (paper: 0.5 to 9)."""
-    params = SFMParams() if params is None else params
-    density = require_positive("density", density, "p/m^2")
-    length = require_positive("length", length, "m")
-    width = require_positive("width", width, "m")
-    n = int(round(density * length * width))
+             initial_speed_sigma: float = 0.1, one_sided_walls: bool = True) -> Scene:
+    """The corridor scene at global density ``density`` = N/(length width) [p/m^2] (paper: 0.5 to 9).
+
+    ``one_sided_walls`` (default True): the two walls act through the signed distance (nothing is
+    walkable behind them), so a centre the crowd pushes beyond a wall's line is pushed back instead
+    of out (with two-sided walls dense, stiff-friction corridors lose pedestrians through the walls
+    in the start transient: 28 m x 22 m at 9 p/m^2, k_t = 2.4e6: 19 in the first 0.25 s). Identical
+    to the paper's two-sided walls in every state where no centre reaches a wall's line;
+    ``False``: the paper's two-sided walls, where such a crossing raises
+    :class:`~sfm_env.SimulationUnstable`.
+    """
+    params = require_params(params)
+    seed = require_seed("seed", seed)
+    one_sided_walls = require_bool("one_sided_walls", one_sided_walls)
+    initial_speed_sigma = require_at_most("initial_speed_sigma", require_non_negative(
+        "initial_speed_sigma", initial_speed_sigma, "m/s"), MAX_DESIRED_SPEED, "m/s")
+    density = require_at_most("density", require_positive("density", density, "p/m^2"), MAX_DENSITY, "p/m^2",
+                              "centres would nearly coincide")
+    length = require_at_most("length", require_positive("length", length, "m"), MAX_COORDINATE, "m")
+    width = require_at_most("width", require_positive("width", width, "m"), MAX_COORDINATE, "m")
+    if width <= 2.0 * LATTICE_MARGIN:
+        raise InvalidParameter(f"width must exceed the start lattice's two wall margins, 2 x {LATTICE_MARGIN} m, "
+                               f"got {width!r}")
+    count = density * length * width
+    if count > MAX_PEDESTRIANS:
+        raise InvalidParameter(f"density x length x width = {count:.3g} pedestrians is more than "
+                               f"sfm_env.scenarios.corridor.MAX_PEDESTRIANS = {MAX_PEDESTRIANS:g}")
+    n = int(round(count))
     if n < 1:
         raise InvalidParameter(f"density {density} p/m^2 gives no pedestrian in {length} x {width} m")
-    if density > 12.0:
-        raise InvalidParameter(f"density must be <= 12 p/m^2 (centres would nearly coincide), got {density!r}")
     rng = np.random.default_rng(seed)
     positions = corridor_lattice(n=n, length=length, width=width, rng=rng)
     velocities = rng.normal(0.0, initial_speed_sigma, (n, 2))
     return Scene(params=params, positions=positions, velocities=velocities,
                  walls=[((0.0, 0.0), (length, 0.0)), ((0.0, width), (length, width))],
+                 wall_sides=[1, -1] if one_sided_walls else None,
                  targets=Direction(1.0, 0.0), periodic_x=length, wall_model=wall_model,
                  max_initial_overlap=None, bounds=((0.0, length), (0.0, width)), seed=seed, name="corridor")

@@ -1,0 +1,139 @@
+"""Defects found by the fuzz campaign of the public API, each pinned by a test that failed before
+its fix: dt="auto" in chunks, the neighbour grid at huge extents, per-pedestrian targets with
+N = 2, the start-overlap check's O(N^2) memory."""
+import math
+
+import numpy as np
+import pytest
+
+import sfm_env
+from sfm_env import Route, Scene, SFMParams, Simulator
+from sfm_env.kernels.neighbors import all_pairs_list, build_neighbor_list, overlapping_pairs
+
+P = SFMParams()
+
+
+# ---------------------------------------------------------------------------- dt = "auto" in chunks
+def test_auto_dt_in_chunks_takes_the_steps_of_one_run():
+    """30 x run(0.1) took 34,336 steps (one run(3.0): 4,636) and ended at dt = 2.2e-5: the step
+    shortened to land on a chunk's end became the next chunk's start."""
+    scene = sfm_env.scenarios.bottleneck(params=SFMParams(desired_speed=4.0), seed=0)
+    whole = Simulator(scene, dt="auto")
+    whole.run(3.0)
+    chunked = Simulator(scene, dt="auto")
+    for _ in range(30):
+        chunked.run(0.1)
+    assert chunked.time == pytest.approx(3.0)
+    assert chunked.steps <= 1.05 * whole.steps
+    assert chunked.dt == pytest.approx(whole.dt, rel=0.2)
+
+
+def test_auto_dt_landing_step_is_restored_after_an_error():
+    scene = sfm_env.scenarios.bottleneck(params=SFMParams(desired_speed=4.0), seed=0, n_pedestrians=9)
+    sim = Simulator(scene, dt="auto")
+    sim.run(0.0105)
+    assert sim.time == pytest.approx(0.0105) and sim.dt == sim.dt_history[-1][1]
+
+
+# ---------------------------------------------------------------------------- neighbour grid
+def _touching_square(n_side=5, spacing=0.45):
+    return np.array([[i * spacing, j * spacing] for i in range(n_side) for j in range(n_side)], float)
+
+
+def _half_list_pairs(x, reach):
+    active = np.ones(len(x), dtype=np.bool_)
+    ptr, index, shift, _, _ = build_neighbor_list(x, active, reach, 0.0, np.zeros((0, 2, 2)), 0.0)
+    rows = np.repeat(np.arange(len(x)), np.diff(ptr))
+    return {(int(i), int(j)) for i, j in zip(rows, index)}
+
+
+@pytest.mark.parametrize("far", [1e19, 3e9, 1e300])
+def test_a_pedestrian_thrown_far_away_leaves_the_pair_list_intact(far):
+    """One pedestrian at (1e19, 1e19) made the list empty (integer overflow of the grid size), which
+    silently zeroed every pair force (25 touching pedestrians: forces off by 1.2e4 N)."""
+    x = np.vstack([_touching_square(), [[far, far]]])
+    reach = 0.94
+    found = _half_list_pairs(x, reach)
+    brute = {(i, j) for i in range(len(x)) for j in range(i + 1, len(x)) if np.hypot(*(x[i] - x[j])) < reach}
+    assert found == brute and len(found) > 40
+
+
+def test_non_finite_positions_do_not_crash_the_grid():
+    x = np.vstack([_touching_square(), [[np.nan, 0.0], [np.inf, -np.inf]]])
+    found = _half_list_pairs(x, 0.94)
+    assert all(i < 25 and j < 25 for i, j in found) and len(found) > 40
+
+
+def test_a_one_step_blow_up_is_reported_as_unstable_not_a_numpy_error():
+    """B = 1e-3 with two pedestrians 0.1 m overlapped: exp(100) in one step - it used to end in
+    numpy's 'negative dimensions are not allowed' while building the grid."""
+    scene = Scene(params=SFMParams(B=1e-3), positions=[[0.0, 0.0], [0.36, 0.0]], max_initial_overlap=None)
+    with pytest.raises(sfm_env.SimulationUnstable, match="speed|non-finite"):
+        Simulator(scene).step(5)
+
+
+def test_coordinates_beyond_the_float_resolution_limit_are_refused():
+    with pytest.raises(sfm_env.InvalidParameter, match="MAX_COORDINATE"):
+        Scene(params=P, positions=[[1e19, 1e19]])
+
+
+# ---------------------------------------------------------------------------- targets with N = 2
+def test_two_pedestrians_with_a_point_each():
+    """targets=[(9, 9), (1, 1)] was read as one segment for both (nobody moved toward its point)."""
+    scene = Scene(params=P, positions=[[0.0, 0.0], [5.0, 5.0]], targets=[(9.0, 9.0), (1.0, 1.0)])
+    sim = Simulator(scene)
+    sim.run(0.5)
+    v = sim.velocities
+    assert v[0, 0] > 0.3 and v[0, 1] > 0.3 and v[1, 0] < -0.3 and v[1, 1] < -0.3
+
+
+def test_two_pedestrians_without_targets():
+    scene = Scene(params=P, positions=[[0.0, 0.0], [5.0, 5.0]], targets=[None, None])
+    assert scene.route_kind.tolist() == [0, 0]
+
+
+@pytest.mark.parametrize("ambiguous", [((9.0, 9.0), (1.0, 1.0)), np.array([[9.0, 9.0], [1.0, 1.0]])])
+def test_an_ambiguous_pair_of_points_says_how_to_disambiguate(ambiguous):
+    with pytest.raises(sfm_env.InvalidParameter, match="ambiguous.*list of one target per pedestrian"):
+        Scene(params=P, positions=[[0.0, 0.0], [5.0, 5.0]], targets=ambiguous)
+
+
+def test_one_segment_for_two_pedestrians_as_a_route():
+    scene = Scene(params=P, positions=[[0.0, 0.0], [5.0, 5.0]], targets=Route(((9.0, 9.0), (1.0, 1.0))))
+    assert scene.route_kind.tolist() == [2, 2]
+    three = Scene(params=P, positions=[[0.0, 0.0], [5.0, 5.0], [2.0, 7.0]], targets=((9.0, 9.0), (1.0, 1.0)))
+    assert three.route_kind.tolist() == [2, 2, 2]  # with N != 2 a pair of points is a segment, as documented
+
+
+# ---------------------------------------------------------------------------- start overlaps
+@pytest.mark.parametrize("periodic", [None, 6.0, 1.0])
+def test_cell_list_overlap_check_equals_all_pairs(periodic):
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0.0, 6.0, (400, 2))
+    r = rng.uniform(0.18, 0.26, 400)
+    i, j, overlap = overlapping_pairs(x, r, period=periodic or 0.0, tolerance=0.01)
+    found = {(int(a), int(b)): o for a, b, o in zip(i, j, overlap)}
+    d = x[:, None, :] - x[None, :, :]
+    if periodic:
+        d[..., 0] -= periodic * np.rint(d[..., 0] / periodic)
+    brute = r[:, None] + r[None, :] - np.hypot(d[..., 0], d[..., 1])
+    expected = {(a, b) for a in range(400) for b in range(a + 1, 400) if brute[a, b] > 0.01}
+    assert set(found) == expected and len(expected) > 50
+    for (a, b), o in found.items():
+        assert o == pytest.approx(brute[a, b], abs=1e-12)
+
+
+def test_start_overlap_check_of_a_million_pedestrians_is_linear():
+    """All pairs at N = 50,000 took 91 s and 1.35 GB; a million raised MemoryError."""
+    side = 1000
+    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2) * 0.5 + 0.25
+    scene = Scene(params=P, positions=grid)
+    assert scene.n_pedestrians == side * side
+    grid[123456] = grid[123457] + [0.1, 0.0]
+    with pytest.raises(sfm_env.InvalidParameter, match="overlap by 0.36 m"):
+        Scene(params=P, positions=grid)
+
+
+def test_all_pairs_oracle_still_lists_every_pair():
+    ptr, idx, _ = all_pairs_list(4, np.ones(4, bool), np.zeros((4, 2)), 0.0)
+    assert ptr.tolist() == [0, 3, 5, 6, 6] and idx.tolist() == [1, 2, 3, 2, 3, 3]
