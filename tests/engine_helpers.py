@@ -22,3 +22,33 @@ def random_cluster(*, n: int, box: float, seed: int, min_gap: float = 0.25):
         if all(np.hypot(*(p - q)) > min_gap for q in pts):
             pts.append(p)
     return np.array(pts), rng.normal(0.0, 0.5, (n, 2))
+
+
+def all_pairs_list(n: int, active: np.ndarray, positions: np.ndarray, period: float):
+    """Oracle for tests: every active pair (j > i) listed, with the minimum-image shift. O(N^2)."""
+    ptr = np.zeros(n + 1, np.int64)
+    idx, sh = [], []
+    for i in range(n):
+        for j in range(i + 1, n):
+            if active[i] and active[j]:
+                raw = positions[i, 0] - positions[j, 0]
+                rx = raw - period * np.rint(raw / period) if period > 0 else raw
+                idx.append(j)
+                sh.append(rx - raw)
+        ptr[i + 1] = len(idx)
+    return ptr, np.asarray(idx, np.int64), np.asarray(sh, np.float64)
+
+
+def forces_with(sim, *, lists=None, partial=None, min_distance_fraction=None):
+    """The simulator's force pass on its current state, with other neighbour lists (e.g. every
+    pair) or another parallel scratch; returns ``(code, forces)``."""
+    from sfm_env.kernels.force_pass import compute_forces
+    from sfm_env.kernels.state import NeighborLists
+
+    out = np.zeros_like(sim.bodies.f)
+    guards = sim.guards if min_distance_fraction is None else sim.guards._replace(
+        min_distance_fraction=min_distance_fraction)
+    lists = sim.neighbor_lists if lists is None else NeighborLists(*lists)
+    code, _, _ = compute_forces(sim.bodies._replace(f=out), sim.desire, sim.routes, sim.boundary, sim.model, guards,
+                                lists, partial, True, 0.0)
+    return code, out

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import sfm_env
-from sfm_env.kernels.forces import total_forces
 from sfm_env.kernels.parallel import force_scratch, scratch_for
+from engine_helpers import forces_with
 
 LENGTH = 20.0  # periodic corridor length [m] of the random scenes
 WIDTH = 16.0  # corridor width [m]
@@ -52,11 +52,7 @@ def test_parallel_forces_equal_serial_without_contact_forces():
 
 def forces_with_scratch(sim, partial):
     """The simulator's force kernel on its current state with the given parallel scratch."""
-    out = np.zeros_like(sim.positions)
-    code, _, _ = total_forces(sim._x, sim._v, out, sim._radius, sim._mass, sim._active, sim.desired_speed,
-                           sim._heading_mode, sim._heading_cos, sim._heading_sin, *sim._route, sim._stage,
-                           sim.scene.walls, sim.scene.wall_properties, sim._projection, sim._period, sim._model, 0.0,
-                           sim._lists, partial)
+    code, out = forces_with(sim, partial=partial, min_distance_fraction=0.0)
     assert code == 0
     return out
 

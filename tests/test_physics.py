@@ -6,8 +6,7 @@ import pytest
 
 import sfm_env
 from sfm_env import Direction, SFMParams
-from sfm_env.kernels.forces import total_forces
-from engine_helpers import random_cluster, single_pedestrian
+from engine_helpers import forces_with, random_cluster, single_pedestrian
 
 WALL_X0 = [((0.0, -10.0), (0.0, 10.0))]  # a wall along x = 0
 
@@ -144,7 +143,7 @@ def test_segment_target_points_to_nearest_point_and_route_advances():
     assert f[1] == pytest.approx([1.0, 0.0])
     sim.set_desire(speed=np.array([0.0, 1.0]))
     sim.run(0.2)  # pedestrian 1 crosses x = 20 and heads for the far line (+x)
-    assert sim.positions[1, 0] > 20.0 and sim._stage[1] == 1 and sim._stage[0] == 0
+    assert sim.positions[1, 0] > 20.0 and sim.route_stage[1] == 1 and sim.route_stage[0] == 0
 
 
 def test_social_force_reaches_to_the_cutoff_only():
@@ -178,17 +177,14 @@ def test_wall_projection_rule_at_the_door():
 
 def _forces_with_lists(scene, lists):
     sim = sfm_env.Simulator(scene)
-    f = np.zeros((scene.n_pedestrians, 2))
-    total_forces(sim._x, sim._v, f, sim._radius, sim._mass, sim._active, sim.desired_speed, 0,
-                 sim._heading_cos, sim._heading_sin, *sim._route, sim._stage, scene.walls, scene.wall_properties, sim._projection,
-                 sim._period, sim._model, 0.0, lists)
+    _, f = forces_with(sim, lists=lists, min_distance_fraction=0.0)
     return sim, f
 
 
 @pytest.mark.parametrize("periodic", [None, 6.0])
 def test_neighbor_list_forces_equal_brute_force(periodic):
     """Verlet/cell list forces == all-pairs forces, and == an independent numpy evaluation."""
-    from sfm_env.kernels.neighbors import all_pairs_list
+    from engine_helpers import all_pairs_list
 
     x, v = random_cluster(n=150, box=6.0, seed=11, min_gap=0.2)
     p = SFMParams()
@@ -201,8 +197,8 @@ def test_neighbor_list_forces_equal_brute_force(periodic):
         period = 9.0
     sim = sfm_env.Simulator(scene)
     cell = sim.forces
-    ptr, idx, sh = all_pairs_list(len(x), np.ones(len(x), bool), sim._x, period)
-    brute_lists = (ptr, idx, sh) + sim._lists[3:]
+    ptr, idx, sh = all_pairs_list(len(x), np.ones(len(x), bool), sim.bodies.x, period)
+    brute_lists = (ptr, idx, sh) + tuple(sim.neighbor_lists)[3:]
     _, brute = _forces_with_lists(scene, brute_lists)
     assert np.abs(cell - brute).max() <= 1e-12 * np.abs(brute).max()
     expected = spec_forces(x, v, p, period)
@@ -230,15 +226,15 @@ def spec_forces(x, v, p, period):
 def test_pair_loop_handles_rows_longer_than_a_block():
     """An all-pairs list of 300 pedestrians: row 0 lists 299 partners, more than PAIR_BLOCK."""
     from sfm_env.kernels.forces import PAIR_BLOCK
-    from sfm_env.kernels.neighbors import all_pairs_list
+    from engine_helpers import all_pairs_list
 
     x, v = random_cluster(n=300, box=9.0, seed=5, min_gap=0.2)
     p = SFMParams()
     scene = sfm_env.Scene(params=p, positions=x, velocities=v, targets=Direction(1.0, 0.0), max_initial_overlap=None)
     sim = sfm_env.Simulator(scene)
-    ptr, idx, sh = all_pairs_list(len(x), np.ones(len(x), bool), sim._x, 0.0)
+    ptr, idx, sh = all_pairs_list(len(x), np.ones(len(x), bool), sim.bodies.x, 0.0)
     assert ptr[1] - ptr[0] > PAIR_BLOCK
-    _, forces = _forces_with_lists(scene, (ptr, idx, sh) + sim._lists[3:])
+    _, forces = _forces_with_lists(scene, (ptr, idx, sh) + tuple(sim.neighbor_lists)[3:])
     expected = spec_forces(x, v, p, 0.0)
     assert np.abs(forces - expected).max() <= 1e-9 * np.abs(expected).max()
 
@@ -246,18 +242,15 @@ def test_pair_loop_handles_rows_longer_than_a_block():
 def test_neighbor_list_survives_long_runs_periodic():
     """After many steps (list rebuilt many times, positions crossing the period) forces still
     equal the all-pairs evaluation."""
-    from sfm_env.kernels.neighbors import all_pairs_list
+    from engine_helpers import all_pairs_list
 
     scene = sfm_env.scenarios.corridor(density=3.0, length=9.0, width=4.0, seed=2)
     sim = sfm_env.Simulator(scene)
     sim.run(1.0)
     assert sim.rebuilds > 2
     cell = sim.forces
-    ptr, idx, sh = all_pairs_list(scene.n_pedestrians, sim._active, sim._x, 9.0)
-    f = np.zeros_like(cell)
-    total_forces(sim._x, sim._v, f, sim._radius, sim._mass, sim._active, sim.desired_speed, 0,
-                 sim._heading_cos, sim._heading_sin, *sim._route, sim._stage, scene.walls, scene.wall_properties, sim._projection,
-                 sim._period, sim._model, 0.0, (ptr, idx, sh) + sim._lists[3:])
+    ptr, idx, sh = all_pairs_list(scene.n_pedestrians, sim.bodies.active, sim.bodies.x, 9.0)
+    _, f = forces_with(sim, lists=(ptr, idx, sh) + tuple(sim.neighbor_lists)[3:], min_distance_fraction=0.0)
     assert np.abs(cell - f).max() <= 1e-12 * np.abs(f).max()
 
 
@@ -298,7 +291,7 @@ def test_dimensionless_scaling_law():
 
 
 def test_table_exp_matches_libm():
-    from sfm_env.kernels.interactions import table_exp
+    from sfm_env.kernels.force_law import table_exp
 
     xs = np.concatenate([np.linspace(-45, 45, 20001), np.random.default_rng(0).uniform(-6, 3, 20000)])
     ours = np.array([table_exp(x) for x in xs])

@@ -8,7 +8,8 @@ import pytest
 
 import sfm_env
 from sfm_env import Route, Scene, SFMParams, Simulator
-from sfm_env.kernels.neighbors import all_pairs_list, build_neighbor_list, overlapping_pairs
+from sfm_env.kernels.neighbors import build_neighbor_list, overlapping_pairs
+from engine_helpers import all_pairs_list
 
 P = SFMParams()
 

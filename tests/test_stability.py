@@ -27,7 +27,7 @@ def test_auto_dt_is_safety_times_the_limit_with_its_own_lookahead():
     assert sim.dt_history == [(0.0, sim.dt)]
     sim.step(100)  # warm starts from the step in use converge to the consistent limit
     for _ in range(3):
-        sim._choose_dt()
+        sim.dt = stability.choose_dt(sim)
     top = max(np.hypot(*sim.velocities.T).max(), sim.desired_speed.max())
     limit = stability.state_dt_limit(sim, lookahead=stability.auto_lookahead(dt=sim.dt, top_speed=top))
     assert 0.8 * stability.SAFETY * limit < sim.dt <= stability.SAFETY * limit

@@ -19,30 +19,17 @@ import numpy as np
 
 from . import __version__, scenarios
 from .errors import InvalidParameter, SFMError
-from .params import SFMParams
-
-#: help text and unit of every SFMParams field
-PARAM_HELP = {
-    "mass": "pedestrian mass m [kg]",
-    "radius": "pedestrian radius R [m]",
-    "tau": "relaxation time tau [s]",
-    "desired_speed": "desired speed v_d [m/s]",
-    "A": "social force intensity A [N]",
-    "B": "social force fall-off length B [m]",
-    "k_n": "body stiffness k_n [kg/s^2]",
-    "k_t": "sliding friction coefficient k_t [kg/(m s)]",
-    "cutoff": "interaction cut-off on centre distance [m]",
-}
-
+from .params import SFMParams, field_descriptions
 
 def _add_param_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("model parameters (SFMParams; paper defaults)")
+    descriptions = field_descriptions()
     for field in dataclasses.fields(SFMParams):
         flag = "--" + field.name.replace("_", "-").lower()
         if field.name in ("A", "B"):
             flag = f"--{field.name}"
         group.add_argument(flag, dest=field.name, type=float, default=None,
-                           help=f"{PARAM_HELP[field.name]} (default {field.default:g})")
+                           help=f"{descriptions[field.name]} (default {field.default:g})")
     group.add_argument("--reduced", nargs=3, type=float, metavar=("A", "K", "K_C"), default=None,
                        help="set the reduced numbers (𝒜, 𝒦, 𝒦c) instead of A, k_t, k_n (paper: 14.3 137 68.6)")
 

@@ -255,6 +255,22 @@ def side_of_line(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
     return ((points - a) @ np.array([-ab[1], ab[0]])) / np.hypot(*ab)
 
 
+def wrap_x(x, *, period: float | None):
+    """x [m] wrapped into [0, period) (unchanged without a period); numpy form of
+    :func:`sfm_env.kernels.geometry.wrap`."""
+    if not period:
+        return x
+    return x - period * np.floor(np.asarray(x, float) / period)
+
+
+def minimum_image_x(dx, *, period: float | None):
+    """The x separation [m] of the nearest periodic images, ``dx - L rint(dx/L)`` (``dx`` without a
+    period); numpy form of :func:`sfm_env.kernels.geometry.minimum_image`."""
+    if not period:
+        return dx
+    return dx - period * np.rint(np.asarray(dx, float) / period)
+
+
 def point_segment_distance(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
     """Euclidean distance [m] from each point (N, 2) to the closed segment ``seg`` (ends included)."""
     a, b = seg[0], seg[1]

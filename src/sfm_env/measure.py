@@ -158,9 +158,11 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
 def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float = 1.2e5, k_t: float = 2.4e5,
                  seed: int = 0, duration: float = 50.0, t_stationary: float = 30.0, sample_interval: float = 1.0,
                  length: float = 28.0, width: float = 22.0, measuring_radius: float = 1.0, dt: float = 1e-4,
-                 skin: float | str = 0.06, trajectory_path=None, frame_interval: float = 0.1) -> dict:
+                 skin: float | str = 0.06, trajectory_path=None, frame_interval: float = 0.1,
+                 one_sided_walls: bool = True) -> dict:
     """Periodic corridor (paper Figs. degree_dens, overlap_dens, kn_vs_vx_corridor, vx_profile,
-    strain_rate_vs_kn, flow_density).
+    strain_rate_vs_kn, flow_density). ``one_sided_walls`` as in :func:`~sfm_env.scenarios.corridor`
+    (False: the paper's two-sided walls, where a crowd that pushes someone through raises).
 
     Snapshots as in :func:`stationary_bottleneck_run`. Returns ``mean_vx`` [m/s] (pooled over
     pedestrians and snapshots), the time-averaged contact-network read-outs, the velocity
@@ -171,7 +173,8 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
     ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` ("auto" for large dt).
     """
     scene = scenarios.corridor(params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
-                               density=density, seed=int(seed), length=length, width=width)
+                               density=density, seed=seed, length=length, width=width,
+                               one_sided_walls=one_sided_walls)
     sim = Simulator(scene, dt=dt, skin=skin)
     times = _sample_times(t_stationary=t_stationary, duration=duration, sample_interval=sample_interval)
     recorder = _recorder(trajectory_path, frame_interval)

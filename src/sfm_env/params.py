@@ -4,7 +4,8 @@ Equation of motion (Helbing, Farkas, Vicsek 2000; Sticco, Frank, Dorso 2020), pe
 
     m dv_i/dt = m (v_d e_i - v_i) / tau                                     desire
               + sum_j A exp((R_ij - r_ij)/B) n_ij                            social
-              + sum_j g(R_ij - r_ij) [k_n n_ij + k_t (dv_ji . t_ij) t_ij]      body + sliding friction
+              + sum_j g [(k_n + k_n2 g) n_ij + k_t (dv_ji . t_ij) t_ij]         body + sliding friction
+                                                          (g = g(R_ij - r_ij), k_n2 = 0 in the paper)
               + the same three terms against every wall
 
 Reduced numbers (paper appendix): ``𝒜 = A tau/(m v_d)``, ``𝒦 = k_t B tau/m``,
@@ -21,7 +22,7 @@ import functools
 from .errors import InvalidParameter, UnknownOption, require_at_most, require_non_negative, require_positive
 
 _POSITIVE = ("mass", "radius", "tau", "B", "cutoff")
-_NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t")
+_NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t", "k_n2")
 #: largest desired speed accepted [m/s] (10x the paper's largest v_d): beyond it nothing the model
 #: describes is left, and speeds like 1e300 m/s would carry positions to 1e295 m without a word
 MAX_DESIRED_SPEED = 100.0
@@ -40,6 +41,7 @@ class SFMParams:
     k_n: float = 1.2e5  # body stiffness k_n [kg/s^2]
     k_t: float = 2.4e5  # sliding friction coefficient k_t [kg/(m s)]
     cutoff: float = 0.88  # interaction cut-off on centre distance ("privacy sphere") [m]
+    k_n2: float = 0.0  # overlap-dependent body stiffness [kg/(m s^2)]: F_n = (k_n + k_n2 g) g, g the overlap [m]
 
     def __post_init__(self) -> None:
         for name in _POSITIVE:
@@ -119,3 +121,18 @@ def require_params(params) -> SFMParams:
     if not isinstance(params, SFMParams):
         raise InvalidParameter(f"params must be an SFMParams (or None for the paper defaults), got {params!r}")
     return params
+
+
+def field_descriptions() -> dict[str, str]:
+    """Each :class:`SFMParams` field's description with its unit, as written beside it in the class
+    (``k_n: float = 1.2e5  # body stiffness k_n [kg/s^2]``): one place for the CLI's help, the docs
+    and the env's docstring."""
+    import inspect
+    import re
+
+    found = {}
+    for line in inspect.getsource(SFMParams).splitlines():
+        match = re.match(r"\s+(\w+): float = [^#]+#\s*(.+)$", line)
+        if match:
+            found[match.group(1)] = match.group(2).strip()
+    return {f.name: found.get(f.name, f.name) for f in dataclasses.fields(SFMParams)}

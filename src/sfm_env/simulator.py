@@ -2,28 +2,43 @@
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from .analysis.evacuation import evacuated_needed, evacuation_time
 from .errors import (InvalidParameter, InvalidType, SimulationUnstable, require_at_most, require_bool, require_choice,
                      require_integer, require_non_negative, require_positive, require_seed)
+from .geometry import TARGET_SEGMENT, signed_wall_distance, wrap_x
 from .params import MAX_DESIRED_SPEED
-from .geometry import TARGET_SEGMENT, signed_wall_distance
 from . import stability
-from .kernels import stepper
-from .kernels.parallel import force_scratch
+from .kernels.bookkeeping import rebuild
+from .kernels.force_pass import compute_forces
 from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, WALL_CROSSING,
-                             desire_forces, total_forces)
+                             desire_forces)
+from .kernels.integrators import SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET
+from .kernels.parallel import force_scratch
+from .kernels.state import Bodies, Boundary, Desire, Exits, Guards, Routes, Upkeep, model_record
+from .kernels.time_loop import EVENT_EXIT, EVENT_UNSTABLE, advance
 from .progress import ProgressBar
 from .scene import Scene
 
 INTEGRATORS = {
-    "velocity_verlet": stepper.VELOCITY_VERLET,
-    "semi_implicit_euler": stepper.SEMI_IMPLICIT_EULER,
-    "split": stepper.SPLIT,  # exact desire + friction flows around velocity Verlet (stiff friction)
-    "split_implicit": stepper.SPLIT_IMPLICIT,  # exact desire, backward-Euler friction inside the kicks
+    "velocity_verlet": VELOCITY_VERLET,
+    "semi_implicit_euler": SEMI_IMPLICIT_EULER,
+    "split": SPLIT,  # exact desire + friction flows around velocity Verlet (stiff friction)
+    "split_implicit": SPLIT_IMPLICIT,  # exact desire, backward-Euler friction inside the kicks
 }
+#: the per-pedestrian arrays of the state records (what a batch of scenes stacks), by record
+PER_PEDESTRIAN_STATE = {
+    "bodies": ("x", "v", "f", "radius", "mass", "active"),
+    "desire": ("speed", "cos", "sin"),
+    "routes": ("ptr", "kind", "a", "b", "stage", "stage_side"),
+    "exits": ("evacuated", "exit_time", "exit_id", "exit_side"),
+    "upkeep": ("x_ref",),
+}
+EngineState = namedtuple("EngineState", ("bodies", "desire", "routes", "boundary", "exits", "model", "guards",
+                                         "upkeep"))
 HEADING_MODES = {"target": HEADING_TARGET, "relative": HEADING_RELATIVE, "absolute": HEADING_ABSOLUTE}
 #: longest time step accepted [s]: no step longer than a second resolves pedestrian dynamics
 MAX_DT = 1.0
@@ -50,7 +65,7 @@ class Simulator:
     integrator : str
         ``"velocity_verlet"`` (LAMMPS ``fix nve``: half kick, drift, forces, half kick) or
         ``"semi_implicit_euler"``, or ``"split"`` (exact desire + friction flows around velocity
-        Verlet: stable at any step in the friction; see :mod:`sfm_env.kernels.stepper`), or
+        Verlet: stable at any step in the friction; see :mod:`sfm_env.kernels.integrators`), or
         ``"split_implicit"`` (the same stability, backward-Euler friction inside the kicks:
         accurate at stiff friction, first order).
     skin : float or "auto"
@@ -105,76 +120,140 @@ class Simulator:
         self._rng = np.random.default_rng(scene.seed if seed is None else require_seed("seed", seed))
 
         n = scene.n_pedestrians
-        self._x = scene.positions.copy()
-        self._v = scene.velocities.copy()
-        self._f = np.zeros((n, 2))
-        self._radius = scene.radii.copy()
-        self._mass = scene.masses.copy()
-        self._active = np.ones(n, dtype=np.bool_)
-        self.desired_speed = scene.desired_speeds.copy()
-        self._heading_mode = HEADING_TARGET
-        self._heading_cos = np.ones(n)
-        self._heading_sin = np.zeros(n)
-        self._route = (scene.route_ptr, scene.route_kind, scene.route_a, scene.route_b)
-        self._stage = np.zeros(n, np.int64)
-        self._stage_side = np.zeros(n)
-        self._evacuated = np.zeros(n, dtype=np.bool_)
-        self._exit_time = np.full(n, np.inf)
-        self._exit_id = np.full(n, -1, np.int64)
-        self._exit_side = np.zeros(n)
         self.exit_events: list[tuple[float, int]] = []
-        self._model = (p.tau, p.A, p.B, p.k_n, p.k_t, p.cutoff)
-        self._projection = scene.wall_model == "projection"
-        self._period = float(scene.periodic_x or 0.0)
-        self._removal = -1.0 if scene.removal_distance is None else float(scene.removal_distance)
-        self._x_ref = np.empty_like(self._x)
-        self._partial = None  # the first lists are built serially: "auto" weighs them
         self.time = 0.0
         self.steps = 0
         self.rebuilds = 0
+        self.bodies = Bodies(scene.positions.copy(), scene.velocities.copy(), np.zeros((n, 2)), scene.radii.copy(),
+                             scene.masses.copy(), np.ones(n, dtype=np.bool_))
+        self.desire = Desire(scene.desired_speeds.copy(), HEADING_TARGET, np.ones(n), np.zeros(n))
+        self.routes = Routes(scene.route_ptr, scene.route_kind, scene.route_a, scene.route_b, np.zeros(n, np.int64),
+                             np.zeros(n))
+        self.boundary = Boundary(scene.walls, scene.wall_properties, scene.wall_model == "projection",
+                                 float(scene.periodic_x or 0.0))
+        self.exits = Exits(scene.exits, -1.0 if scene.removal_distance is None else float(scene.removal_distance),
+                           np.zeros(n, dtype=np.bool_), np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n))
+        self.model = model_record(p)
+        self.guards = Guards(self.max_speed, self.min_distance_fraction)
+        self.upkeep = Upkeep(np.empty((n, 2)), self.skin)
+        self._partial = None  # the first lists are built serially: "auto" weighs them
         for i in range(n):
             self._restart_route(i)
         self._rebuild()
-        self._partial = force_scratch(parallel=parallel, n_pedestrians=n, lists=self._lists)
+        self._partial = force_scratch(parallel=parallel, n_pedestrians=n, lists=self.neighbor_lists)
         self._forces_valid = False
         if self.auto_dt:
             self._choose_dt()
 
+    # ------------------------------------------------------------------ the engine state (public)
+    @property
+    def state(self) -> EngineState:
+        """The engine's named records (:mod:`sfm_env.kernels.state`), whose arrays are the live
+        state: read them freely; write only through the methods (``set_desire``, ``step``...)."""
+        return EngineState(self.bodies, self.desire, self.routes, self.boundary, self.exits, self.model,
+                           self.guards, self.upkeep)
+
+    @property
+    def integrator_code(self) -> int:
+        """The kernel code of the integrator (:mod:`sfm_env.kernels.integrators`)."""
+        return self._integrator_code
+
+    @property
+    def force_scratch(self):
+        """The parallel kernel's ``(blocks, N, 2)`` scratch, or None for the serial kernel."""
+        return self._partial
+
+    def per_pedestrian_arrays(self) -> dict[str, np.ndarray]:
+        """Every per-pedestrian state array by ``"record.field"`` name (what a batch stacks)."""
+        return {f"{record}.{name}": getattr(getattr(self, record), name)
+                for record, names in PER_PEDESTRIAN_STATE.items() for name in names}
+
+    def attach_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Continue with ``arrays`` (same names and shapes as :meth:`per_pedestrian_arrays`, e.g.
+        views into a batch's stacked arrays) as this simulator's state; their values are set to
+        the current ones first."""
+        for record, names in PER_PEDESTRIAN_STATE.items():
+            fields = {}
+            for name in names:
+                key = f"{record}.{name}"
+                target = arrays[key]
+                current = getattr(getattr(self, record), name)
+                if target.shape != current.shape or target.dtype != current.dtype:
+                    raise InvalidParameter(f"{key}: expected {current.dtype} {current.shape}, got "
+                                           f"{target.dtype} {target.shape}")
+                target[...] = current
+                fields[name] = target
+            setattr(self, record, getattr(self, record)._replace(**fields))
+
+    def evaluate_forces(self, out: np.ndarray | None = None) -> np.ndarray:
+        """The total forces F(x, v) [N] of the current state into ``out`` (a new (N, 2) array by
+        default); the integrator's own force buffer is left untouched."""
+        out = np.zeros_like(self.bodies.f) if out is None else out
+        bodies = self.bodies._replace(f=out)
+        code, culprit, wall = compute_forces(bodies, self.desire, self.routes, self.boundary, self.model,
+                                             self.guards, self.neighbor_lists, self._partial, True, 0.0)
+        if code:
+            self.report_instability(culprit, code, wall)
+        return out
+
+    def ensure_forces(self) -> None:
+        """Make the integrator's force buffer hold F of the current state (velocity Verlet needs it
+        at the start of a step)."""
+        if not self._forces_valid:
+            self.evaluate_forces(self.bodies.f)
+            self._forces_valid = True
+
+    def invalidate_forces(self) -> None:
+        """Mark the force buffer stale (the state or the desire changed outside a step)."""
+        self._forces_valid = False
+
+    def note_time_loop(self, *, time: float, steps: int, rebuilds: int, lists, forces_valid: bool,
+                       exits_since: float | None = None) -> None:
+        """Book a time-loop run made outside :meth:`step` (a batch): the new time, the steps and
+        rebuilds done, the neighbour lists it left, and (``exits_since``) the exits after that time."""
+        self.time = float(time)
+        self.steps += int(steps)
+        self.rebuilds += int(rebuilds)
+        self.neighbor_lists = lists
+        self._forces_valid = forces_valid
+        if exits_since is not None:
+            exit_time = self.exits.exit_time
+            new = np.flatnonzero(self.exits.evacuated & (exit_time > exits_since))
+            for i in new[np.argsort(exit_time[new], kind="stable")]:
+                self.exit_events.append((float(exit_time[i]), int(i)))
+
     # ------------------------------------------------------------------ state access
     @property
     def n_pedestrians(self) -> int:
-        return self._x.shape[0]
+        return self.bodies.x.shape[0]
 
     @property
     def positions(self) -> np.ndarray:
         """(N, 2) positions [m], in the scene's order (x wrapped into [0, period) when periodic)."""
-        x = self._x.copy()
-        if self._period:
-            x[:, 0] = np.mod(x[:, 0], self._period)
+        x = self.bodies.x.copy()
+        x[:, 0] = wrap_x(x[:, 0], period=self.boundary.period)
         return x
 
     @property
     def velocities(self) -> np.ndarray:
         """(N, 2) velocities [m/s], in the scene's order."""
-        return self._v.copy()
+        return self.bodies.v.copy()
 
     @property
     def forces(self) -> np.ndarray:
         """(N, 2) total forces F(x, v) [N] of the current positions and velocities (freshly
         evaluated; the integrator's own force buffer is left untouched)."""
-        f = np.zeros_like(self._f)
-        self._evaluate_forces(f)
-        return f
+        return self.evaluate_forces()
 
     @property
     def active(self) -> np.ndarray:
         """(N,) bool: pedestrians still simulated (False once removed beyond the exit)."""
-        return self._active.copy()
+        return self.bodies.active.copy()
 
     @property
     def evacuated(self) -> np.ndarray:
         """(N,) bool: pedestrians that have crossed an exit (and were not re-injected since)."""
-        return self._evacuated.copy()
+        return self.exits.evacuated.copy()
 
     @property
     def n_evacuated(self) -> int:
@@ -184,12 +263,22 @@ class Simulator:
     @property
     def exit_times(self) -> np.ndarray:
         """(N,) time [s] of each pedestrian's exit crossing (the latest one with re-injection), ``inf`` if never out."""
-        return self._exit_time.copy()
+        return self.exits.exit_time.copy()
 
     @property
     def route_stage(self) -> np.ndarray:
         """(N,) index of each pedestrian's current target in its route (0 until it passes the first segment)."""
-        return self._stage.copy()
+        return self.routes.stage.copy()
+
+    @property
+    def desired_speed(self) -> np.ndarray:
+        """(N,) desired speeds v_d [m/s] in use (live; change them with :meth:`set_desire`)."""
+        return self.desire.speed
+
+    @property
+    def heading_mode(self) -> str:
+        """The desire's heading mode: ``"target"``, ``"relative"`` or ``"absolute"`` (:meth:`set_desire`)."""
+        return next(name for name, code in HEADING_MODES.items() if code == self.desire.mode)
 
     def target_directions(self) -> np.ndarray:
         """(N, 2) unit vectors e_i toward each pedestrian's current target, as the desire force uses
@@ -198,13 +287,13 @@ class Simulator:
         Evaluated by the desire kernel itself at v = 0 for unit mass, speed and tau."""
         n = self.n_pedestrians
         e = np.empty((n, 2))
-        desire_forces(self._x, np.zeros((n, 2)), e, np.ones(n), self._active, np.ones(n), 1.0, HEADING_TARGET,
-                      self._heading_cos, self._heading_sin, *self._route, self._stage)
+        still = Bodies(self.bodies.x, np.zeros((n, 2)), e, self.bodies.radius, np.ones(n), self.bodies.active)
+        desire_forces(still, e, Desire(np.ones(n), HEADING_TARGET, self.desire.cos, self.desire.sin), self.routes, 1.0)
         return e
 
     @property
     def radii(self) -> np.ndarray:
-        return self._radius.copy()
+        return self.bodies.radius.copy()
 
     # ------------------------------------------------------------------ policy hooks
     def set_desire(self, *, speed=None, heading=None, mode: str = "target") -> None:
@@ -223,16 +312,18 @@ class Simulator:
             if s.shape != (n,) or not np.isfinite(s).all() or (s < 0).any() or (s > MAX_DESIRED_SPEED).any():
                 raise InvalidParameter(f"speed must be a finite (N,) array in [0, {MAX_DESIRED_SPEED:g}] m/s with "
                                        f"N = {n}")
-            self.desired_speed[:] = s
-        self._heading_mode = HEADING_MODES[mode]
+            self.desire.speed[:] = s
+        code = HEADING_MODES[mode]
         if mode != "target":
             h = _float_array("heading", heading)
             if h.shape != (n,) or not np.isfinite(h).all():
                 raise InvalidParameter(f"heading must be a finite (N,) array with N = {n} for mode {mode!r}")
-            np.cos(h, out=self._heading_cos)
-            np.sin(h, out=self._heading_sin)
+            np.cos(h, out=self.desire.cos)
+            np.sin(h, out=self.desire.sin)
             if mode == "relative" and not h.any():  # no rotation: the plain target direction (bit-identical)
-                self._heading_mode = HEADING_TARGET
+                code = HEADING_TARGET
+        if code != self.desire.mode:
+            self.desire = self.desire._replace(mode=code)
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
@@ -276,28 +367,13 @@ class Simulator:
             self._advance(max(k, 1), stop_on_exit=True)
             bar.update(self.n_evacuated)
         bar.close()
-        return evacuation_time(exit_times=self._exit_time, n_pedestrians=self.n_pedestrians, fraction=fraction)
+        return evacuation_time(exit_times=self.exits.exit_time, n_pedestrians=self.n_pedestrians, fraction=fraction)
 
     # ------------------------------------------------------------------ internals
     def _rebuild(self) -> None:
-        p = self.scene.params
-        self._lists = stepper.rebuild(self._x, self._active, self.scene.walls, self._period, p.cutoff,
-                                      self.skin, self._x_ref, 0 if self._partial is None else self._partial.shape[0])
+        self.neighbor_lists = rebuild(self.bodies, self.boundary, self.model, self.upkeep,
+                                      0 if self._partial is None else self._partial.shape[0])
         self.rebuilds += 1
-
-    def _evaluate_forces(self, out: np.ndarray) -> None:
-        code, culprit, wall = total_forces(
-            self._x, self._v, out, self._radius, self._mass, self._active, self.desired_speed,
-            self._heading_mode, self._heading_cos, self._heading_sin, *self._route, self._stage,
-            self.scene.walls, self.scene.wall_properties, self._projection, self._period, self._model,
-            self.min_distance_fraction, self._lists, self._partial)
-        if code:
-            self._raise_unstable(culprit, code, wall)
-
-    def _ensure_forces(self) -> None:
-        if not self._forces_valid:
-            self._evaluate_forces(self._f)
-            self._forces_valid = True
 
     def _choose_dt(self) -> None:
         self.dt = stability.choose_dt(self)
@@ -338,33 +414,29 @@ class Simulator:
     def _advance_fixed(self, n_steps: int, stop_on_exit: bool = False) -> bool:
         """``n_steps`` steps of ``self.dt``; True if it stopped early on an exit (``stop_on_exit``)."""
         want_exit_events = stop_on_exit or self.scene.reinjection is not None or len(self.scene.exits) > 0
+        verlet = self._integrator_code == VELOCITY_VERLET
         while n_steps > 0:
-            if self._integrator_code == stepper.VELOCITY_VERLET:
-                self._ensure_forces()
-            done, t, event, culprit, code, wall, self._lists, rebuilds = stepper.advance(
-                n_steps, self.dt, self.time, self._integrator_code, want_exit_events,
-                self._x, self._v, self._f, self._radius, self._mass, self._active,
-                self.desired_speed, self._heading_mode, self._heading_cos, self._heading_sin,
-                *self._route, self._stage, self._stage_side,
-                self.scene.walls, self.scene.wall_properties, self._projection, self._period,
-                self.scene.exits, self._removal, self._evacuated, self._exit_time, self._exit_id, self._exit_side,
-                self._model, self.max_speed, self.min_distance_fraction, self.skin, self._x_ref, self._lists,
+            if verlet:
+                self.ensure_forces()
+            done, t, event, culprit, code, wall, self.neighbor_lists, rebuilds = advance(
+                n_steps, self.dt, self.time, self._integrator_code, want_exit_events, self.bodies, self.desire,
+                self.routes, self.boundary, self.exits, self.model, self.guards, self.upkeep, self.neighbor_lists,
                 self._partial)
             self.time = t
             self.steps += done
             self.rebuilds += rebuilds
             n_steps -= done
-            self._forces_valid = self._integrator_code == stepper.VELOCITY_VERLET
-            if event == stepper.EVENT_UNSTABLE:
-                self._raise_unstable(culprit, code, wall)
-            if event == stepper.EVENT_EXIT:
+            self._forces_valid = verlet
+            if event == EVENT_UNSTABLE:
+                self.report_instability(culprit, code, wall)
+            if event == EVENT_EXIT:
                 self._handle_exits()
                 if stop_on_exit:
                     return True
         return False
 
     def _handle_exits(self) -> None:
-        new = np.flatnonzero(self._evacuated & (self._exit_time == self.time))
+        new = np.flatnonzero(self.exits.evacuated & (self.exits.exit_time == self.time))
         for i in new:
             self.exit_events.append((self.time, int(i)))
         if self.scene.reinjection is not None and len(new):
@@ -374,18 +446,21 @@ class Simulator:
             self._forces_valid = False
 
     def _restart_route(self, i: int) -> None:
-        self._stage[i] = 0
-        t = self._route[0][i]
-        if self._route[1][t] == TARGET_SEGMENT:
-            a, b = self._route[2][t], self._route[3][t]
-            side = (b[0] - a[0]) * (self._x[i, 1] - a[1]) - (b[1] - a[1]) * (self._x[i, 0] - a[0])
-            self._stage_side[i] = 1.0 if side >= 0 else -1.0
+        routes = self.routes
+        routes.stage[i] = 0
+        t = routes.ptr[i]
+        if routes.kind[t] == TARGET_SEGMENT:
+            a, b = routes.a[t], routes.b[t]
+            x = self.bodies.x[i]
+            side = (b[0] - a[0]) * (x[1] - a[1]) - (b[1] - a[1]) * (x[0] - a[0])
+            routes.stage_side[i] = 1.0 if side >= 0 else -1.0
 
     def _reinject(self, i: int) -> None:
         """Place pedestrian i at a free spot at the rear of the room (see :class:`Reinjection`)."""
         spec = self.scene.reinjection
-        r = self._radius[i]
-        others = np.flatnonzero(self._active)
+        x, radius = self.bodies.x, self.bodies.radius
+        r = radius[i]
+        others = np.flatnonzero(self.bodies.active)
         others = others[others != i]
         x0, x1 = spec.x_range
         y0, y1 = spec.y_range
@@ -394,13 +469,13 @@ class Simulator:
             ys = self._rng.uniform(y0 + r + margin, y1 - r - margin, size=64)
             for y in ys:
                 p = np.array([column, y])
-                d = np.hypot(*(self._x[others] - p).T)
-                if np.all(d >= self._radius[others] + r) and (
+                d = np.hypot(*(x[others] - p).T)
+                if np.all(d >= radius[others] + r) and (
                         not len(self.scene.walls) or self.scene.wall_distances(p[None, :]).min() >= r):
-                    self._x[i] = p
-                    self._v[i] = 0.0
-                    self._evacuated[i] = False
-                    self._exit_id[i] = -1
+                    x[i] = p
+                    self.bodies.v[i] = 0.0
+                    self.exits.evacuated[i] = False
+                    self.exits.exit_id[i] = -1
                     self._restart_route(i)
                     return
         raise SimulationUnstable(time=self.time, pedestrian=i, dt=self.dt,
@@ -409,18 +484,15 @@ class Simulator:
     def _wall_distance(self, i: int, wall: int) -> float:
         """Distance [m] of pedestrian i from a wall as the force uses it (negative: beyond a one-sided
         wall's line)."""
-        x = self._x[i].copy()
-        if self._period:
-            x[0] = np.mod(x[0], self._period)
+        x = self.positions[i]
         side = float(self.scene.wall_sides[wall])
-        return float(signed_wall_distance(x, self.scene.walls[wall], side=side,
-                                          projection=self.scene.wall_model == "projection"))
+        return float(signed_wall_distance(x, self.scene.walls[wall], side=side, projection=self.boundary.projection))
 
-    def _raise_unstable(self, culprit: int, code: int, wall: int = -1) -> None:
-        x = self._x[culprit].copy()
-        if self._period:
-            x[0] = np.mod(x[0], self._period)
-        v = self._v[culprit]
+    def report_instability(self, culprit: int, code: int, wall: int = -1) -> None:
+        """Raise the :class:`SimulationUnstable` of a guard's verdict (``code``, the culprit
+        pedestrian and wall from the time loop) with its diagnosis and suggested step."""
+        x = self.positions[culprit]
+        v = self.bodies.v[culprit]
         speed = float(np.hypot(*v))
         suggested = stability.suggest_dt(self, failed_dt=self.dt)
         where = f"at ({x[0]:.6g}, {x[1]:.6g}) m"
@@ -433,7 +505,7 @@ class Simulator:
                       f"permanent)")
             limit = stability.state_dt_limit(self)
             jump = speed * self.dt
-            radius = float(self._radius[culprit])
+            radius = float(self.bodies.radius[culprit])
             if jump > 0.5 * radius:
                 suggested = min(suggested, 0.25 * radius / speed)
                 hint = (f"the step carries it {jump:.3g} m at {speed:.3g} m/s, more than half its radius: "
@@ -467,7 +539,7 @@ class Simulator:
         elif code == UNSTABLE_OVERLAP:
             reason = (f"centre came closer than {self.min_distance_fraction:g} x the contact distance "
                       f"to another pedestrian ({where})")
-        elif not np.isfinite(v).all() or not np.isfinite(self._x[culprit]).all():
+        elif not np.isfinite(v).all() or not np.isfinite(self.bodies.x[culprit]).all():
             reason = "non-finite position or velocity (NaN/inf)"
         else:
             reason = f"speed {speed:.4g} m/s exceeds the physical limit {self.max_speed:.4g} m/s ({where})"

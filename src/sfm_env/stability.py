@@ -5,9 +5,11 @@ Per pedestrian i (Gershgorin bound of the linearised dynamics, masses m_i)::
     omega_i^2  = sum_j K_ij (1/m_i + 1/m_j) + sum_W K_iW/m_i               [1/s^2]
     lambda_i   = 1/tau + sum_j gamma_ij (1/m_i + 1/m_j) + sum_W gamma_iW/m_i   [1/s]
 
-with the normal stiffness ``K = -d f_n/d r = k_n + (A/B^2) exp((R_ij - r_ij)/B)`` [N/m]
-(k_n only in contact; read off :func:`interaction_force` by a finite difference, so the force
-law lives in one place) and the friction rate ``gamma = k_t g(R_ij - r_ij)`` [kg/s].
+with the normal stiffness ``K = -d f_n/d r = (A/B) exp((R_ij - r_ij)/B) + k_n + 2 k_n2 g`` [N/m]
+(the contact terms only in contact; read off the force law's position-dependent part
+:func:`~sfm_env.kernels.force_law.normal_magnitude` by a finite difference, so the force law lives
+in one place) and the friction rate ``gamma = k_t g(R_ij - r_ij)`` [kg/s]
+(:func:`~sfm_env.kernels.force_law.friction_coefficient`).
 Every overlap is taken ``lookahead`` [m] deeper than it is now (contacts that are about to
 form or deepen before the next re-evaluation count already; ``dt="auto"`` uses the approach
 distance of two pedestrians at the top speed over ``AUTO_INTERVAL`` steps, at least ``LOOKAHEAD``).
@@ -30,8 +32,9 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels.friction_split import _friction_rate
-from .kernels.interactions import FASTMATH, interaction_force, wall_offset
+from .kernels.force_law import friction_coefficient, normal_magnitude
+from .kernels.geometry import FASTMATH, wall_offset, wrap
+from .kernels.state import model_record
 
 #: fraction of the estimated stability limit used by ``dt="auto"`` (measured margin: docs/accuracy.md)
 SAFETY = 0.5
@@ -52,25 +55,36 @@ _FD = 1e-7  # finite-difference step of the normal stiffness [m]
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
-def _normal_stiffness(d, contact_distance, A, B, k_n):
-    """-d f_n / d r [N/m] at centre distance d, from two evaluations of interaction_force."""
-    f_near, _ = interaction_force(d - _FD, 0.0, d - _FD, contact_distance, 0.0, 0.0, A, B, k_n, 0.0, True)
-    f_far, _ = interaction_force(d, 0.0, d, contact_distance, 0.0, 0.0, A, B, k_n, 0.0, True)
+def _normal_stiffness(d, contact_distance, model):
+    """-d f_n / d r [N/m] at centre distance d: the local stiffness of the force law's
+    position-dependent part (:func:`~sfm_env.kernels.force_law.normal_magnitude`), by a finite
+    difference, so that any term added there is counted here."""
+    f_near = normal_magnitude(contact_distance - (d - _FD), model)
+    f_far = normal_magnitude(contact_distance - d, model)
     return (f_near - f_far) / _FD
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def contact_rates(x, radius, mass, active, lists, walls, wall_props, projection, period, model, lookahead):
+def contact_rates(bodies, lists, boundary, model, lookahead):
     """Per-pedestrian ``(omega^2 [1/s^2], lambda [1/s])`` of the current state (see the module)."""
-    tau, A, B, k_n, k_t, cutoff = model
-    ptr, index, shift, wall_ptr, wall_index = lists
+    x = bodies.x
+    radius = bodies.radius
+    mass = bodies.mass
+    active = bodies.active
+    ptr = lists.ptr
+    index = lists.index
+    shift = lists.shift
+    wall_ptr = lists.wall_ptr
+    wall_index = lists.wall_index
+    walls = boundary.walls
+    cutoff = model.cutoff
     n = x.shape[0]
     omega2 = np.zeros(n)
     rate = np.zeros(n)
     for i in range(n):
         if not active[i]:
             continue
-        rate[i] += 1.0 / tau
+        rate[i] += 1.0 / model.tau
         for k in range(ptr[i], ptr[i + 1]):
             j = index[k]
             rx = x[i, 0] - x[j, 0] + shift[k]
@@ -81,27 +95,25 @@ def contact_rates(x, radius, mass, active, lists, walls, wall_props, projection,
             de = max(d - lookahead, 1e-6)
             cd = radius[i] + radius[j]
             w = 1.0 / mass[i] + 1.0 / mass[j]
-            stiffness = _normal_stiffness(de, cd, A, B, k_n)
-            gamma, _, _ = _friction_rate(de, 0.0, de, cd, B, k_t)
+            stiffness = _normal_stiffness(de, cd, model)
+            gamma = friction_coefficient(max(cd - de, 0.0), model)
             omega2[i] += stiffness * w
             omega2[j] += stiffness * w
             rate[i] += gamma * w
             rate[j] += gamma * w
-        px = x[i, 0]
-        if period > 0.0:
-            px -= period * math.floor(px / period)
+        px = wrap(x[i, 0], boundary.period)
         for k in range(wall_ptr[i], wall_ptr[i + 1]):
             wl = wall_index[k]
             _, _, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0], walls[wl, 1, 1],
-                                  projection, wall_props[wl, 0])
+                                  boundary.projection, boundary.props[wl, 0])
             if d >= cutoff or d == 0.0:
                 continue
             if d > 0.0:
                 de = max(d - lookahead, 1e-6)
             else:  # beyond a one-sided wall's line (signed distance): deeper, and stiffer
                 de = d - lookahead
-            omega2[i] += _normal_stiffness(de, radius[i], A, B, k_n) / mass[i]
-            gamma, _, _ = _friction_rate(de, 0.0, de, radius[i], B, k_t)
+            omega2[i] += _normal_stiffness(de, radius[i], model) / mass[i]
+            gamma = friction_coefficient(max(radius[i] - de, 0.0), model)
             rate[i] += gamma / mass[i]
     return omega2, rate
 
@@ -122,8 +134,7 @@ def stable_dt_limit(*, omega2, damping) -> float:
 def state_dt_limit(sim, *, integrator: str | None = None, lookahead: float = LOOKAHEAD) -> float:
     """The stability limit [s] (no safety factor) of the simulator's current state for
     ``integrator`` (default: the simulator's own)."""
-    omega2, rate = contact_rates(sim._x, sim._radius, sim._mass, sim._active, sim._lists, sim.scene.walls,
-                                 sim.scene.wall_properties, sim._projection, sim._period, sim._model, lookahead)
+    omega2, rate = contact_rates(sim.bodies, sim.neighbor_lists, sim.boundary, sim.model, lookahead)
     if not (np.isfinite(omega2).all() and np.isfinite(rate).all()):
         return math.nan
     exact = (integrator or sim.integrator) in EXACT_DAMPING
@@ -146,7 +157,7 @@ def choose_dt(sim, *, safety: float = SAFETY, dt_max: float = DT_MAX) -> float:
     step in use: if it is consistent, grow it to the limit it allows when that is consistent
     too (2 evaluations); if not, ``allowed(dt)`` is consistent and 3 log-bisections between it
     and ``dt`` return the safe end (5 evaluations)."""
-    top = max(float(np.sqrt((sim._v[sim._active] ** 2).sum(axis=1)).max(initial=0.0)),
+    top = max(float(np.sqrt((sim.bodies.v[sim.bodies.active] ** 2).sum(axis=1)).max(initial=0.0)),
               float(sim.desired_speed.max(initial=0.0)), 1e-9)
 
     def allowed(dt):
@@ -193,7 +204,8 @@ def theoretical_dt_limit(*, params, integrator: str, overlap: float, contacts: i
     equal contacts of depth ``overlap`` [m] to equal pedestrians (e.g. 6 in a dense crowd)."""
     d = 2.0 * params.radius - overlap
     w = 2.0 / params.mass
-    stiffness = _normal_stiffness(d, 2.0 * params.radius, params.A, params.B, params.k_n)
-    gamma, _, _ = _friction_rate(d, 0.0, d, 2.0 * params.radius, params.B, params.k_t)
+    model = model_record(params)
+    stiffness = _normal_stiffness(d, 2.0 * params.radius, model)
+    gamma = friction_coefficient(max(overlap, 0.0), model)
     damping = 0.0 if integrator in EXACT_DAMPING else 1.0 / params.tau + contacts * gamma * w
     return stable_dt_limit(omega2=contacts * stiffness * w, damping=damping)

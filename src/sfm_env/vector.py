@@ -3,7 +3,7 @@
 :class:`BatchedSimulator` stacks the state of B :class:`~sfm_env.Simulator` objects into
 ``(B, N, ...)`` arrays (each simulator keeps views of its slice, so ``sims[b].positions`` etc.
 still work) and advances all of them with one call of :func:`advance_batch`, which runs the
-engine's own time loop (:func:`sfm_env.kernels.stepper.advance`) scene after scene: the
+engine's own time loop (:func:`sfm_env.kernels.time_loop.advance`) scene after scene: the
 physics is the engine's, and each scene evolves exactly as the same scene stepped alone.
 
 :class:`VectorEnv` is the array-in/array-out environment on top of it (auto-reset, no Python
@@ -28,32 +28,30 @@ from numba import njit, prange
 from numba.typed import List
 
 from .errors import InvalidParameter, require_positive
-from .kernels import stepper
+from .kernels.integrators import VELOCITY_VERLET
 from .kernels.parallel import int_zeros
+from .kernels.state import Bodies, Desire, Exits, Guards, Routes, Upkeep
+from .kernels.time_loop import EVENT_UNSTABLE, advance
 from .scene import Scene
 from .simulator import HEADING_MODES, Simulator
 
-#: Simulator arrays stacked into (B, ...) batch arrays; each simulator keeps a view of its slice
-STACKED = ("_x", "_v", "_f", "_radius", "_mass", "_active", "desired_speed", "_heading_cos", "_heading_sin",
-           "_stage", "_stage_side", "_evacuated", "_exit_time", "_exit_id", "_exit_side", "_x_ref")
 OBSERVATION_SIZE = 5  # x, y, vx, vy, active
 
 
 @njit(cache=True)
-def _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed, heading_mode,
-                   heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage, stage_side,
-                   walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time, exit_id,
-                   exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists, steps_done, events, culprits,
-                   codes, culprit_walls, rebuilds):
-    """Scene b of the batch: the engine's own time loop on its slices; results into slot b."""
-    m = model[b]
-    done, t, event, culprit, code, wall, new_lists, r = stepper.advance(
-        n_steps, dt, times[b], integrator, False, x[b], v[b], f[b], radius[b], mass[b], active[b],
-        desired_speed[b], heading_mode[b], heading_cos[b], heading_sin[b],
-        route_ptr[b], route_kind[b], route_a[b], route_b[b], stage[b], stage_side[b],
-        walls, wall_props, projection, period, exits, removal_distance[b], evacuated[b], exit_time[b], exit_id[b],
-        exit_side[b], (m[0], m[1], m[2], m[3], m[4], m[5]), max_speed[b], min_distance_fraction, skin,
-        x_ref[b], lists[b])
+def _advance_scene(b, n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits, removal, models,
+                   max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits, codes,
+                   culprit_walls, rebuilds):
+    """Scene b of the batch: the engine's own time loop on its slices of the stacked records."""
+    done, t, event, culprit, code, wall, new_lists, r = advance(
+        n_steps, dt, times[b], integrator, False,
+        Bodies(bodies.x[b], bodies.v[b], bodies.f[b], bodies.radius[b], bodies.mass[b], bodies.active[b]),
+        Desire(desire.speed[b], modes[b], desire.cos[b], desire.sin[b]),
+        Routes(routes.ptr[b], routes.kind[b], routes.a[b], routes.b[b], routes.stage[b], routes.stage_side[b]),
+        boundary,
+        Exits(exits.segments, removal[b], exits.evacuated[b], exits.exit_time[b], exits.exit_id[b],
+              exits.exit_side[b]),
+        models[b], Guards(max_speed[b], min_distance_fraction), Upkeep(upkeep.x_ref[b], upkeep.skin), lists[b])
     lists[b] = new_lists
     times[b] = t
     steps_done[b] = done
@@ -65,40 +63,34 @@ def _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, act
 
 
 @njit(cache=True)
-def advance_batch(n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed, heading_mode,
-                  heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage, stage_side,
-                  walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time, exit_id,
-                  exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists, steps_done, events, culprits, codes, culprit_walls):
-    """``n_steps`` steps of every scene b (state arrays ``(B, ...)``, ``model`` (B, 6), per-scene
-    ``times``, ``heading_mode``, ``removal_distance``, ``max_speed``; ``lists`` a typed list of the
-    scenes' neighbour lists, replaced in place). A scene stops early only if it became unstable;
-    ``steps_done``, ``events``, ``culprits``, ``codes`` receive what :func:`stepper.advance` returned.
-    Returns the number of neighbour-list rebuilds per scene (``(B,)``)."""
-    rebuilds = np.zeros(x.shape[0], np.int64)
-    for b in range(x.shape[0]):
-        _advance_scene(b, n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
-                       heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
-                       stage_side, walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time,
-                       exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
-                       steps_done, events, culprits, codes, culprit_walls, rebuilds)
+def advance_batch(n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits, removal, models,
+                  max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits, codes, culprit_walls):
+    """``n_steps`` steps of every scene b. ``bodies``, ``desire``, ``routes``, ``exits``, ``upkeep`` are
+    the state records with every per-pedestrian array stacked ``(B, ...)``; per scene: ``modes``
+    (heading modes), ``removal`` (removal distances), ``models`` (a typed list of Model records),
+    ``max_speed``, ``times``; ``boundary`` is shared; ``lists`` a typed list of the scenes'
+    neighbour lists, replaced in place. A scene stops early only if it became unstable;
+    ``steps_done``, ``events``, ``culprits``, ``codes``, ``culprit_walls`` receive what
+    :func:`~sfm_env.kernels.time_loop.advance` returned. Returns the rebuilds per scene ``(B,)``."""
+    rebuilds = np.zeros(bodies.x.shape[0], np.int64)
+    for b in range(bodies.x.shape[0]):
+        _advance_scene(b, n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits, removal,
+                       models, max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits, codes,
+                       culprit_walls, rebuilds)
     return rebuilds
 
 
 @njit(cache=True, parallel=True)
-def advance_batch_parallel(n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
-                           heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
-                           stage_side, walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time,
-                           exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
-                           steps_done, events, culprits, codes, culprit_walls):
+def advance_batch_parallel(n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits, removal,
+                           models, max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits,
+                           codes, culprit_walls):
     """:func:`advance_batch` with the scenes spread over the cores (``prange``): scenes are
     independent, so each evolves bit-for-bit as in the serial batch, whatever the thread count."""
-    rebuilds = int_zeros(x.shape[0])  # (np.zeros here would be a parallel region of its own)
-    for b in prange(x.shape[0]):
-        _advance_scene(np.int64(b), n_steps, dt, times, integrator, x, v, f, radius, mass, active, desired_speed,
-                       heading_mode, heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b, stage,
-                       stage_side, walls, wall_props, projection, period, exits, removal_distance, evacuated, exit_time,
-                       exit_id, exit_side, model, max_speed, min_distance_fraction, skin, x_ref, lists,
-                       steps_done, events, culprits, codes, culprit_walls, rebuilds)
+    rebuilds = int_zeros(bodies.x.shape[0])  # (np.zeros here would be a parallel region of its own)
+    for b in prange(bodies.x.shape[0]):
+        _advance_scene(np.int64(b), n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits,
+                       removal, models, max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits,
+                       codes, culprit_walls, rebuilds)
     return rebuilds
 
 
@@ -110,7 +102,11 @@ class BatchedSimulator:
     with re-injection are refused (re-injection is done in Python between compiled calls).
     ``parallel=True`` spreads the scenes over the cores (:func:`advance_batch_parallel`; results
     identical to the serial batch).
-    ``sims[b]`` is the simulator of scene b: read its state as usual; step only the batch.
+
+    The batch owns the state: every per-pedestrian array of the B simulators stacked ``(B, ...)``
+    (:attr:`arrays`, by the names of :meth:`Simulator.per_pedestrian_arrays`); ``sims[b]`` is the
+    simulator of scene b, attached to views of its slices (:meth:`Simulator.attach_arrays`): read
+    its state as usual; step only the batch.
     """
 
     def __init__(self, scenes, dt: float = 1e-4, integrator: str = "velocity_verlet", *, skin: float = 0.06,
@@ -126,13 +122,12 @@ class BatchedSimulator:
                      for scene in scenes]
         self._check_same_geometry(scenes)
         first = self.sims[0]
-        self._integrator_code = first._integrator_code
-        self._shared = (first.scene.walls, first.scene.wall_properties, first._projection, first._period, first.scene.exits)
-        self._batch = {name: np.stack([getattr(sim, name) for sim in self.sims]) for name in STACKED}
-        self._routes = [np.stack([sim._route[k] for sim in self.sims]) for k in range(4)]
-        self._lists = List([sim._lists for sim in self.sims])
+        self.arrays = {name: np.stack([sim.per_pedestrian_arrays()[name] for sim in self.sims])
+                       for name in first.per_pedestrian_arrays()}
+        self._lists = List([sim.neighbor_lists for sim in self.sims])
+        self._models = List([sim.model for sim in self.sims])
         for b, sim in enumerate(self.sims):
-            self._bind(b, sim)
+            sim.attach_arrays({name: stacked[b] for name, stacked in self.arrays.items()})
 
     @property
     def n_scenes(self) -> int:
@@ -151,17 +146,17 @@ class BatchedSimulator:
     @property
     def velocities(self) -> np.ndarray:
         """(B, N, 2) velocities [m/s]."""
-        return self._batch["_v"].copy()
+        return self.arrays["bodies.v"].copy()
 
     @property
     def active(self) -> np.ndarray:
         """(B, N) bool: pedestrians still simulated."""
-        return self._batch["_active"].copy()
+        return self.arrays["bodies.active"].copy()
 
     @property
     def evacuated(self) -> np.ndarray:
         """(B, N) bool: pedestrians that crossed an exit."""
-        return self._batch["_evacuated"].copy()
+        return self.arrays["exits.evacuated"].copy()
 
     @property
     def times(self) -> np.ndarray:
@@ -173,13 +168,17 @@ class BatchedSimulator:
         self._check_same_geometry([scene])
         first = self.sims[0]
         sim = Simulator(scene, dt=self.dt, integrator=first.integrator, skin=first.skin, parallel=False)
-        for name in STACKED:
-            self._batch[name][b] = getattr(sim, name)
-        for k in range(4):
-            self._routes[k][b] = sim._route[k]
-        self._lists[b] = sim._lists
+        sim.attach_arrays({name: stacked[b] for name, stacked in self.arrays.items()})
+        self._lists[b] = sim.neighbor_lists
+        self._models[b] = sim.model
         self.sims[b] = sim
-        self._bind(b, sim)
+
+    def set_desire(self, *, speed: np.ndarray, heading: np.ndarray, mode: str = "relative") -> None:
+        """Set every scene's desire at once: ``speed`` and ``heading`` ``(B, N)`` as for
+        :meth:`Simulator.set_desire` (which checks them)."""
+        for b, sim in enumerate(self.sims):
+            sim.set_desire(speed=speed[b], heading=heading[b], mode=mode)
+            sim.invalidate_forces()
 
     def step(self, n: int = 1, *, raise_unstable: bool = True) -> np.ndarray:
         """Advance every scene ``n`` steps in one compiled call.
@@ -191,9 +190,10 @@ class BatchedSimulator:
         if int(n) != n or n < 0:
             raise InvalidParameter(f"n must be a non-negative integer, got {n!r}")
         n_scenes = self.n_scenes
-        if self._integrator_code == stepper.VELOCITY_VERLET:
+        verlet = self.sims[0].integrator_code == VELOCITY_VERLET
+        if verlet:
             for sim in self.sims:
-                sim._ensure_forces()
+                sim.ensure_forces()
         start = self.times
         times = start.copy()
         steps_done = np.zeros(n_scenes, np.int64)
@@ -201,36 +201,30 @@ class BatchedSimulator:
         culprits = np.zeros(n_scenes, np.int64)
         codes = np.zeros(n_scenes, np.int64)
         culprit_walls = np.zeros(n_scenes, np.int64)
-        walls, wall_props, projection, period, exits = self._shared
-        s = self._batch
+        a = self.arrays
+        first = self.sims[0]
+        bodies = Bodies(a["bodies.x"], a["bodies.v"], a["bodies.f"], a["bodies.radius"], a["bodies.mass"],
+                        a["bodies.active"])
+        desire = Desire(a["desire.speed"], 0, a["desire.cos"], a["desire.sin"])
+        routes = Routes(a["routes.ptr"], a["routes.kind"], a["routes.a"], a["routes.b"], a["routes.stage"],
+                        a["routes.stage_side"])
+        exits = Exits(first.exits.segments, 0.0, a["exits.evacuated"], a["exits.exit_time"], a["exits.exit_id"],
+                      a["exits.exit_side"])
+        upkeep = Upkeep(a["upkeep.x_ref"], first.upkeep.skin)
         rebuilds = (advance_batch_parallel if self.parallel else advance_batch)(
-            int(n), self.dt, times, self._integrator_code, s["_x"], s["_v"], s["_f"], s["_radius"], s["_mass"],
-            s["_active"], s["desired_speed"], np.array([sim._heading_mode for sim in self.sims], np.int64),
-            s["_heading_cos"], s["_heading_sin"], *self._routes, s["_stage"], s["_stage_side"],
-            walls, wall_props, projection, period, exits, np.array([sim._removal for sim in self.sims]),
-            s["_evacuated"], s["_exit_time"], s["_exit_id"], s["_exit_side"],
-            np.array([sim._model for sim in self.sims]), np.array([sim.max_speed for sim in self.sims]),
-            self.sims[0].min_distance_fraction, self.sims[0].skin, s["_x_ref"], self._lists,
-            steps_done, events, culprits, codes, culprit_walls)
-        unstable = events == stepper.EVENT_UNSTABLE
+            int(n), self.dt, times, first.integrator_code, bodies, desire,
+            np.array([sim.desire.mode for sim in self.sims], np.int64), routes, first.boundary, exits,
+            np.array([sim.exits.removal_distance for sim in self.sims]), self._models,
+            np.array([sim.guards.max_speed for sim in self.sims]), first.guards.min_distance_fraction, upkeep,
+            self._lists, steps_done, events, culprits, codes, culprit_walls)
+        unstable = events == EVENT_UNSTABLE
         for b, sim in enumerate(self.sims):
-            sim.time = float(times[b])
-            sim.steps += int(steps_done[b])
-            sim.rebuilds += int(rebuilds[b])
-            sim._lists = self._lists[b]
-            sim._forces_valid = self._integrator_code == stepper.VELOCITY_VERLET
-            new = np.flatnonzero(sim._evacuated & (sim._exit_time > start[b]))
-            for i in new[np.argsort(sim._exit_time[new], kind="stable")]:
-                sim.exit_events.append((float(sim._exit_time[i]), int(i)))
+            sim.note_time_loop(time=times[b], steps=steps_done[b], rebuilds=rebuilds[b], lists=self._lists[b],
+                               forces_valid=verlet, exits_since=start[b])
         if raise_unstable and unstable.any():
             b = int(np.argmax(unstable))
-            self.sims[b]._raise_unstable(int(culprits[b]), int(codes[b]), int(culprit_walls[b]))
+            self.sims[b].report_instability(int(culprits[b]), int(codes[b]), int(culprit_walls[b]))
         return unstable
-
-    def _bind(self, b: int, sim: Simulator) -> None:
-        for name in STACKED:
-            setattr(sim, name, self._batch[name][b])
-        sim._route = tuple(self._routes[k][b] for k in range(4))
 
     def _check_same_geometry(self, scenes) -> None:
         ref = self.sims[0].scene
@@ -306,20 +300,15 @@ class VectorEnv:
         if actions.shape != shape or not np.isfinite(actions).all():
             raise InvalidParameter(f"actions must be a finite {shape} array (speed [m/s], heading [rad]), "
                                    f"got shape {actions.shape}")
-        relative = HEADING_MODES["relative"]
         speed = np.clip(actions[..., 0], 0.0, self.max_speed)
-        batch._batch["desired_speed"][:] = np.where(batch._batch["_active"], speed, 0.0)
-        np.cos(actions[..., 1], out=batch._batch["_heading_cos"])
-        np.sin(actions[..., 1], out=batch._batch["_heading_sin"])
-        for sim in batch.sims:
-            sim._heading_mode = relative
-            sim._forces_valid = False  # the desire changed
+        batch.set_desire(speed=np.where(batch.arrays["bodies.active"], speed, 0.0), heading=actions[..., 1],
+                         mode="relative")
         unstable = batch.step(self.steps_per_action, raise_unstable=False)
         self.episode_steps += 1
         observation = self.observe()
         reward = self.rewards()
-        active = batch._batch["_active"]
-        terminated = ~(active & ~batch._batch["_evacuated"]).any(axis=1)
+        active = batch.arrays["bodies.active"]
+        terminated = ~(active & ~batch.arrays["exits.evacuated"]).any(axis=1)
         truncated = (self.episode_steps >= self.max_episode_steps) | unstable
         ended = np.flatnonzero(terminated | truncated)
         infos = {"unstable": unstable, "final_observation": {int(b): observation[b].copy() for b in ended}}
@@ -335,8 +324,8 @@ class VectorEnv:
         batch = self.batch
         out = np.empty((self.n_scenes, batch.n_pedestrians, OBSERVATION_SIZE))
         out[..., 0:2] = batch.positions
-        out[..., 2:4] = batch._batch["_v"]
-        out[..., 4] = batch._batch["_active"]
+        out[..., 2:4] = batch.arrays["bodies.v"]
+        out[..., 4] = batch.arrays["bodies.active"]
         return out
 
     def rewards(self) -> np.ndarray:
@@ -345,7 +334,7 @@ class VectorEnv:
         n = batch.n_pedestrians
         out = np.zeros((self.n_scenes, n))
         for b, sim in enumerate(batch.sims):
-            out[b] = np.einsum("ij,ij->i", sim._v, sim.target_directions()) * sim._active
+            out[b] = np.einsum("ij,ij->i", sim.bodies.v, sim.target_directions()) * sim.bodies.active
         return out
 
     def _next_seeds(self, count: int) -> list[int]:

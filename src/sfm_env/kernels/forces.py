@@ -1,9 +1,13 @@
-"""The force sum: desire + every listed pair + every listed wall, for all pedestrians.
+"""The serial force pass: desire + every listed pair + every listed wall, for all pedestrians.
 
     F_i = m_i (v_d,i e_i - v_i)/tau + sum_j f_ij + sum_W f_iW        [N]
 
-with ``f_ij`` and ``f_iW`` from :func:`interactions.interaction_force`. Pair forces are computed
-once per pair and applied to both bodies (Newton's third law holds to round-off).
+with ``f_ij`` and ``f_iW`` composed from the parts of :mod:`.force_law`. Pair forces are computed
+once per pair and applied to both bodies (Newton's third law holds to round-off). The row
+kernels (``*_rows``: the pedestrians ``start <= i < stop``) are shared with the parallel pass
+(:mod:`.parallel`); :mod:`.force_pass` chooses between the two. ``dissipative`` False leaves out
+the velocity-dependent terms (:data:`.force_law.DISSIPATIVE_TERMS`: desire and friction) for the
+split integrators. State arguments are the records of :mod:`.state`.
 """
 from __future__ import annotations
 
@@ -12,9 +16,9 @@ import math
 import numpy as np
 from numba import njit
 
+from .force_law import desire_direction, desire_force, has_contact_terms, interaction_force
+from .geometry import FASTMATH, crossing_point, rounds_free_end, wall_offset, wrap
 from .indexing import row
-from .interactions import (FASTMATH, crossing_point, desire_direction, interaction_force, rounds_free_end,
-                           wall_offset)
 
 #: heading modes for the desire direction (set by policies / the RL environment)
 HEADING_TARGET = 0  # e_i points to the target
@@ -29,53 +33,69 @@ WALL_CROSSING = 3  # a centre crossed a two-sided wall segment in the last drift
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def desire_forces(x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos, heading_sin,
-                  route_ptr, route_kind, route_a, route_b, stage):
-    """Overwrite ``f`` with the desire force ``m (v_d e - v)/tau`` [N] (zero for inactive pedestrians
-    and for those whose target is None)."""
-    desire_force_rows(0, x.shape[0], x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos,
-                      heading_sin, route_ptr, route_kind, route_a, route_b, stage)
+def desire_forces(bodies, out, desire, routes, tau):
+    """Overwrite ``out`` (N, 2) with the desire force ``m (v_d e - v)/tau`` [N] (zero for inactive
+    pedestrians and for those whose target is None)."""
+    desire_force_rows(0, bodies.x.shape[0], bodies, out, desire, routes, tau)
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def desire_force_rows(start, stop, x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos,
-                      heading_sin, route_ptr, route_kind, route_a, route_b, stage):
+def desire_force_rows(start, stop, bodies, out, desire, routes, tau):
     """:func:`desire_forces` for the pedestrians ``start <= i < stop`` only."""
+    x = bodies.x
+    v = bodies.v
+    mass = bodies.mass
+    active = bodies.active
+    speed = desire.speed
+    mode = desire.mode
+    heading_cos = desire.cos
+    heading_sin = desire.sin
+    route_ptr = routes.ptr
+    route_kind = routes.kind
+    route_a = routes.a
+    route_b = routes.b
+    stage = routes.stage
     for i in range(start, stop):
         u = row(i)
         if not active[u]:
-            f[u, 0] = 0.0
-            f[u, 1] = 0.0
+            out[u, 0] = 0.0
+            out[u, 1] = 0.0
             continue
         t = route_ptr[u] + stage[u]
         kind = route_kind[t]
         if kind == 0:
-            f[u, 0] = 0.0
-            f[u, 1] = 0.0
+            out[u, 0] = 0.0
+            out[u, 1] = 0.0
             continue
         ex, ey = desire_direction(x[u, 0], x[u, 1], kind, route_a[t, 0], route_a[t, 1],
                                   route_b[t, 0], route_b[t, 1])
-        if heading_mode == HEADING_RELATIVE:
+        if mode == HEADING_RELATIVE:
             c = heading_cos[u]
             s = heading_sin[u]
             ex, ey = c * ex - s * ey, s * ex + c * ey
-        elif heading_mode == HEADING_ABSOLUTE:
+        elif mode == HEADING_ABSOLUTE:
             ex = heading_cos[u]
             ey = heading_sin[u]
-        k = mass[u] / tau
-        f[u, 0] = k * (desired_speed[u] * ex - v[u, 0])
-        f[u, 1] = k * (desired_speed[u] * ey - v[u, 1])
+        out[u, 0], out[u, 1] = desire_force(mass[u], tau, speed[u], ex, ey, v[u, 0], v[u, 1])
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def add_pair_forces(x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff, min_distance_fraction):
-    """Add every listed pair's force within ``cutoff`` [m] to ``f`` (j gets the opposite).
+def clear_rows(start, stop, out):
+    """``out[i] = 0`` for ``start <= i < stop`` (the desire's place when it is left out)."""
+    for i in range(start, stop):
+        u = row(i)
+        out[u, 0] = 0.0
+        out[u, 1] = 0.0
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def add_pair_forces(bodies, out, lists, model, guards, dissipative):
+    """Add every listed pair's force within the cut-off to ``out`` (j gets the opposite).
 
     Returns ``(code, pedestrian)``: ``UNSTABLE_OVERLAP`` if two centres came closer than
     ``min_distance_fraction * (R_i + R_j)`` (no stable step does that), else ``STABLE``.
     """
-    code, culprit, _ = add_pair_force_rows(0, x.shape[0], x, v, f, radius, ptr, index, shift, A, B, k_n, k_t,
-                                           cutoff, min_distance_fraction)
+    code, culprit, _ = add_pair_force_rows(0, bodies.x.shape[0], bodies, out, lists, model, guards, dissipative)
     return code, culprit
 
 
@@ -86,7 +106,7 @@ PAIR_BLOCK = 256
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, A, B, k_n, k_t, has_contact, rc2,
+def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, model, has_contact, friction, rc2,
                          min_distance_fraction):
     """``(gx[q], gy[q])`` = :func:`interaction_force` of the pairs q < m (zero beyond the cut-off
     ``sqrt(rc2)`` and for coincident centres) from contiguous buffers of ``x_i - x_j`` [m],
@@ -99,7 +119,7 @@ def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, A, B, k_
         inside = d2 < rc2
         too_close += 1 if (inside and d < min_distance_fraction * contact_distance[q]) else 0
         fx, fy = interaction_force(rx[q], ry[q], d if d > 0.0 else 1.0, contact_distance[q], dvx[q], dvy[q],
-                                   A, B, k_n, k_t, has_contact)
+                                   model, has_contact, friction)
         keep = inside and d > 0.0
         gx[q] = fx if keep else 0.0
         gy[q] = fy if keep else 0.0
@@ -107,8 +127,7 @@ def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, A, B, k_
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff,
-                        min_distance_fraction):
+def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative):
     """:func:`add_pair_forces` for the list rows ``start <= i < stop`` only (their partners j > i
     anywhere); the culprit is the lowest such i. Returns ``(code, culprit, reach)``: ``f`` rows
     ``reach`` and beyond were not touched (``reach >= stop``).
@@ -116,8 +135,16 @@ def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k
     Rows are taken in blocks of about :data:`PAIR_BLOCK` listed pairs: gather (scalar), forces
     (:func:`pair_forces_of_block`, vectorised), then i's sum in list order and j's share (Newton's
     third law) scattered - the same additions, in the same order, as a plain loop over the list."""
-    has_contact = k_n > 0.0 or k_t > 0.0
-    rc2 = cutoff * cutoff
+    x = bodies.x
+    v = bodies.v
+    f = out
+    radius = bodies.radius
+    ptr = lists.ptr
+    index = lists.index
+    shift = lists.shift
+    min_distance_fraction = guards.min_distance_fraction
+    has_contact = has_contact_terms(model, dissipative)
+    rc2 = model.cutoff * model.cutoff
     code = STABLE
     culprit = -1
     reach = stop
@@ -148,7 +175,7 @@ def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k
                 dvy[q] = v[j, 1] - v[u, 1]
                 contact[q] = radius[u] + radius[j]
         m = ptr[last] - k0
-        too_close = pair_forces_of_block(m, rx, ry, dvx, dvy, contact, gx, gy, A, B, k_n, k_t, has_contact, rc2,
+        too_close = pair_forces_of_block(m, rx, ry, dvx, dvy, contact, gx, gy, model, has_contact, dissipative, rc2,
                                          min_distance_fraction)
         if too_close > 0 and code == STABLE:
             for q in range(m):
@@ -180,12 +207,11 @@ def add_pair_force_rows(start, stop, x, v, f, radius, ptr, index, shift, A, B, k
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, wall_props, projection, period,
-                    A, B, k_n, k_t, cutoff, crossing_dt):
-    """Add the force of every listed wall within ``cutoff`` [m] (walls are at rest).
+def add_wall_forces(bodies, out, lists, boundary, model, crossing_dt, dissipative):
+    """Add the force of every listed wall within the cut-off to ``out`` (walls are at rest).
 
-    ``wall_props`` (W, 3): per wall its side (0 two-sided, the paper's; +-1 one-sided, acting
-    through the signed distance, :func:`~.interactions.wall_offset`) and whether its ends are free
+    ``boundary.props`` (W, 3): per wall its side (0 two-sided, the paper's; +-1 one-sided, acting
+    through the signed distance, :func:`~.geometry.wall_offset`) and whether its ends are free
     (:attr:`sfm_env.Scene.wall_properties`).
 
     Returns ``(code, pedestrian, wall)``. ``UNSTABLE_OVERLAP``: a centre exactly on a wall's line
@@ -193,28 +219,35 @@ def add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, wall_props, pr
     drift just made (``x_old = x - crossing_dt v``) is checked too: a centre whose path crossed a
     two-sided wall segment gives ``WALL_CROSSING`` (the projection rule would push it further
     out: the escape would be permanent, so it is caught in the step it happens), unless it crossed
-    within its radius of a free end (:func:`~.interactions.rounds_free_end`: a jamb's tip). Under
+    within its radius of a free end (:func:`~.geometry.rounds_free_end`: a jamb's tip). Under
     the projection rule a centre inside a door gap may slide up to a jamb's line and be kicked back:
     that is the paper's wall model, not an instability. The culprit is the lowest offending
     pedestrian (a crossing before an overlap), ``wall`` its wall (-1 when stable).
     """
-    return add_wall_force_rows(0, x.shape[0], x, v, f, radius, wall_ptr, wall_index, walls, wall_props, projection,
-                               period, A, B, k_n, k_t, cutoff, crossing_dt)
+    return add_wall_force_rows(0, bodies.x.shape[0], bodies, out, lists, boundary, model, crossing_dt, dissipative)
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def add_wall_force_rows(start, stop, x, v, f, radius, wall_ptr, wall_index, walls, wall_props, projection, period,
-                        A, B, k_n, k_t, cutoff, crossing_dt):
+def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative):
     """:func:`add_wall_forces` for the pedestrians ``start <= i < stop`` only."""
-    has_contact = k_n > 0.0 or k_t > 0.0
+    x = bodies.x
+    v = bodies.v
+    f = out
+    radius = bodies.radius
+    wall_ptr = lists.wall_ptr
+    wall_index = lists.wall_index
+    walls = boundary.walls
+    wall_props = boundary.props
+    projection = boundary.projection
+    period = boundary.period
+    cutoff = model.cutoff
+    has_contact = has_contact_terms(model, dissipative)
     code = STABLE
     culprit = -1
     culprit_wall = -1
     for i in range(start, stop):
         u = row(i)
-        px = x[u, 0]
-        if period > 0.0:
-            px -= period * math.floor(px / period)
+        px = wrap(x[u, 0], period)
         py = x[u, 1]
         for k in range(wall_ptr[u], wall_ptr[i + 1]):
             w = wall_index[k]
@@ -239,45 +272,33 @@ def add_wall_force_rows(start, stop, x, v, f, radius, wall_ptr, wall_index, wall
                     culprit = i
                     culprit_wall = w
                 continue
-            gx, gy = interaction_force(rx, ry, d, radius[u], -v[u, 0], -v[u, 1], A, B, k_n, k_t, has_contact)
+            gx, gy = interaction_force(rx, ry, d, radius[u], -v[u, 0], -v[u, 1], model, has_contact, dissipative)
             f[u, 0] += gx
             f[u, 1] += gy
     return code, culprit, culprit_wall
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def total_forces(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
-                 route_ptr, route_kind, route_a, route_b, stage, walls, wall_props, projection, period, model,
-                 min_distance_fraction, lists, partial=None, crossing_dt=0.0):
-    """F = desire + pairs + walls into ``f`` [N]; returns ``(code, pedestrian, wall)`` of the guards
-    (a pair overlap first, then a wall crossing or overlap; ``wall`` -1 unless a wall's).
+def total_forces(bodies, desire, routes, boundary, model, guards, lists, dissipative, crossing_dt):
+    """F = desire + pairs + walls into ``bodies.f`` [N] (serially); returns ``(code, pedestrian, wall)``
+    of the guards (a pair overlap first, then a wall crossing or overlap; ``wall`` -1 unless a wall's).
 
-    ``crossing_dt`` > 0 [s]: the positions were just reached by a drift ``x += crossing_dt v``;
-    wall crossings in it are reported (:func:`add_wall_forces`). ``partial`` None: the serial
-    kernel. ``partial`` a ``(blocks, N, 2)`` scratch array: the parallel kernel
-    :func:`sfm_env.kernels.parallel.total_forces_parallel` (equal to round-off).
+    ``dissipative`` False: without the velocity-dependent terms (desire, friction). ``crossing_dt``
+    > 0 [s]: the positions were just reached by a drift ``x += crossing_dt v``; wall crossings in
+    it are reported (:func:`add_wall_forces`).
     """
-    if partial is not None:
-        return parallel.total_forces_parallel(x, v, f, radius, mass, active, desired_speed, heading_mode,
-                                              heading_cos, heading_sin, route_ptr, route_kind, route_a, route_b,
-                                              stage, walls, wall_props, projection, period, model,
-                                              min_distance_fraction, lists, partial, crossing_dt)
-    tau, A, B, k_n, k_t, cutoff = model
-    ptr, index, shift, wall_ptr, wall_index = lists
-    desire_forces(x, v, f, mass, active, desired_speed, tau, heading_mode, heading_cos, heading_sin,
-                  route_ptr, route_kind, route_a, route_b, stage)
-    code, culprit = add_pair_forces(x, v, f, radius, ptr, index, shift, A, B, k_n, k_t, cutoff,
-                                    min_distance_fraction)
+    f = bodies.f
+    if dissipative:
+        desire_forces(bodies, f, desire, routes, model.tau)
+    else:
+        clear_rows(0, f.shape[0], f)
+    code, culprit = add_pair_forces(bodies, f, lists, model, guards, dissipative)
     wall = -1
-    if walls.shape[0] > 0:
-        wcode, wculprit, wall = add_wall_forces(x, v, f, radius, wall_ptr, wall_index, walls, wall_props, projection,
-                                                period, A, B, k_n, k_t, cutoff, crossing_dt)
+    if boundary.walls.shape[0] > 0:
+        wcode, wculprit, wall = add_wall_forces(bodies, f, lists, boundary, model, crossing_dt, dissipative)
         if code == STABLE:
             code = wcode
             culprit = wculprit
         else:
             wall = -1
     return code, culprit, wall
-
-
-from . import parallel  # noqa: E402  (parallel.py builds on the row kernels above; resolved when compiled)

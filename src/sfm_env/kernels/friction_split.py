@@ -1,5 +1,5 @@
 """Exact (exponential) velocity updates for the two linear damping terms of the model, used by
-the ``"split"`` integrator (see :mod:`sfm_env.kernels.stepper`).
+the ``"split"`` integrator (see :mod:`sfm_env.kernels.integrators`).
 
 Both velocity-dependent forces are linear in the velocity, so each has an exact flow at fixed
 positions:
@@ -16,9 +16,8 @@ positions:
       J = -(u(h) - u)/(1/m_i + 1/m_j)          impulse along t [N s]
       v_i += J t/m_i,   v_j -= J t/m_j        (momentum kept to round-off)
 
-  A wall is a body at rest (``1/m_j = 0``). ``gamma`` is read from
-  :func:`interactions.interaction_force` (its friction term per unit tangential velocity),
-  so the friction law exists only there.
+  A wall is a body at rest (``1/m_j = 0``). ``gamma`` is the friction part of the force law,
+  :func:`~.force_law.friction_coefficient`, so the friction law exists only there.
 
 The contacts (and their decay factors) are collected once per position (:func:`collect_contacts`)
 and swept one after the other; :func:`relax_velocities` sweeps them forward or backward so that ``relax(h/2, forward) ... relax(h/2, backward)`` is a symmetric (second-order)
@@ -31,28 +30,27 @@ import math
 import numpy as np
 from numba import njit
 
-from .interactions import FASTMATH, interaction_force, wall_offset
-
-
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _friction_rate(rx, ry, d, contact_distance, B, k_t):
-    """(gamma [kg/s], t_x, t_y) of one contact: the friction of interaction_force per unit
-    relative tangential velocity and the tangent t = (-n_y, n_x); gamma = 0 without overlap."""
-    tx = -ry / d
-    ty = rx / d
-    gx, gy = interaction_force(rx, ry, d, contact_distance, tx, ty, 0.0, B, 0.0, k_t, True)
-    return gx * tx + gy * ty, tx, ty
+from .force_law import friction_coefficient
+from .geometry import FASTMATH, wall_offset, wrap
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def collect_contacts(h, x, radius, inv_mass, active, lists, walls, wall_props, projection, period, B, k_t,
-                     implicit=False):
+def collect_contacts(h, bodies, inv_mass, lists, boundary, model, implicit=False):
     """Every touching pair and wall contact of the current positions, in sweep order, with its
     tangent and its exact-flow factor over ``h`` [s]: ``expm1(-gamma w h)/w`` for a pair
     (``w = 1/m_i + 1/m_j``; the impulse is ``-u`` times it), ``expm1(-gamma h/m_i)`` for a wall
-    (partner -1); ``implicit``: ``gamma h`` [kg] instead (for :func:`friction_solve`).
+    (partner -1); ``implicit``: ``gamma h`` [kg] instead (for :func:`friction_solve`). ``gamma``
+    is the friction part of the force law, :func:`~.force_law.friction_coefficient`.
     Returns ``(count, first, second, tangent_x, tangent_y, factor)``."""
-    ptr, index, shift, wall_ptr, wall_index = lists
+    x = bodies.x
+    radius = bodies.radius
+    active = bodies.active
+    ptr = lists.ptr
+    index = lists.index
+    shift = lists.shift
+    wall_ptr = lists.wall_ptr
+    wall_index = lists.wall_index
+    walls = boundary.walls
     n = x.shape[0]
     size = index.shape[0] + wall_index.shape[0]
     first = np.empty(size, np.int64)
@@ -72,35 +70,40 @@ def collect_contacts(h, x, radius, inv_mass, active, lists, walls, wall_props, p
             contact_distance = radius[i] + radius[j]
             if d >= contact_distance or d == 0.0:
                 continue
-            gamma, tx, ty = _friction_rate(rx, ry, d, contact_distance, B, k_t)
+            gamma = friction_coefficient(contact_distance - d, model)
             w = inv_mass[i] + inv_mass[j]
             first[c] = i
             second[c] = j
-            tan_x[c] = tx
-            tan_y[c] = ty
+            tan_x[c] = -ry / d
+            tan_y[c] = rx / d
             factor[c] = math.expm1(-gamma * w * h) / w
             if implicit:
                 factor[c] = gamma * h
             c += 1
-        px = x[i, 0]
-        if period > 0.0:
-            px -= period * math.floor(px / period)
+        px = wrap(x[i, 0], boundary.period)
         for k in range(wall_ptr[i], wall_ptr[i + 1]):
             wl = wall_index[k]
             rx, ry, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0],
-                                    walls[wl, 1, 1], projection, wall_props[wl, 0])
+                                    walls[wl, 1, 1], boundary.projection, boundary.props[wl, 0])
             if d >= radius[i] or d == 0.0:
                 continue
-            gamma, tx, ty = _friction_rate(rx, ry, d, radius[i], B, k_t)
+            gamma = friction_coefficient(radius[i] - d, model)
             first[c] = i
             second[c] = -1
-            tan_x[c] = tx
-            tan_y[c] = ty
+            tan_x[c] = -ry / d
+            tan_y[c] = rx / d
             factor[c] = math.expm1(-gamma * inv_mass[i] * h)
             if implicit:
                 factor[c] = gamma * h
             c += 1
     return c, first, second, tan_x, tan_y, factor
+
+
+@njit(cache=True)
+def no_contacts():
+    """An empty contact collection (the type :func:`collect_contacts` returns), for integrators
+    without exact flows."""
+    return 0, np.empty(0, np.int64), np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0)
 
 
 @njit(cache=True, fastmath=FASTMATH)

@@ -13,7 +13,7 @@ from __future__ import annotations
 from numba import njit
 
 from .indexing import row
-from .interactions import FASTMATH
+from .geometry import FASTMATH
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")

@@ -9,13 +9,13 @@ way, so that a pedestrian far from every wall costs nothing.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
+from .geometry import minimum_image, sort_into_cells, wall_vector, wrap
 from .indexing import row
-from .interactions import wall_vector
+from .state import NeighborLists
+from ..geometry import minimum_image_x
 
 
 @njit(cache=True)
@@ -24,67 +24,7 @@ def wrap_periodic(x, active, period):
     if period > 0.0:
         for i in range(x.shape[0]):
             if active[i]:
-                x[i, 0] -= period * math.floor(x[i, 0] / period)
-
-
-@njit(cache=True)
-def _grid(x, active, reach, period):
-    """Cell grid covering the active pedestrians: origin, cell sizes and counts.
-
-    Never more than ~4 cells per pedestrian (``4 count + 64``), whatever the extent: cell counts
-    are worked out in floating point, so a pedestrian thrown 1e19 m away (or a scene spanning
-    billions of metres) coarsens the grid instead of overflowing its integer size; the pairs are
-    then found by longer scans of fewer, larger cells - the same list. Non-finite coordinates (a
-    blown-up step, reported by the step's guards) are left out of the extent."""
-    n = x.shape[0]
-    xmin = math.inf
-    xmax = -math.inf
-    ymin = math.inf
-    ymax = -math.inf
-    count = 0
-    for i in range(n):
-        if active[i]:
-            count += 1
-            if math.isfinite(x[i, 0]) and math.isfinite(x[i, 1]):
-                xmin = min(xmin, x[i, 0])
-                xmax = max(xmax, x[i, 0])
-                ymin = min(ymin, x[i, 1])
-                ymax = max(ymax, x[i, 1])
-    if count == 0 or not xmin <= xmax:
-        return 0.0, 0.0, 1.0, 1.0, 1, 1
-    max_cells = float(4 * count + 64)
-    csy = reach
-    if period > 0.0:
-        ncx = int(max(1.0, min(math.floor(period / reach), max_cells)))
-        csx = period / ncx
-        xmin = 0.0
-        columns = float(ncx)
-    else:
-        csx = reach
-        columns = math.floor((xmax - xmin) / csx) + 1.0
-    rows = math.floor((ymax - ymin) / csy) + 1.0
-    while columns * rows > max_cells:
-        if period > 0.0:
-            ncx = max(1, ncx // 2)
-            csx = period / ncx
-            columns = float(ncx)
-        else:
-            csx *= 2.0
-            columns = math.floor((xmax - xmin) / csx) + 1.0
-        csy *= 2.0
-        rows = math.floor((ymax - ymin) / csy) + 1.0
-    return xmin, ymin, csx, csy, int(columns), int(rows)
-
-
-@njit(cache=True, inline="always")
-def cell_of_coordinate(value, origin, size, cells):
-    """Cell index of a coordinate along one axis, clamped into ``0 .. cells - 1`` (NaN -> 0)."""
-    q = (value - origin) / size
-    if not q >= 0.0:
-        return 0
-    if q >= cells:
-        return cells - 1
-    return int(q)
+                x[i, 0] = wrap(x[i, 0], period)
 
 
 @njit(cache=True)
@@ -93,38 +33,6 @@ def prefix_sum(ptr):
     for i in range(ptr.shape[0] - 1):
         ptr[i + 1] += ptr[i]
     return ptr[:-1].copy()
-
-
-@njit(cache=True)
-def sort_into_cells(x, active, reach, period):
-    """Counting sort of the active pedestrians into the cell grid of :func:`_grid`.
-
-    Returns ``(ncx, ncy, cell_of, cell_start, items)``: pedestrian i is in cell ``cell_of[i]``
-    (-1 if inactive); the members of cell c are ``items[cell_start[c]:cell_start[c+1]]``."""
-    n = x.shape[0]
-    xmin, ymin, csx, csy, ncx, ncy = _grid(x, active, reach, period)
-    ncell = ncx * ncy
-    cell_of = np.empty(n, np.int64)
-    cell_start = np.zeros(ncell + 1, np.int64)
-    for i in range(n):
-        if active[i]:
-            cx = cell_of_coordinate(x[i, 0], xmin, csx, ncx)
-            cy = cell_of_coordinate(x[i, 1], ymin, csy, ncy)
-            c = cy * ncx + cx
-            cell_of[i] = c
-            cell_start[c + 1] += 1
-        else:
-            cell_of[i] = -1
-    for c in range(ncell):
-        cell_start[c + 1] += cell_start[c]
-    fill = cell_start[:-1].copy()
-    items = np.empty(cell_start[ncell], np.int64)
-    for i in range(n):
-        c = cell_of[i]
-        if c >= 0:
-            items[fill[c]] = i
-            fill[c] += 1
-    return ncx, ncy, cell_of, cell_start, items
 
 
 @njit(cache=True)
@@ -164,9 +72,7 @@ def pair_rows(fill, start, stop, x, reach, period, cells, ptr, pos, index, shift
                     if j <= i:
                         continue
                     raw = xi - x[row(j), 0]
-                    rx = raw
-                    if period > 0.0:
-                        rx -= period * np.rint(rx / period)
+                    rx = minimum_image(raw, period)
                     ry = yi - x[row(j), 1]
                     if rx * rx + ry * ry < reach2:
                         if fill:
@@ -226,7 +132,7 @@ def build_neighbor_list(x, active, reach, period, walls, wall_reach):
     wall_pos = prefix_sum(wall_ptr)
     wall_index = np.empty(wall_ptr[n], np.int64)
     wall_rows(True, 0, n, x, active, walls, wall_reach, wall_ptr, wall_pos, wall_index)
-    return ptr, index, shift, wall_ptr, wall_index
+    return NeighborLists(ptr, index, shift, wall_ptr, wall_index)
 
 
 def overlapping_pairs(positions: np.ndarray, radii: np.ndarray, *, period: float, tolerance: float):
@@ -241,7 +147,7 @@ def overlapping_pairs(positions: np.ndarray, radii: np.ndarray, *, period: float
     if period > 0.0 and period < 3.0 * reach:
         i, j = np.triu_indices(n, 1)
         d = x[i] - x[j]
-        d[:, 0] -= period * np.rint(d[:, 0] / period)
+        d[:, 0] = minimum_image_x(d[:, 0], period=period)
     else:
         wrap_periodic(x, active, period)
         ptr, index, shift, _, _ = build_neighbor_list(x, active, reach, period, np.zeros((0, 2, 2)), 0.0)
@@ -252,18 +158,3 @@ def overlapping_pairs(positions: np.ndarray, radii: np.ndarray, *, period: float
     overlap = radii[i] + radii[j] - np.hypot(d[:, 0], d[:, 1])
     bad = overlap > tolerance
     return i[bad], j[bad], overlap[bad]
-
-
-def all_pairs_list(n: int, active: np.ndarray, positions: np.ndarray, period: float):
-    """Oracle for tests: every active pair (j > i) listed, with the minimum-image shift. O(N^2)."""
-    ptr = np.zeros(n + 1, np.int64)
-    idx, sh = [], []
-    for i in range(n):
-        for j in range(i + 1, n):
-            if active[i] and active[j]:
-                raw = positions[i, 0] - positions[j, 0]
-                rx = raw - period * np.rint(raw / period) if period > 0 else raw
-                idx.append(j)
-                sh.append(rx - raw)
-        ptr[i + 1] = len(idx)
-    return ptr, np.asarray(idx, np.int64), np.asarray(sh, np.float64)

@@ -29,11 +29,12 @@ from numba import njit, prange
 
 from ..errors import InvalidParameter
 
-from .forces import STABLE, add_pair_force_rows, add_wall_force_rows, desire_force_rows
+from .forces import STABLE, add_pair_force_rows, add_wall_force_rows, clear_rows, desire_force_rows
+from .geometry import FASTMATH, sort_into_cells
 from .indexing import row
-from .interactions import FASTMATH
 from .motion import close_and_open_rows, kick_drift_rows, undo_opening_rows
-from .neighbors import prefix_sum, pair_rows, sort_into_cells, wall_rows
+from .neighbors import prefix_sum, pair_rows, wall_rows
+from .state import NeighborLists
 
 
 # Helpers called from the ``parallel=True`` kernels below: there numba turns every array
@@ -108,9 +109,7 @@ def balanced_bounds(ptr, wall_ptr, blocks):
 
 
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
-def block_forces(x, v, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin, route_ptr,
-                 route_kind, route_a, route_b, stage, walls, wall_props, projection, period, model,
-                 min_distance_fraction, lists, partial, crossing_dt):
+def block_forces(bodies, desire, routes, boundary, model, guards, lists, partial, dissipative, crossing_dt):
     """The parallel force pass: block b (rows ``bounds[b] <= i < bounds[b + 1]``, of about equal
     work) puts the desire and wall forces of its rows and every pair force of its list rows (both
     shares, Newton's third law) into its own buffer ``partial[b]`` (all zeros on entry).
@@ -118,12 +117,12 @@ def block_forces(x, v, radius, mass, active, desired_speed, heading_mode, headin
     Returns ``(bounds, reach, code, pedestrian, wall)``: block b touched buffer rows ``bounds[b] <= i <
     reach[b]`` only (its rows and their partners j > i; with spatially ordered indices little more
     than the block); the guards as the serial kernel's (a pair overlap before a wall's, the lowest
-    pedestrian index within each kind; ``crossing_dt`` as for :func:`~.forces.total_forces`).
+    pedestrian index within each kind; ``dissipative``, ``crossing_dt`` as for
+    :func:`~.forces.total_forces`).
     """
-    tau, A, B, k_n, k_t, cutoff = model
-    ptr, index, shift, wall_ptr, wall_index = lists
     blocks = partial.shape[0]
-    bounds = balanced_bounds(ptr, wall_ptr, blocks)
+    bounds = balanced_bounds(lists.ptr, lists.wall_ptr, blocks)
+    has_walls = boundary.walls.shape[0] > 0
     pair_code = int_zeros(blocks)
     pair_culprit = int_zeros(blocks)
     wall_code = int_zeros(blocks)
@@ -134,15 +133,15 @@ def block_forces(x, v, radius, mass, active, desired_speed, heading_mode, headin
         start = bounds[b]
         stop = bounds[b + 1]
         buffer = partial[b]
-        desire_force_rows(start, stop, x, v, buffer, mass, active, desired_speed, tau, heading_mode, heading_cos,
-                          heading_sin, route_ptr, route_kind, route_a, route_b, stage)  # overwrites its rows
-        if walls.shape[0] > 0:
+        if dissipative:
+            desire_force_rows(start, stop, bodies, buffer, desire, routes, model.tau)  # overwrites its rows
+        else:
+            clear_rows(start, stop, buffer)
+        if has_walls:
             wall_code[b], wall_culprit[b], wall_hit[b] = add_wall_force_rows(
-                start, stop, x, v, buffer, radius, wall_ptr, wall_index, walls, wall_props, projection, period, A, B,
-                k_n, k_t, cutoff, crossing_dt)
-        pair_code[b], pair_culprit[b], reach[b] = add_pair_force_rows(start, stop, x, v, buffer, radius, ptr,
-                                                                      index, shift, A, B, k_n, k_t, cutoff,
-                                                                      min_distance_fraction)
+                start, stop, bodies, buffer, lists, boundary, model, crossing_dt, dissipative)
+        pair_code[b], pair_culprit[b], reach[b] = add_pair_force_rows(start, stop, bodies, buffer, lists, model,
+                                                                      guards, dissipative)
     for b in range(blocks):
         if pair_code[b] != STABLE:
             return bounds, reach, pair_code[b], pair_culprit[b], -1
@@ -177,26 +176,21 @@ def sum_block_rows(b, f, partial, bounds, reach):
 
 
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
-def total_forces_parallel(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
-                          route_ptr, route_kind, route_a, route_b, stage, walls, wall_props, projection, period,
-                          model, min_distance_fraction, lists, partial, crossing_dt):
-    """F = desire + pairs + walls into ``f`` [N] using ``partial`` (blocks, N, 2) as scratch, which
-    must be all zeros on entry and is left so: :func:`block_forces`, then the block sums.
+def total_forces_parallel(bodies, desire, routes, boundary, model, guards, lists, partial, dissipative, crossing_dt):
+    """F = desire + pairs + walls into ``bodies.f`` [N] using ``partial`` (blocks, N, 2) as scratch,
+    which must be all zeros on entry and is left so: :func:`block_forces`, then the block sums.
     Returns ``(code, pedestrian, wall)`` of the guards, as the serial kernel does."""
-    bounds, reach, code, culprit, wall = block_forces(x, v, radius, mass, active, desired_speed, heading_mode,
-                                                      heading_cos, heading_sin, route_ptr, route_kind, route_a,
-                                                      route_b, stage, walls, wall_props, projection, period, model,
-                                                      min_distance_fraction, lists, partial, crossing_dt)
+    bounds, reach, code, culprit, wall = block_forces(bodies, desire, routes, boundary, model, guards, lists, partial,
+                                                      dissipative, crossing_dt)
+    f = bodies.f
     for b in prange(partial.shape[0]):
         sum_block_rows(b, f, partial, bounds, reach)
     return code, culprit, wall
 
 
 @njit(cache=True, fastmath=FASTMATH, parallel=True)
-def forces_kick_drift_parallel(x, v, f, radius, mass, active, desired_speed, heading_mode, heading_cos, heading_sin,
-                               route_ptr, route_kind, route_a, route_b, stage, walls, wall_props, projection, period,
-                               model, min_distance_fraction, lists, partial, crossing_dt, h, max_speed2, dt, x_old,
-                               keep_old, x_ref, half_skin2):
+def forces_kick_drift_parallel(bodies, desire, routes, boundary, model, guards, lists, partial, crossing_dt, h,
+                               max_speed2, dt, x_old, keep_old, x_ref, half_skin2):
     """Velocity Verlet's middle on several cores: the forces (:func:`total_forces_parallel`), the
     closing half kick ``v += h F/m`` [m/s] of each row as its force is summed and, when ``dt`` > 0
     [s], already the next step's opening kick and drift ``x += dt v`` [m]
@@ -212,10 +206,13 @@ def forces_kick_drift_parallel(x, v, f, radius, mass, active, desired_speed, hea
     step was opened and, if so, whether anyone is now farther than ``sqrt(half_skin2)`` [m] from
     ``x_ref``.
     """
-    bounds, reach, code, culprit, wall = block_forces(x, v, radius, mass, active, desired_speed, heading_mode,
-                                                      heading_cos, heading_sin, route_ptr, route_kind, route_a,
-                                                      route_b, stage, walls, wall_props, projection, period, model,
-                                                      min_distance_fraction, lists, partial, crossing_dt)
+    bounds, reach, code, culprit, wall = block_forces(bodies, desire, routes, boundary, model, guards, lists, partial,
+                                                      True, crossing_dt)
+    x = bodies.x
+    v = bodies.v
+    f = bodies.f
+    mass = bodies.mass
+    active = bodies.active
     blocks = partial.shape[0]
     opening = dt > 0.0 and code == STABLE
     firsts = int_zeros(blocks)
@@ -256,7 +253,7 @@ def build_neighbor_list_parallel(x, active, reach, period, walls, wall_reach, bl
     for b in prange(blocks):
         wall_rows(True, b * n // blocks, (b + 1) * n // blocks, x, active, walls, wall_reach, wall_ptr, wall_pos,
                   wall_index)
-    return ptr, index, shift, wall_ptr, wall_index
+    return NeighborLists(ptr, index, shift, wall_ptr, wall_index)
 
 
 def scratch_for(n_pedestrians: int, blocks: int) -> np.ndarray:
@@ -289,8 +286,7 @@ def force_scratch(*, parallel, n_pedestrians: int, lists=None):
     if parallel == "auto":
         if lists is None:
             raise InvalidParameter("parallel='auto' needs the neighbour lists to weigh the force pass")
-        ptr, _, _, wall_ptr, _ = lists
-        parallel = threads > 1 and work_before(n_pedestrians, ptr, wall_ptr) >= BREAK_EVEN_WORK
+        parallel = threads > 1 and work_before(n_pedestrians, lists.ptr, lists.wall_ptr) >= BREAK_EVEN_WORK
     if not parallel:
         return None
     return scratch_for(n_pedestrians, BLOCKS_PER_THREAD * threads)
