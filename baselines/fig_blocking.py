@@ -21,10 +21,12 @@ from _common import (label_axes, KN_PAPER, STATIONARY_KN, STATIONARY_VD, grouped
 
 from sfm_env import SFMParams  # noqa: E402
 from sfm_env.analysis import blocking_cluster  # noqa: E402
+from sfm_env.scenarios import bottleneck  # noqa: E402
 from sfm_env.trajectories import read_trajectories  # noqa: E402
 
 
 SENSITIVITY_JAMBS = (0.46, 1.84)  # [m]: one and four body diameters
+DOOR = bottleneck(n_pedestrians=1).features["door"]  # the door the scene declares
 
 
 def blocking_with_jambs(args, row, *, jamb_length: float) -> float:
@@ -36,7 +38,8 @@ def blocking_with_jambs(args, row, *, jamb_length: float) -> float:
     blocked = []
     for t in times:
         x = frames[frames[:, 1] == round(t * frame_rate)][:, 2:]
-        blocked.append(blocking_cluster(positions=x, radii=SFMParams().radius, jamb_length=jamb_length) is not None)
+        blocked.append(blocking_cluster(positions=x, radii=SFMParams().radius, door=DOOR.gap, room_normal=DOOR.into_room,
+                                        jamb_length=jamb_length) is not None)
     return float(np.mean(blocked))
 
 

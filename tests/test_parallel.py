@@ -148,9 +148,10 @@ def test_parallel_neighbour_list_build_is_identical_to_serial(periodic):
     active[::7] = False  # holes, as evacuees leave
     period = LENGTH if periodic else 0.0
     wrap_periodic(x, active, period)
-    serial = build_neighbor_list(x, active, 0.94, period, scene.walls, 0.94)
+    thickness = scene.wall_properties[:, 3]
+    serial = build_neighbor_list(x, active, 0.94, period, scene.walls, thickness, 0.94)
     for blocks in (1, 3, 8):
-        parallel = build_neighbor_list_parallel(x, active, 0.94, period, scene.walls, 0.94, blocks)
+        parallel = build_neighbor_list_parallel(x, active, 0.94, period, scene.walls, thickness, 0.94, blocks)
         for a, b in zip(serial, parallel):
             assert a.dtype == b.dtype and np.array_equal(a, b)
     assert serial[0][-1] > 3 * len(x)  # dense: a real list

@@ -43,7 +43,7 @@ def _touching_square(n_side=5, spacing=0.45):
 
 def _half_list_pairs(x, reach):
     active = np.ones(len(x), dtype=np.bool_)
-    ptr, index, shift, _, _ = build_neighbor_list(x, active, reach, 0.0, np.zeros((0, 2, 2)), 0.0)
+    ptr, index, shift, _, _ = build_neighbor_list(x, active, reach, 0.0, np.zeros((0, 2, 2)), np.zeros(0), 0.0)
     rows = np.repeat(np.arange(len(x)), np.diff(ptr))
     return {(int(i), int(j)) for i, j in zip(rows, index)}
 

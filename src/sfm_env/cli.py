@@ -1,4 +1,4 @@
-"""Command line: ``sfm-env run bottleneck|corridor ...`` (and the subcommands other modules add).
+"""Command line: ``sfm-env run SCENE ...`` for any registered scene (and the subcommands other modules add).
 
     sfm-env run bottleneck --desired-speed 4 --k-n 1.2e5 --seed 0 --plot final.png
     sfm-env run corridor --density 7 --duration 5 --out run.npz
@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, scenarios
+from . import __version__
 from .errors import InvalidParameter, SFMError
+from .scenarios.registry import all_scenes, option_descriptions, scene_names, scene_spec
 from .params import SFMParams, field_descriptions
 
 def _add_param_arguments(parser: argparse.ArgumentParser) -> None:
@@ -51,25 +52,21 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"sfm_env {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    run = sub.add_parser("run", help="run a built-in scene and print a JSON summary",
+    run = sub.add_parser("run", help="run a registered scene and print a JSON summary",
                          formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    run.add_argument("scene", choices=["bottleneck", "corridor"], help="built-in scene")
+    run.add_argument("scene", choices=scene_names(), help="registered scene (sfm_env.scenarios.registry)")
     run.add_argument("--seed", type=int, default=0, help="random seed (initial velocities, re-injection)")
     run.add_argument("--dt", type=float, default=1e-4, help="time step [s]")
     run.add_argument("--integrator", default="velocity_verlet", help="time integrator")
     _add_param_arguments(run)
-    b = run.add_argument_group("bottleneck")
-    b.add_argument("--n-pedestrians", type=int, default=225, help="number of pedestrians")
-    b.add_argument("--fraction", type=float, default=0.8, help="evacuated fraction that ends the run (0.8 = 180 of 225)")
-    b.add_argument("--t-max", type=float, default=600.0, help="give up after this simulated time [s]")
-    b.add_argument("--reinject", action="store_true", help="re-inject evacuees at the rear; run --duration seconds")
-    b.add_argument("--door-width", type=float, default=0.92, help="door gap [m]")
-    b.add_argument("--wall-model", choices=["projection", "segment"], default="projection",
-                   help="walls by projection (paper) or point-to-segment (corners repel)")
-    c = run.add_argument_group("corridor")
-    c.add_argument("--density", type=float, default=7.0, help="global density [p/m^2]")
-    c.add_argument("--duration", type=float, default=None,
-                   help="simulated time [s] (corridor default 5; bottleneck: run to --fraction unless --reinject)")
+    _add_scene_arguments(run)
+    r = run.add_argument_group("run")
+    r.add_argument("--fraction", type=float, default=0.8,
+                   help="evacuated fraction that ends a run of a scene with exits (0.8 = 180 of 225)")
+    r.add_argument("--t-max", type=float, default=600.0, help="give up after this simulated time [s]")
+    r.add_argument("--duration", type=float, default=None,
+                   help="simulated time [s] (default 5 for scenes without exits or with --reinject; scenes with "
+                        "exits run to --fraction)")
     o = run.add_argument_group("output")
     o.add_argument("--out", type=Path, default=None,
                    help="write the trajectory: .npz (arrays) or any other suffix as PedPy text (id frame x y z)")
@@ -96,12 +93,45 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _option_flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _parse_optional_float(text: str):
+    return None if text.strip().lower() == "none" else float(text)
+
+
+def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
+    """A flag for every option of every registered scene (from the builders' signatures and the
+    ``name : description`` lines of their docstrings); each applies to the scenes that take it."""
+    group = parser.add_argument_group("scene options (default: the scene's own; each flag names the scenes "
+                                      "that take it)")
+    takers: dict[str, list[str]] = {}
+    first: dict[str, tuple] = {}
+    for spec in all_scenes():
+        descriptions = option_descriptions(spec.builder)
+        for name, default in spec.options.items():
+            takers.setdefault(name, []).append(spec.name)
+            first.setdefault(name, (default, descriptions.get(name, name)))
+    for name, (default, description) in first.items():
+        kind = {bool: None, int: int, float: float, str: str}.get(type(default), _parse_optional_float)
+        text = f"{description} [{', '.join(takers[name])}; default {default!r}]"
+        if kind is None:
+            group.add_argument(_option_flag(name), dest=f"scene_{name}", action=argparse.BooleanOptionalAction,
+                               default=argparse.SUPPRESS, help=text)
+        else:
+            group.add_argument(_option_flag(name), dest=f"scene_{name}", type=kind, default=argparse.SUPPRESS,
+                               metavar=name.upper(), help=text)
+
+
 def _make_scene(args, params: SFMParams):
-    if args.scene == "bottleneck":
-        return scenarios.bottleneck(params=params, seed=args.seed, n_pedestrians=args.n_pedestrians,
-                                    reinject=args.reinject, door_width=args.door_width,
-                                    wall_model=args.wall_model)
-    return scenarios.corridor(params=params, density=args.density, seed=args.seed, wall_model=args.wall_model)
+    spec = scene_spec(args.scene)
+    given = {key[len("scene_"):]: value for key, value in vars(args).items() if key.startswith("scene_")}
+    foreign = sorted(set(given) - set(spec.options))
+    if foreign:
+        raise InvalidParameter(f"{', '.join(_option_flag(n) for n in foreign)} is not an option of scene "
+                               f"{args.scene!r}; its options: {', '.join(_option_flag(n) for n in spec.options)}")
+    return spec.build(params=params, seed=args.seed, **given)
 
 
 def run_command(args) -> dict:
@@ -126,7 +156,7 @@ def run_command(args) -> dict:
     progress = not args.no_progress and not observers
     wall0 = time.perf_counter()
     evacuation = None
-    if args.scene == "bottleneck" and not args.reinject:
+    if len(scene.exits) and scene.reinjection is None:
         evacuation = _run_observed(sim, observers, args.record_interval,
                                    until_evacuated=(args.fraction, args.t_max), progress=progress)
     else:

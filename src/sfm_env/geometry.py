@@ -195,6 +195,29 @@ def encode_walls(walls, what: str = "walls", limit: float = math.inf) -> np.ndar
     return arr
 
 
+def encode_obstacles(obstacles, *, limit: float = math.inf) -> np.ndarray:
+    """Round obstacles ``[((x, y), radius), ...]`` [m] as a (K, 3) float array (x, y, radius)."""
+    if isinstance(obstacles, np.ndarray):
+        obstacles = list(obstacles)
+    if not isinstance(obstacles, (list, tuple)):
+        raise InvalidParameter(f"obstacles must be a list of discs ((x, y), radius) ([] for none), got {obstacles!r}")
+    rows = []
+    for k, obstacle in enumerate(obstacles):
+        try:
+            centre, radius = obstacle
+            x, y = _as_point(centre, f"obstacles[{k}] centre")
+            radius = float(radius) if not isinstance(radius, (bool, str)) else math.nan
+        except (TypeError, ValueError):
+            raise InvalidParameter(f"obstacles[{k}] must be a disc ((x, y), radius) [m], got {obstacle!r}") from None
+        if not (math.isfinite(radius) and radius > 0.0):
+            raise InvalidParameter(f"obstacles[{k}] radius must be > 0 m, got {obstacle!r}")
+        if max(abs(x), abs(y)) + radius > limit:
+            raise InvalidParameter(f"obstacles[{k}] = {obstacle!r} reaches beyond +-{limit:g} m "
+                                   f"(sfm_env.scene.MAX_COORDINATE); move the scene nearer the origin")
+        rows.append((x, y, radius))
+    return np.asarray(rows, float).reshape(-1, 3)
+
+
 def encode_wall_sides(wall_sides, n_walls: int) -> np.ndarray:
     """(W,) float array of wall sides: 0 two-sided, +1 walkable on the left of a->b, -1 on its right."""
     if wall_sides is None:
@@ -234,18 +257,6 @@ def free_wall_ends(walls: np.ndarray, period: float | None = None) -> np.ndarray
                     if point_segment_distance(point[None, :], moved)[0] <= 1e-9 * scale:
                         free[w, end] = False
     return free
-
-
-def signed_wall_distance(point, segment, *, side: float, projection: bool) -> float:
-    """Distance [m] of a point from a wall segment under the wall model (``projection``: inf outside
-    its extent), negative when the point is on the other side of its line than ``side`` (+1 left of
-    a->b, -1 right, 0 unsigned)."""
-    point = np.asarray(point, float).reshape(1, 2)
-    segment = np.asarray(segment, float)
-    d = float((projection_distance if projection else point_segment_distance)(point, segment)[0])
-    if side and side * float(side_of_line(point, segment)[0]) < 0.0:
-        d = -d
-    return d
 
 
 def side_of_line(points: np.ndarray, seg: np.ndarray) -> np.ndarray:

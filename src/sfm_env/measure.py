@@ -19,7 +19,7 @@ import os
 
 import numpy as np
 
-from . import scenarios
+from .scenarios.registry import build_scene
 from .analysis import (
     FLOW,
     LOCAL_DENSITY,
@@ -31,7 +31,6 @@ from .analysis import (
     strain_rate,
     velocity_profile,
 )
-from .analysis.clusters import WHOLE_WALL_JAMB_LENGTH
 from .analysis.contacts import GIANT_COMPONENT_FRACTION, MEAN_DEGREE, MEAN_OVERLAP, TRIANGLES_PER_NODE
 from .analysis.evacuation import evacuated_needed
 from .errors import InvalidParameter, require_positive
@@ -82,16 +81,17 @@ def _finish_recording(recorder: TrajectoryRecorder | None, trajectory_path) -> N
 def evacuation_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float = 2.4e5, seed: int = 0,
                    n_pedestrians: int = 225, fraction: float = 0.8, t_max: float = 600.0, dt: float = 1e-4,
                    skin: float | str = 0.06, wall_model: str = "projection", trajectory_path=None,
-                   frame_interval: float = 0.1) -> dict:
-    """Bottleneck evacuation (paper Fig. vd_vs_te): 225 pedestrians, 0.92 m door.
+                   frame_interval: float = 0.1, scene: str = "bottleneck", **scene_options) -> dict:
+    """Evacuation (paper Fig. vd_vs_te): by default the paper's bottleneck, 225 pedestrians, 0.92 m door;
+    ``scene`` any registered scene with exits (e.g. ``"bottleneck_column"``) and ``scene_options`` its options.
 
-    Returns ``evacuation_time`` [s] (time until ceil(fraction N) have crossed x = 20; ``inf``
+    Returns ``evacuation_time`` [s] (time until ceil(fraction N) have crossed the exit; ``inf``
     when not reached by ``t_max``), ``n_evacuated`` and ``simulated_time`` [s]. With
     ``trajectory_path`` the run is recorded every ``frame_interval`` [s] (PedPy text format).
     ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` ("auto" for large dt).
     """
-    scene = scenarios.bottleneck(params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
-                                 seed=int(seed), n_pedestrians=n_pedestrians, wall_model=wall_model)
+    scene = build_scene(scene, params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
+                        seed=seed, n_pedestrians=n_pedestrians, wall_model=wall_model, **scene_options)
     sim = Simulator(scene, dt=dt, skin=skin)
     recorder = _recorder(trajectory_path, frame_interval)
     if recorder is None:
@@ -109,8 +109,8 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
                               seed: int = 0, duration: float = 1000.0, t_stationary: float = 20.0,
                               sample_interval: float = 5.0, n_pedestrians: int = 225, dt: float = 1e-4,
                               skin: float | str = 0.06, wall_model: str = "projection", trajectory_path=None,
-                              frame_interval: float = 0.1) -> dict:
-    """Bottleneck in re-injection mode (paper Figs. kn_vs_vx_bottleneck, degree_vd, overlap_vd, pbc_vs_vd).
+                              frame_interval: float = 0.1, scene: str = "bottleneck", **scene_options) -> dict:
+    """Bottleneck (or another registered scene with a door feature, ``scene``) in re-injection mode (paper Figs. kn_vs_vx_bottleneck, degree_vd, overlap_vd, pbc_vs_vd).
 
     Snapshots at t = t_stationary, t_stationary + sample_interval, ... <= duration (paper: 20 s,
     every 5 s, to 1000 s). Returns, averaged over snapshots:
@@ -127,9 +127,13 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
     ``skin`` as in :func:`evacuation_run`.
     """
     times = _sample_times(t_stationary=t_stationary, duration=duration, sample_interval=sample_interval)
-    scene = scenarios.bottleneck(params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
-                                 seed=int(seed), n_pedestrians=n_pedestrians, reinject=True,
-                                 wall_model=wall_model)
+    scene = build_scene(scene, params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
+                        seed=seed, n_pedestrians=n_pedestrians, reinject=True, wall_model=wall_model,
+                        **scene_options)
+    door = scene.features.get("door")
+    if door is None:
+        raise InvalidParameter(f"scene {scene.name!r} declares no door feature (scene.features['door']): the "
+                               f"blocking measurements need one")
     sim = Simulator(scene, dt=dt, skin=skin)
     recorder = _recorder(trajectory_path, frame_interval)
     vx, stats, blocked, blocked_whole_wall, crossings_at_start = [], [], [], [], None
@@ -140,9 +144,11 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
         graph = contact_graph(positions=positions, radii=radii)
         vx.append(float(velocities[:, 0].mean()))
         stats.append(contact_statistics(graph=graph))
-        blocked.append(blocking_cluster(positions=positions, radii=radii, graph=graph) is not None)
-        blocked_whole_wall.append(blocking_cluster(positions=positions, radii=radii, graph=graph,
-                                                   jamb_length=WHOLE_WALL_JAMB_LENGTH) is not None)
+        blocked.append(blocking_cluster(positions=positions, radii=radii, graph=graph, door=door.gap,
+                                        room_normal=door.into_room) is not None)
+        blocked_whole_wall.append(blocking_cluster(positions=positions, radii=radii, graph=graph, door=door.gap,
+                                                   room_normal=door.into_room,
+                                                   jamb_length=door.wall_length) is not None)
     _finish_recording(recorder, trajectory_path)
     span = times[-1] - times[0]
     return {
@@ -159,7 +165,7 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
                  seed: int = 0, duration: float = 50.0, t_stationary: float = 30.0, sample_interval: float = 1.0,
                  length: float = 28.0, width: float = 22.0, measuring_radius: float = 1.0, dt: float = 1e-4,
                  skin: float | str = 0.06, trajectory_path=None, frame_interval: float = 0.1,
-                 one_sided_walls: bool = True) -> dict:
+                 one_sided_walls: bool = True, scene: str = "corridor", **scene_options) -> dict:
     """Periodic corridor (paper Figs. degree_dens, overlap_dens, kn_vs_vx_corridor, vx_profile,
     strain_rate_vs_kn, flow_density). ``one_sided_walls`` as in :func:`~sfm_env.scenarios.corridor`
     (False: the paper's two-sided walls, where a crowd that pushes someone through raises).
@@ -172,9 +178,9 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
     J = rho_local <v_x> [p/(m s)] in a circle of ``measuring_radius`` at the corridor centre.
     ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` ("auto" for large dt).
     """
-    scene = scenarios.corridor(params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
-                               density=density, seed=seed, length=length, width=width,
-                               one_sided_walls=one_sided_walls)
+    scene = build_scene(scene, params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
+                        density=density, seed=seed, length=length, width=width, one_sided_walls=one_sided_walls,
+                        **scene_options)
     sim = Simulator(scene, dt=dt, skin=skin)
     times = _sample_times(t_stationary=t_stationary, duration=duration, sample_interval=sample_interval)
     recorder = _recorder(trajectory_path, frame_interval)

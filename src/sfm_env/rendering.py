@@ -36,6 +36,10 @@ def render_frame(*, simulator, color_by: str = "speed", dpi: int = 80, size_inch
     ax = fig.add_subplot(1, 1, 1)
     if len(scene.walls):
         ax.add_collection(LineCollection(scene.walls, colors="k", linewidths=2))
+    if len(scene.obstacles):
+        d = 2.0 * scene.obstacles[:, 2]
+        ax.add_collection(EllipseCollection(d, d, np.zeros(len(d)), units="xy", offsets=scene.obstacles[:, :2],
+                                            offset_transform=ax.transData, facecolors="0.3", edgecolors="k"))
     if len(scene.exits):
         ax.add_collection(LineCollection(scene.exits, colors="tab:green", linewidths=1, linestyles="dashed"))
     vmax = 2.0 * float(scene.desired_speeds.max(initial=1.0)) if color_by == "speed" else 6.0

@@ -9,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import (InvalidParameter, require_at_most, require_choice, require_finite, require_non_negative,
+from .errors import (InvalidParameter, UnknownOption, require_at_most, require_choice, require_finite, require_non_negative,
                      require_positive, require_seed)
-from .geometry import (encode_targets, encode_wall_sides, encode_walls, free_wall_ends, is_single_target,
-                       point_segment_distance,
+from .geometry import (encode_obstacles, encode_targets, encode_wall_sides, encode_walls, free_wall_ends,
+                       is_single_target, point_segment_distance, wrap_x,
                        projection_distance, side_of_line)
 from .kernels.neighbors import overlapping_pairs
 from .params import MAX_DESIRED_SPEED, SFMParams
@@ -48,6 +48,17 @@ class Reinjection:
 #: largest coordinate accepted [m]: beyond ~1e6 m a step's drift (1e-4 s x 1 mm/s) falls below the
 #: float spacing of the position, and the physics can no longer be resolved
 MAX_COORDINATE = 1e6
+
+
+@dataclass(frozen=True)
+class Door:
+    """A door a scene declares (``scene.features["door"]``) for the measurements that need one
+    (blocking clusters, outflow): the gap [m], the unit normal pointing into the room, and the
+    length [m] of door wall beyond each edge (a blocking arch's ends may rest anywhere on it)."""
+
+    gap: tuple
+    into_room: tuple
+    wall_length: float
 
 
 def _array(name: str, value, shape: tuple, limit: float | None = None) -> np.ndarray:
@@ -104,6 +115,9 @@ class Scene:
         out); a one-sided wall acts through the signed distance, so a centre pushed beyond its line
         is pushed back, ever harder (docs/model.md, "Walls"). Use it for walls with nothing walkable
         behind them (the corridor's).
+    obstacles : list of round obstacles ``((x, y), radius)`` [m] (columns): they repel from every
+        side through the same force law as a wall, with contact distance ``R_i + radius`` (round,
+        so nothing can clip them); a pedestrian starting inside one is an error.
     targets : one target for all or a list with one per pedestrian: a point ``(x, y)``, a
         segment, a :class:`~sfm_env.geometry.Direction`, a :class:`~sfm_env.geometry.Route`, or
         ``None`` (no desire force).
@@ -122,14 +136,17 @@ class Scene:
         outside them at start is an error (x is not checked when periodic).
     seed : seed of the scene's random stream (used for re-injection).
     name : a label.
+    features : named geometry that measurements read, e.g. ``{"door": Door(...)}`` (a scene
+        builder declares them; see :class:`Door`).
     """
 
     @reject_unknown_options
-    def __init__(self, *, params: SFMParams, positions, velocities=None, walls=(), wall_sides=None, targets=None,
-                 periodic_x: float | None = None, radii=None, masses=None, desired_speeds=None,
+    def __init__(self, *, params: SFMParams, positions, velocities=None, walls=(), wall_sides=None, obstacles=(),
+                 targets=None, periodic_x: float | None = None, radii=None, masses=None, desired_speeds=None,
                  exits=(), removal_distance: float | None = None, reinjection: Reinjection | None = None,
                  wall_model: str = "projection", max_initial_overlap: float | None = 0.01,
-                 bounds=None, seed: int | None = None, name: str = "custom"):
+                 bounds=None, seed: int | None = None, name: str = "custom", features=None):
+        self._options = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         if not isinstance(params, SFMParams):
             raise InvalidParameter(f"params must be an SFMParams, got {type(params).__name__}")
         self.params = params
@@ -162,9 +179,20 @@ class Scene:
             if self.exits.shape[0]:
                 raise InvalidParameter("exits are not supported in a periodic scene (periodic_x is set)")
         self.periodic_x = periodic_x
-        #: (W, 3) what the kernels know of each wall: its side (see ``wall_sides``) and whether its
-        #: ends a and b are free (1.0: a jamb's tip, touching no other wall; :func:`free_wall_ends`)
-        self.wall_properties = np.column_stack([self.wall_sides, free_wall_ends(self.walls, periodic_x)]).astype(float)
+        #: (K, 3) round obstacles: centre x, y and radius [m]
+        self.obstacles = encode_obstacles(obstacles, limit=MAX_COORDINATE)
+        #: (W + K, 2, 2) every static body the kernels see: the walls, then each obstacle as a
+        #: segment of zero length at its centre
+        self.boundary_segments = np.concatenate([self.walls, np.repeat(self.obstacles[:, None, :2], 2, axis=1)])
+        #: (W + K, 4) what the kernels know of each of them: its side (see ``wall_sides``; 0 for
+        #: obstacles), whether its ends a and b are free (1.0: a jamb's tip, touching no other wall;
+        #: :func:`free_wall_ends`) and its thickness [m] (0 for walls, an obstacle's radius)
+        self.wall_properties = np.concatenate([
+            np.column_stack([self.wall_sides, free_wall_ends(self.walls, periodic_x), np.zeros(len(self.walls))]),
+            np.column_stack([np.zeros((len(self.obstacles), 3)), self.obstacles[:, 2]])]).astype(float)
+        if features is not None and not isinstance(features, dict):
+            raise InvalidParameter(f"features must be a dict of named geometry, got {features!r}")
+        self.features = dict(features or {})
         self.removal_distance = (None if removal_distance is None
                                  else require_non_negative("removal_distance", removal_distance, "m"))
         if reinjection is not None and not isinstance(reinjection, Reinjection):
@@ -185,6 +213,7 @@ class Scene:
             if not ok:
                 raise InvalidParameter(f"bounds must be ((x_min, x_max), (y_min, y_max)) with max > min, got {bounds!r}")
             self.bounds = ((float(x0), float(x1)), (float(y0), float(y1)))
+        self._check_outside_obstacles()
         if max_initial_overlap is not None:
             self._check_overlaps(require_non_negative("max_initial_overlap", max_initial_overlap, "m"))
         self._check_inside_bounds()
@@ -192,6 +221,21 @@ class Scene:
     @property
     def n_pedestrians(self) -> int:
         return self.positions.shape[0]
+
+    def replace(self, **changes) -> "Scene":
+        """A new scene with some constructor arguments changed (validated again), e.g.
+        ``scene.replace(obstacles=[((18.5, 10.0), 0.4)], name="column")``."""
+        unknown = sorted(set(changes) - set(self._options))
+        if unknown:
+            raise UnknownOption(f"Scene.replace() got unknown argument(s) {unknown}; valid: {sorted(self._options)}")
+        return Scene(**{**self._options, **changes})
+
+    def describe_wall(self, index: int) -> str:
+        """A wall or obstacle of the kernels' boundary (:attr:`boundary_segments`) in words."""
+        if index < len(self.walls):
+            return f"wall {index} {self.walls[index].tolist()}"
+        x, y, radius = self.obstacles[index - len(self.walls)]
+        return f"obstacle {index - len(self.walls)} (disc at ({x:g}, {y:g}) m, radius {radius:g} m)"
 
     def permuted(self, order) -> "Scene":
         """The same scene with its pedestrians renumbered: pedestrian k of the result is pedestrian
@@ -202,12 +246,9 @@ class Scene:
         if order.shape != (n,) or order.dtype.kind not in "iu" or not np.array_equal(np.sort(order), np.arange(n)):
             raise InvalidParameter(f"order must be a permutation of range({n}), got {order!r}")
         targets = self.target_spec if is_single_target(self.target_spec, n) else [self.target_spec[i] for i in order]
-        return Scene(params=self.params, positions=self.positions[order], velocities=self.velocities[order],
-                     walls=self.walls.tolist(), wall_sides=self.wall_sides.tolist(), targets=targets, periodic_x=self.periodic_x, radii=self.radii[order],
-                     masses=self.masses[order], desired_speeds=self.desired_speeds[order], exits=self.exits.tolist(),
-                     removal_distance=self.removal_distance, reinjection=self.reinjection,
-                     wall_model=self.wall_model, max_initial_overlap=None, bounds=self.bounds, seed=self.seed,
-                     name=self.name)
+        return self.replace(positions=self.positions[order], velocities=self.velocities[order], targets=targets,
+                            radii=self.radii[order], masses=self.masses[order],
+                            desired_speeds=self.desired_speeds[order], max_initial_overlap=None)
 
     def sorted_spatially(self, strip: float = 0.4) -> tuple["Scene", np.ndarray]:
         """This scene renumbered so that neighbours are close in memory: cut along its longer extent
@@ -233,21 +274,21 @@ class Scene:
         return self.permuted(order), order
 
     def wall_distances(self, points: np.ndarray) -> np.ndarray:
-        """(N, W) distances [m] from points to each wall under this scene's wall model (negative:
-        on the wrong side of a one-sided wall, within its reach)."""
+        """(N, W + K) distances [m] from points to each wall under this scene's wall model (negative:
+        on the wrong side of a one-sided wall, within its reach) and to each obstacle's surface
+        (negative inside it), in the order of :attr:`boundary_segments`."""
         measure = projection_distance if self.wall_model == "projection" else point_segment_distance
-        pts = np.array(points, dtype=float)
-        if self.periodic_x:
-            pts[:, 0] = np.mod(pts[:, 0], self.periodic_x)
-        if not len(self.walls):
-            return np.empty((len(pts), 0))
+        pts = np.array(points, dtype=float).reshape(-1, 2)
+        pts[:, 0] = wrap_x(pts[:, 0], period=self.periodic_x)
         columns = []
         for w, side in zip(self.walls, self.wall_sides):
             d = measure(pts, w)
             if side != 0.0:
                 d = np.where(side * side_of_line(pts, w) < 0.0, -d, d)
             columns.append(d)
-        return np.stack(columns, axis=1)
+        for x, y, radius in self.obstacles:
+            columns.append(np.hypot(pts[:, 0] - x, pts[:, 1] - y) - radius)
+        return np.stack(columns, axis=1) if columns else np.empty((len(pts), 0))
 
     def _check_overlaps(self, tol: float) -> None:
         """Refuse start overlaps deeper than ``tol`` [m]: pairs found with the engine's cell grid
@@ -261,14 +302,23 @@ class Scene:
                 raise InvalidParameter(
                     f"pedestrians {i[k]} and {j[k]} overlap by {overlap[k]:.4g} m at start "
                     f"(> max_initial_overlap = {tol} m); move them apart or raise max_initial_overlap")
-        if len(self.walls):
+        if len(self.boundary_segments):
             wall_overlap = r[:, None] - self.wall_distances(x)
             bad = np.argwhere(wall_overlap > tol)
             if len(bad):
                 i, w = map(int, bad[0])
                 raise InvalidParameter(
-                    f"pedestrian {i} at {tuple(x[i])} overlaps wall {w} {self.walls[w].tolist()} by "
+                    f"pedestrian {i} at {tuple(x[i])} overlaps {self.describe_wall(w)} by "
                     f"{wall_overlap[i, w]:.4g} m at start (> max_initial_overlap = {tol} m)")
+
+    def _check_outside_obstacles(self) -> None:
+        if not len(self.obstacles) or not self.n_pedestrians:
+            return
+        inside = self.wall_distances(self.positions)[:, len(self.walls):] < 0.0
+        if inside.any():
+            i, k = map(int, np.argwhere(inside)[0])
+            raise InvalidParameter(f"pedestrian {i} at {tuple(self.positions[i])} starts inside "
+                                   f"{self.describe_wall(len(self.walls) + k)}; move it out")
 
     def _check_inside_bounds(self) -> None:
         if self.bounds is None:

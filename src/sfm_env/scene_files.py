@@ -8,7 +8,7 @@ custom room with walls, exits, a route and a crowd rectangle. Format: docs/scene
     [env]                                     # env defaults (control_interval, max_cycles, reward...)
     max_cycles = 1500
     [scene]
-    builtin = "bottleneck"                    # or "corridor"; other keys are its options
+    builtin = "bottleneck"                    # any registered scene; other keys are its options
     door_width = 1.38
 """
 from __future__ import annotations
@@ -25,14 +25,13 @@ try:
 except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
-from . import scenarios
+from .scenarios.registry import scene_names, scene_spec
 from .errors import (InvalidParameter, SFMError, UnknownOption, require_finite, require_integer, require_non_negative,
                      require_seed)
 from .geometry import Route, encode_walls, first_unenclosed
 from .params import SFMParams
 from .scene import Scene
 
-BUILTINS = {"bottleneck": scenarios.bottleneck, "corridor": scenarios.corridor}
 TOP_KEYS = {"id", "description", "params", "env", "scene"}
 CUSTOM_KEYS = {"walls", "wall_sides", "exits", "route", "removal_distance", "wall_model", "crowd"}
 CROWD_KEYS = {"n_pedestrians", "x_range", "y_range", "initial_speed_sigma"}
@@ -54,7 +53,7 @@ class SceneFile:
     def make_scene(self, *, params: SFMParams, seed: int, **overrides) -> Scene:
         options = {k: v for k, v in self.scene.items() if k != "builtin"}
         if "builtin" in self.scene:
-            return BUILTINS[self.scene["builtin"]](params=params, seed=seed, **{**options, **overrides})
+            return scene_spec(self.scene["builtin"]).build(params=params, seed=seed, **{**options, **overrides})
         crowd = dict(options.get("crowd", {}))
         unknown = sorted(set(overrides) - {"n_pedestrians"})
         if unknown:
@@ -122,8 +121,8 @@ def load_scene_file(path) -> SceneFile:
     data = parse_scene_file(path)
     scene = _require_table(data.get("scene"), "[scene]", path)
     if "builtin" in scene:
-        if not isinstance(scene["builtin"], str) or scene["builtin"] not in BUILTINS:
-            raise InvalidParameter(f"scene file {path}: [scene] builtin must be one of {sorted(BUILTINS)}, "
+        if not isinstance(scene["builtin"], str) or scene["builtin"] not in scene_names():
+            raise InvalidParameter(f"scene file {path}: [scene] builtin must be one of {scene_names()}, "
                                    f"got {scene['builtin']!r}")
     else:
         _reject_unknown(scene, CUSTOM_KEYS, "[scene]", path)

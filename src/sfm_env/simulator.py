@@ -9,7 +9,7 @@ import numpy as np
 from .analysis.evacuation import evacuated_needed, evacuation_time
 from .errors import (InvalidParameter, InvalidType, SimulationUnstable, require_at_most, require_bool, require_choice,
                      require_integer, require_non_negative, require_positive, require_seed)
-from .geometry import TARGET_SEGMENT, signed_wall_distance, wrap_x
+from .geometry import TARGET_SEGMENT, wrap_x
 from .params import MAX_DESIRED_SPEED
 from . import stability
 from .kernels.bookkeeping import rebuild
@@ -129,7 +129,7 @@ class Simulator:
         self.desire = Desire(scene.desired_speeds.copy(), HEADING_TARGET, np.ones(n), np.zeros(n))
         self.routes = Routes(scene.route_ptr, scene.route_kind, scene.route_a, scene.route_b, np.zeros(n, np.int64),
                              np.zeros(n))
-        self.boundary = Boundary(scene.walls, scene.wall_properties, scene.wall_model == "projection",
+        self.boundary = Boundary(scene.boundary_segments, scene.wall_properties, scene.wall_model == "projection",
                                  float(scene.periodic_x or 0.0))
         self.exits = Exits(scene.exits, -1.0 if scene.removal_distance is None else float(scene.removal_distance),
                            np.zeros(n, dtype=np.bool_), np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n))
@@ -471,7 +471,7 @@ class Simulator:
                 p = np.array([column, y])
                 d = np.hypot(*(x[others] - p).T)
                 if np.all(d >= radius[others] + r) and (
-                        not len(self.scene.walls) or self.scene.wall_distances(p[None, :]).min() >= r):
+                        not len(self.scene.boundary_segments) or self.scene.wall_distances(p[None, :]).min() >= r):
                     x[i] = p
                     self.bodies.v[i] = 0.0
                     self.exits.evacuated[i] = False
@@ -484,9 +484,7 @@ class Simulator:
     def _wall_distance(self, i: int, wall: int) -> float:
         """Distance [m] of pedestrian i from a wall as the force uses it (negative: beyond a one-sided
         wall's line)."""
-        x = self.positions[i]
-        side = float(self.scene.wall_sides[wall])
-        return float(signed_wall_distance(x, self.scene.walls[wall], side=side, projection=self.boundary.projection))
+        return float(self.scene.wall_distances(self.positions[i])[0, wall])
 
     def report_instability(self, culprit: int, code: int, wall: int = -1) -> None:
         """Raise the :class:`SimulationUnstable` of a guard's verdict (``code``, the culprit
@@ -500,7 +498,7 @@ class Simulator:
         p = self.scene.params
         wall_push = p.A * math.exp(p.radius / p.B) + p.k_n * p.radius  # a wall's force at d = 0 [N]
         if code == WALL_CROSSING:
-            reason = (f"its centre crossed wall {wall} {self.scene.walls[wall].tolist()} in this step and is now "
+            reason = (f"its centre crossed {self.scene.describe_wall(wall)} in this step and is now "
                       f"{where}, beyond it (the projection rule would push it further out: the escape would be "
                       f"permanent)")
             limit = stability.state_dt_limit(self)
@@ -522,8 +520,9 @@ class Simulator:
                 hint = (f"the step is beyond the stability estimate of this state ({limit:.3g} s): use a smaller "
                         f"time step (dt <= {suggested:.3g} s) or dt='auto'")
         elif code == UNSTABLE_OVERLAP and wall >= 0 and self._wall_distance(culprit, wall) < 0.0:
-            reason = (f"centre more than its radius beyond the line of one-sided wall {wall} "
-                      f"{self.scene.walls[wall].tolist()} ({where})")
+            reason = (f"centre more than its radius beyond the line of one-sided {self.scene.describe_wall(wall)} "
+                      f"({where})" if wall < len(self.scene.walls) else
+                      f"centre more than its radius inside the surface of {self.scene.describe_wall(wall)} ({where})")
             limit = stability.state_dt_limit(self)
             if math.isfinite(limit) and self.dt > stability.SAFETY * limit:
                 hint = (f"the step is beyond the stability estimate of this state ({limit:.3g} s): use a "
@@ -534,7 +533,7 @@ class Simulator:
                         f"the crowd pushed it into the wall, whose push at the line is A e^(R/B) + k_n R = "
                         f"{wall_push:.3g} N; lower the density or the desired speed, or stiffen the body force (k_n)")
         elif code == UNSTABLE_OVERLAP and wall >= 0:
-            reason = (f"centre exactly on the line of wall {wall} {self.scene.walls[wall].tolist()} ({where}): "
+            reason = (f"centre exactly on the line of {self.scene.describe_wall(wall)} ({where}): "
                       f"no normal is defined")
         elif code == UNSTABLE_OVERLAP:
             reason = (f"centre came closer than {self.min_distance_fraction:g} x the contact distance "

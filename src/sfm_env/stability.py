@@ -104,16 +104,17 @@ def contact_rates(bodies, lists, boundary, model, lookahead):
         px = wrap(x[i, 0], boundary.period)
         for k in range(wall_ptr[i], wall_ptr[i + 1]):
             wl = wall_index[k]
+            thickness = boundary.props[wl, 3]
             _, _, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0], walls[wl, 1, 1],
-                                  boundary.projection, boundary.props[wl, 0])
-            if d >= cutoff or d == 0.0:
+                                  boundary.projection and thickness == 0.0, boundary.props[wl, 0])
+            if d >= cutoff + thickness or d == 0.0:
                 continue
             if d > 0.0:
                 de = max(d - lookahead, 1e-6)
             else:  # beyond a one-sided wall's line (signed distance): deeper, and stiffer
                 de = d - lookahead
-            omega2[i] += _normal_stiffness(de, radius[i], model) / mass[i]
-            gamma = friction_coefficient(max(radius[i] - de, 0.0), model)
+            omega2[i] += _normal_stiffness(de, radius[i] + thickness, model) / mass[i]
+            gamma = friction_coefficient(max(radius[i] + thickness - de, 0.0), model)
             rate[i] += gamma / mass[i]
     return omega2, rate
 

@@ -148,14 +148,21 @@ def _run_files(out_dir: Path) -> Path:
     return runs
 
 
-def check_arguments(function: Callable, names: Iterable[str]) -> None:
-    """Refuse argument names the experiment does not take (an :class:`UnknownOption` listing those it does)."""
+def check_arguments(function: Callable, arguments: Mapping) -> None:
+    """Refuse argument names the experiment does not take (an :class:`UnknownOption` listing those it
+    does). An experiment with a ``scene`` argument and ``**scene_options`` also takes the options of
+    that registered scene (:mod:`sfm_env.scenarios.registry`)."""
     parameters = inspect.signature(function).parameters
-    if any(p.kind is p.VAR_KEYWORD for p in parameters.values()):
-        return
     valid = [n for n, p in parameters.items() if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)
              and n not in ("seed", "trajectory_path")]
-    unknown = sorted(set(names) - set(valid))
+    if any(p.kind is p.VAR_KEYWORD for p in parameters.values()):
+        if "scene" not in parameters:
+            return
+        from .scenarios.registry import scene_spec
+
+        scene = arguments.get("scene", parameters["scene"].default)
+        valid += [name for name in scene_spec(scene).options if name not in valid]
+    unknown = sorted(set(arguments) - set(valid))
     if unknown:
         raise UnknownOption(f"experiment {getattr(function, '__name__', function)!r} takes no argument(s) {unknown}; "
                             f"valid: {valid}")
@@ -319,7 +326,8 @@ def sweep(*, experiment: str | Callable, grid: Mapping[str, Sequence], seeds: in
         raise InvalidParameter(f"out_dir must be a path, got {out_dir!r}")
     out_dir = Path(out_dir)
     combinations = expand_grid(grid=grid, seeds=seeds, fixed=fixed)
-    check_arguments(function, combinations[0][0])
+    for arguments in {json.dumps(a, sort_keys=True, default=repr): a for a, _ in combinations}.values():
+        check_arguments(function, arguments)
     runs_dir = _run_files(out_dir)
     planned = [(run_id(experiment_name=name, arguments=a, seed=s), a, s) for a, s in combinations]
     missing = []

@@ -12,7 +12,7 @@ from env_cases import SMALL
 
 
 def test_every_registered_id_has_a_small_test_scene():
-    assert sorted(SMALL) == registered_ids()
+    assert sorted(SMALL) == [env_id for env_id in registered_ids() if env_id.startswith("sfm_env/")]
     assert {"sfm_env/Bottleneck-v0", "sfm_env/Corridor-v0"} <= set(pettingzoo.parallel_registry)
 
 

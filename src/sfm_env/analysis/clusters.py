@@ -18,7 +18,7 @@ is not an arch across the door, even though it is one connected cluster touching
 on both sides". So by default only the first :data:`DEFAULT_JAMB_LENGTH` = 0.92 m of wall
 beyond each door edge counts: two body diameters (2 x 2 x 0.23 m), i.e. the pedestrian
 pressed against the door edge and the one next to it, which is also one door width. Pass
-``jamb_length=WHOLE_WALL_JAMB_LENGTH`` (9.54 m) for the literal "any contact with the door
+``jamb_length=door.wall_length`` (the scene's Door feature; 9.54 m in the bottleneck) for the literal "any contact with the door
 wall" reading (see docs/reproduction.md §4 for how much the choice matters: it decides
 whether the paper's "stiffer bodies block less" is visible at v_d >= 6).
 """
@@ -37,16 +37,9 @@ from .contacts import NODE_INDEX, as_positions, as_radii, contact_graph
 Point = tuple[float, float]
 Segment = tuple[Point, Point]
 
-DEFAULT_DOOR: Final[Segment] = ((20.0, 9.54), (20.0, 10.46))
-"""The bottleneck's door: gap y in [9.54, 10.46] m of the wall x = 20 m (SPEC §2)."""
 DEFAULT_JAMB_LENGTH: Final = 0.92
 """Length [m] of each jamb from the door edge outward: two body diameters (4 x R with the
 paper's R = 0.23 m), the wall next to the gap on which an arch's end members rest."""
-WHOLE_WALL_JAMB_LENGTH: Final = 9.54
-"""Jamb length [m] covering the bottleneck's whole door wall (x = 20 runs from y = 0 to 9.54
-and from 10.46 to 20): any contact with the door wall counts."""
-DEFAULT_ROOM_NORMAL: Final[Point] = (-1.0, 0.0)
-"""Unit normal of the door line pointing into the room (the bottleneck's room is x < 20)."""
 
 
 def granular_clusters(*, graph: nx.Graph) -> list[set[Hashable]]:
@@ -76,7 +69,7 @@ def point_segment_distances(*, points: np.ndarray, segment: Segment) -> np.ndarr
 
 
 def door_jambs(
-    *, door: Segment = DEFAULT_DOOR, jamb_length: float = DEFAULT_JAMB_LENGTH
+    *, door: Segment, jamb_length: float = DEFAULT_JAMB_LENGTH
 ) -> tuple[Segment, Segment]:
     """The two wall pieces beside a door, each running ``jamb_length`` [m] outward.
 
@@ -120,10 +113,10 @@ def blocking_cluster(
     positions: np.ndarray,
     radii: float | np.ndarray,
     graph: nx.Graph | None = None,
-    door: Segment = DEFAULT_DOOR,
+    door: Segment,
+    room_normal: Point,
     jambs: tuple[Segment, Segment] | None = None,
     jamb_length: float = DEFAULT_JAMB_LENGTH,
-    room_normal: Point = DEFAULT_ROOM_NORMAL,
     periodic_x: float | None = None,
 ) -> set[Hashable] | None:
     """The blocking cluster at the door, or None when the door is not blocked.
@@ -147,7 +140,7 @@ def blocking_cluster(
         jambs: explicit wall segments on the two sides; default :func:`door_jambs` of
             ``door`` and ``jamb_length``.
         jamb_length: length [m] of wall beyond each door edge on which a contact counts
-            (default 0.92 m, two body diameters; :data:`WHOLE_WALL_JAMB_LENGTH` for the
+            (default 0.92 m, two body diameters; the Door feature's ``wall_length`` for the
             whole bottleneck wall).
         room_normal: unit vector normal to the door pointing into the room.
         periodic_x: period in x [m] used when the graph must be built.
@@ -189,10 +182,10 @@ def blocking_probability(
     *,
     snapshots: Iterable[np.ndarray | Mapping],
     radii: float | np.ndarray | None = None,
-    door: Segment = DEFAULT_DOOR,
+    door: Segment,
+    room_normal: Point,
     jambs: tuple[Segment, Segment] | None = None,
     jamb_length: float = DEFAULT_JAMB_LENGTH,
-    room_normal: Point = DEFAULT_ROOM_NORMAL,
     periodic_x: float | None = None,
 ) -> float:
     """Fraction of snapshots holding a blocking cluster (paper Fig. pbc_vs_vd_multi_kn).

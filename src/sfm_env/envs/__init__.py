@@ -15,11 +15,8 @@ from pathlib import Path
 
 import pettingzoo
 
-BUILTIN_IDS = {
-    "sfm_env/Bottleneck-v0": "sfm_env.envs.bottleneck:BottleneckEnv",
-    "sfm_env/Corridor-v0": "sfm_env.envs.corridor:CorridorEnv",
-    "sfm_env/SceneFile-v0": "sfm_env.envs.scene_file:SceneFileEnv",
-}
+#: ids not from the scene registry
+SCENE_FILE_ID = "sfm_env/SceneFile-v0"
 #: the repository's scene folder (present in a source checkout / editable install)
 SCENE_DIR = Path(__file__).resolve().parents[3] / "envs"
 _REGISTERED: dict[str, str | Path] = {}
@@ -77,7 +74,7 @@ def _register_folder(folder: Path) -> None:
             continue
         if env_id is None:
             continue
-        if env_id in BUILTIN_IDS:
+        if env_id in builtin_ids():
             warnings.warn(f"sfm_env: skipping scene file {path}: it declares the built-in id {env_id!r}", stacklevel=3)
             continue
         declared.setdefault(env_id, []).append(path)
@@ -94,12 +91,33 @@ def _register_folder(folder: Path) -> None:
         _REGISTERED[env_id] = paths[0] if len(paths) == 1 else tuple(paths)
 
 
+def _make_scene_env(scene_name: str, **kwargs):
+    from .scene_env import env_class
+
+    return env_class(scene_name)(**kwargs)
+
+
+def builtin_ids() -> dict[str, str]:
+    """The env ids of the registered scenes (:mod:`sfm_env.scenarios.registry`) and the scene-file env."""
+    from ..scenarios import registry
+
+    ids = {spec.env_id: spec.name for spec in registry.all_scenes() if spec.env_id}
+    ids[SCENE_FILE_ID] = "scene file"
+    return ids
+
+
 def register_envs() -> None:
-    """Register the built-in ids and the ``envs/*.toml`` files with an id (idempotent)."""
-    for env_id, entry_point in BUILTIN_IDS.items():
-        if env_id not in _REGISTERED:
-            pettingzoo.register("parallel", env_id, entry_point=entry_point)
-            _REGISTERED[env_id] = entry_point
+    """Register every registered scene's env id, the scene-file env and the ``envs/*.toml`` files
+    with an id (idempotent)."""
+    from ..scenarios import registry
+
+    for spec in registry.all_scenes():
+        if spec.env_id and spec.env_id not in _REGISTERED:
+            pettingzoo.register("parallel", spec.env_id, entry_point=functools.partial(_make_scene_env, spec.name))
+            _REGISTERED[spec.env_id] = spec.name
+    if SCENE_FILE_ID not in _REGISTERED:
+        pettingzoo.register("parallel", SCENE_FILE_ID, entry_point="sfm_env.envs.scene_file:SceneFileEnv")
+        _REGISTERED[SCENE_FILE_ID] = "sfm_env.envs.scene_file:SceneFileEnv"
     if SCENE_DIR.is_dir():
         _register_folder(SCENE_DIR)
 

@@ -289,7 +289,8 @@ class SFMParallelEnv(ParallelEnv):
                                       obs_layout.DENSITY_RADIUS, nb_index, nb_dist, count)
         out = np.empty((len(idx), self._observation_space.shape[0]), np.float32)
         obs_layout.fill_observations(np.asarray(idx, np.int64), x, sim.velocities, self.default_speed,
-                                     *self._current_targets(idx), nb_index, count, sim.scene.walls, k, period,
+                                     *self._current_targets(idx), nb_index, count, sim.boundary.walls,
+                                     sim.boundary.props[:, 3], k, period,
                                      self.obs_low, self.obs_high, out)
         return out
 

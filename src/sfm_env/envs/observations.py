@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry import TARGET_DIRECTION, TARGET_NONE, TARGET_POINT
+from ..kernels.geometry import nearest_on_segment
 
 OWN = 6  # own velocity (2), preferred speed, target vector (2), target distance
 PER_NEIGHBOUR = 5  # relative position (2), relative velocity (2), mask
@@ -166,7 +167,7 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
 
 
 @njit(cache=True)
-def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_count, walls, k, period,
+def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_count, walls, thickness, k, period,
                       low, high, out):
     """Write the observation rows of the pedestrians ``idx`` into ``out`` (len(idx), size) float32,
     in the layout of this module's docstring, clipped into [low, high].
@@ -216,18 +217,16 @@ def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_co
             row[base + 4] = 1.0
         best = math.inf
         for w in range(walls.shape[0]):
-            ax = walls[w, 0, 0]
-            ay = walls[w, 0, 1]
-            abx = walls[w, 1, 0] - ax
-            aby = walls[w, 1, 1] - ay
-            s = min(max(((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby), 0.0), 1.0)
-            wx = ax + s * abx - px
-            wy = ay + s * aby - py
-            d2 = wx * wx + wy * wy
-            if d2 < best:
-                best = d2
-                row[size - 3] = wx
-                row[size - 2] = wy
+            qx, qy = nearest_on_segment(px, py, walls[w, 0, 0], walls[w, 0, 1], walls[w, 1, 0], walls[w, 1, 1])
+            wx = qx - px
+            wy = qy - py
+            d = math.sqrt(wx * wx + wy * wy)
+            surface = d - thickness[w]  # an obstacle's surface, not its centre
+            if surface < best:
+                best = surface
+                scale = surface / d if d > 0.0 else 0.0
+                row[size - 3] = wx * scale
+                row[size - 2] = wy * scale
         row[size - 1] = density_count[i] / area
         for c in range(size):
             out[r, c] = min(max(row[c], low[c]), high[c])

@@ -18,10 +18,12 @@ def rebuild(bodies, boundary, model, upkeep, blocks=0):
     active = bodies.active
     reach = model.cutoff + upkeep.skin
     wrap_periodic(x, active, boundary.period)
+    thickness = boundary.props[:, 3]
     if blocks > 0:
-        lists = build_neighbor_list_parallel(x, active, reach, boundary.period, boundary.walls, reach, blocks)
+        lists = build_neighbor_list_parallel(x, active, reach, boundary.period, boundary.walls, thickness, reach,
+                                             blocks)
     else:
-        lists = build_neighbor_list(x, active, reach, boundary.period, boundary.walls, reach)
+        lists = build_neighbor_list(x, active, reach, boundary.period, boundary.walls, thickness, reach)
     upkeep.x_ref[:, :] = x
     return lists
 

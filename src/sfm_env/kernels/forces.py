@@ -210,12 +210,15 @@ def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipat
 def add_wall_forces(bodies, out, lists, boundary, model, crossing_dt, dissipative):
     """Add the force of every listed wall within the cut-off to ``out`` (walls are at rest).
 
-    ``boundary.props`` (W, 3): per wall its side (0 two-sided, the paper's; +-1 one-sided, acting
-    through the signed distance, :func:`~.geometry.wall_offset`) and whether its ends are free
-    (:attr:`sfm_env.Scene.wall_properties`).
+    ``boundary.props`` (W, 4): per wall its side (0 two-sided, the paper's; +-1 one-sided, acting
+    through the signed distance, :func:`~.geometry.wall_offset`), whether its ends are free, and
+    its thickness [m] (:attr:`sfm_env.Scene.wall_properties`). A wall with a thickness is a
+    capsule (a disc obstacle: zero length): it acts through the distance to the closed segment
+    with contact distance ``R_i + thickness`` (round, never clipped) and the cut-off counted from
+    its surface.
 
     Returns ``(code, pedestrian, wall)``. ``UNSTABLE_OVERLAP``: a centre exactly on a wall's line
-    (no normal) or more than its radius beyond a one-sided wall. With ``crossing_dt`` > 0 [s] the
+    (no normal) or more than its radius beyond a one-sided wall's line or inside an obstacle's surface. With ``crossing_dt`` > 0 [s] the
     drift just made (``x_old = x - crossing_dt v``) is checked too: a centre whose path crossed a
     two-sided wall segment gives ``WALL_CROSSING`` (the projection rule would push it further
     out: the escape would be permanent, so it is caught in the step it happens), unless it crossed
@@ -256,23 +259,25 @@ def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossi
             bx = walls[w, 1, 0]
             by = walls[w, 1, 1]
             side = wall_props[w, 0]
-            if crossing_dt > 0.0 and side == 0.0 and code != WALL_CROSSING:
+            thickness = wall_props[w, 3]
+            if crossing_dt > 0.0 and side == 0.0 and thickness == 0.0 and code != WALL_CROSSING:
                 at = crossing_point(px, py, crossing_dt * v[u, 0], crossing_dt * v[u, 1], ax, ay, bx, by, period)
                 if at >= 0.0 and not rounds_free_end(at, math.sqrt((bx - ax) ** 2 + (by - ay) ** 2), radius[u],
                                                      wall_props[w, 1], wall_props[w, 2]):
                     code = WALL_CROSSING
                     culprit = i
                     culprit_wall = w
-            rx, ry, d = wall_offset(px, py, ax, ay, bx, by, projection, side)
-            if d >= cutoff:
+            rx, ry, d = wall_offset(px, py, ax, ay, bx, by, projection and thickness == 0.0, side)
+            if d >= cutoff + thickness:
                 continue
-            if d == 0.0 or d < -radius[u]:  # on the line (no normal), or a radius beyond a one-sided wall
+            if d == 0.0 or d < thickness - radius[u]:  # on the line (no normal), or a radius deep in the wall
                 if code == STABLE:
                     code = UNSTABLE_OVERLAP
                     culprit = i
                     culprit_wall = w
                 continue
-            gx, gy = interaction_force(rx, ry, d, radius[u], -v[u, 0], -v[u, 1], model, has_contact, dissipative)
+            gx, gy = interaction_force(rx, ry, d, radius[u] + thickness, -v[u, 0], -v[u, 1], model, has_contact,
+                                       dissipative)
             f[u, 0] += gx
             f[u, 1] += gy
     return code, culprit, culprit_wall

@@ -83,11 +83,13 @@ def collect_contacts(h, bodies, inv_mass, lists, boundary, model, implicit=False
         px = wrap(x[i, 0], boundary.period)
         for k in range(wall_ptr[i], wall_ptr[i + 1]):
             wl = wall_index[k]
+            thickness = boundary.props[wl, 3]
             rx, ry, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0],
-                                    walls[wl, 1, 1], boundary.projection, boundary.props[wl, 0])
-            if d >= radius[i] or d == 0.0:
+                                    walls[wl, 1, 1], boundary.projection and thickness == 0.0, boundary.props[wl, 0])
+            contact_distance = radius[i] + thickness
+            if d >= contact_distance or d == 0.0:
                 continue
-            gamma = friction_coefficient(radius[i] - d, model)
+            gamma = friction_coefficient(contact_distance - d, model)
             first[c] = i
             second[c] = -1
             tan_x[c] = -ry / d

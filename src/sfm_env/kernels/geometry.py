@@ -36,10 +36,12 @@ def minimum_image(dx, period):
 # ---------------------------------------------------------------------------- a point and a segment
 @njit(cache=True, fastmath=FASTMATH, inline="always")
 def segment_parameter(px, py, ax, ay, bx, by):
-    """``t = (p - a).(b - a)/|b - a|^2``: p's position along the segment a-b (0 at a, 1 at b)."""
+    """``t = (p - a).(b - a)/|b - a|^2``: p's position along the segment a-b (0 at a, 1 at b; 0 for
+    a segment of zero length, a point)."""
     abx = bx - ax
     aby = by - ay
-    return ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
+    length2 = abx * abx + aby * aby
+    return ((px - ax) * abx + (py - ay) * aby) / length2 if length2 > 0.0 else 0.0
 
 
 @njit(cache=True, fastmath=FASTMATH, inline="always")
@@ -57,10 +59,12 @@ def wall_vector(px, py, ax, ay, bx, by, projection):
     ``projection=True`` (the paper's rule): the segment acts only on points whose projection
     falls on it, through the perpendicular distance; otherwise the length returned is ``inf``
     (segment ends and corners exert nothing). ``projection=False``: the nearest point of the
-    closed segment, ends included (corners repel)."""
+    closed segment, ends included (corners repel). A segment of zero length is a point: the
+    centre of a disc obstacle (call it with ``projection=False``)."""
     abx = bx - ax
     aby = by - ay
-    t = ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
+    length2 = abx * abx + aby * aby
+    t = ((px - ax) * abx + (py - ay) * aby) / length2 if length2 > 0.0 else 0.0  # a == b: a point (a disc)
     s = t
     if s < 0.0 or s > 1.0:
         if projection:

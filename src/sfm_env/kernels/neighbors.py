@@ -86,9 +86,10 @@ def pair_rows(fill, start, stop, x, reach, period, cells, ptr, pos, index, shift
 
 
 @njit(cache=True)
-def wall_rows(fill, start, stop, x, active, walls, wall_reach, wall_ptr, wall_pos, wall_index):
+def wall_rows(fill, start, stop, x, active, walls, thickness, wall_reach, wall_ptr, wall_pos, wall_index):
     """Rows ``start <= i < stop`` of the wall lists (count into ``wall_ptr[i + 1]``, or fill at
-    ``wall_index[wall_pos[i]:]``): walls whose closed segment is within ``wall_reach`` [m]."""
+    ``wall_index[wall_pos[i]:]``): walls whose closed segment is within ``wall_reach`` [m] of the
+    centre, plus the wall's ``thickness[w]`` [m] (an obstacle's radius)."""
     for i in range(start, stop):
         u = row(i)
         if not active[u]:
@@ -98,7 +99,7 @@ def wall_rows(fill, start, stop, x, active, walls, wall_reach, wall_ptr, wall_po
         for w in range(walls.shape[0]):
             _, _, d, _ = wall_vector(x[u, 0], x[u, 1], walls[w, 0, 0], walls[w, 0, 1],
                                      walls[w, 1, 0], walls[w, 1, 1], False)
-            if d < wall_reach:
+            if d < wall_reach + thickness[w]:
                 if fill:
                     wall_index[row(at)] = w
                     at += 1
@@ -109,11 +110,12 @@ def wall_rows(fill, start, stop, x, active, walls, wall_reach, wall_ptr, wall_po
 
 
 @njit(cache=True)
-def build_neighbor_list(x, active, reach, period, walls, wall_reach):
+def build_neighbor_list(x, active, reach, period, walls, thickness, wall_reach):
     """Half Verlet list of pedestrian pairs within ``reach`` and per-pedestrian wall lists.
 
     ``x`` (N, 2) [m] must already be wrapped into [0, period) when ``period`` > 0 (see
-    :func:`wrap_periodic`); periodic grids need ``period >= 3 reach``. Returns
+    :func:`wrap_periodic`); periodic grids need ``period >= 3 reach``; ``thickness`` (W,) the walls'
+    thickness [m] (:func:`wall_rows`). Returns
     ``(ptr, index, shift, wall_ptr, wall_index)``. Two passes (count, then fill) over rows; the
     parallel build (:func:`sfm_env.kernels.parallel.build_neighbor_list_parallel`) runs the same
     row passes in blocks and gives the identical list.
@@ -128,10 +130,10 @@ def build_neighbor_list(x, active, reach, period, walls, wall_reach):
     shift = np.empty(ptr[n], np.float64)
     pair_rows(True, 0, n, x, reach, period, cells, ptr, pos, index, shift)
     wall_ptr = np.zeros(n + 1, np.int64)
-    wall_rows(False, 0, n, x, active, walls, wall_reach, wall_ptr, empty, empty)
+    wall_rows(False, 0, n, x, active, walls, thickness, wall_reach, wall_ptr, empty, empty)
     wall_pos = prefix_sum(wall_ptr)
     wall_index = np.empty(wall_ptr[n], np.int64)
-    wall_rows(True, 0, n, x, active, walls, wall_reach, wall_ptr, wall_pos, wall_index)
+    wall_rows(True, 0, n, x, active, walls, thickness, wall_reach, wall_ptr, wall_pos, wall_index)
     return NeighborLists(ptr, index, shift, wall_ptr, wall_index)
 
 
@@ -150,7 +152,7 @@ def overlapping_pairs(positions: np.ndarray, radii: np.ndarray, *, period: float
         d[:, 0] = minimum_image_x(d[:, 0], period=period)
     else:
         wrap_periodic(x, active, period)
-        ptr, index, shift, _, _ = build_neighbor_list(x, active, reach, period, np.zeros((0, 2, 2)), 0.0)
+        ptr, index, shift, _, _ = build_neighbor_list(x, active, reach, period, np.zeros((0, 2, 2)), np.zeros(0), 0.0)
         i = np.repeat(np.arange(n), np.diff(ptr))
         j = index
         d = x[i] - x[j]

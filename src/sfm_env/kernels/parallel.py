@@ -229,7 +229,7 @@ def forces_kick_drift_parallel(bodies, desire, routes, boundary, model, guards, 
 
 
 @njit(cache=True, parallel=True)
-def build_neighbor_list_parallel(x, active, reach, period, walls, wall_reach, blocks):
+def build_neighbor_list_parallel(x, active, reach, period, walls, thickness, wall_reach, blocks):
     """:func:`~sfm_env.kernels.neighbors.build_neighbor_list` with its row passes (count, fill; pairs
     and walls) in ``blocks`` blocks on several cores: the identical list (the cell sort and the
     prefix sums stay serial, O(N))."""
@@ -247,12 +247,13 @@ def build_neighbor_list_parallel(x, active, reach, period, walls, wall_reach, bl
         pair_rows(True, b * n // blocks, (b + 1) * n // blocks, x, reach, period, cells, ptr, pos, index, shift)
     wall_ptr = int_zeros(n + 1)
     for b in prange(blocks):
-        wall_rows(False, b * n // blocks, (b + 1) * n // blocks, x, active, walls, wall_reach, wall_ptr, empty, empty)
+        wall_rows(False, b * n // blocks, (b + 1) * n // blocks, x, active, walls, thickness, wall_reach, wall_ptr, empty,
+                  empty)
     wall_pos = prefix_sum(wall_ptr)
     wall_index = np.empty(wall_ptr[n], np.int64)
     for b in prange(blocks):
-        wall_rows(True, b * n // blocks, (b + 1) * n // blocks, x, active, walls, wall_reach, wall_ptr, wall_pos,
-                  wall_index)
+        wall_rows(True, b * n // blocks, (b + 1) * n // blocks, x, active, walls, thickness, wall_reach, wall_ptr,
+                  wall_pos, wall_index)
     return NeighborLists(ptr, index, shift, wall_ptr, wall_index)
 
 

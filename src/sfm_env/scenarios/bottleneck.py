@@ -1,6 +1,6 @@
 """The paper's bottleneck: a 20 m x 20 m room with a 0.92 m door, 225 pedestrians.
 
-Geometry (SPEC §2, from the authors' configuration): walls y = 0 and y = 20 from x = 0 to 40;
+Geometry (docs/model.md, "Scenes"; from the authors' configuration): walls y = 0 and y = 20 from x = 0 to 40;
 the back wall x = 0; the door wall x = 20 with a gap y in [9.54, 10.46] (two diameters); a far
 wall x = 40 closing the outside region. Inside the room e_i points to the nearest point of the
 target segment x = 20, y in [9.84, 10.16]; once past x = 20, to the far line x = 40 (i.e. +x).
@@ -11,16 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import (InvalidParameter, require_at_most, require_bool, require_integer, require_non_negative,
-                      require_positive, require_seed)
+from ..errors import (InvalidParameter, reject_unknown_options, require_at_most, require_bool, require_integer,
+                      require_non_negative, require_positive, require_seed)
 from ..geometry import Route
 from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
-from ..scene import Reinjection, Scene
-from ..errors import reject_unknown_options
+from ..scene import Door, Reinjection, Scene
+from .registry import register_scene
 
 ROOM_SIZE = 20.0  # room side [m]
 OUTSIDE_END = 40.0  # far wall of the outside region [m]
-DOOR_CENTRE = 10.0  # door centre y [m]
 DOOR_WIDTH = 0.92  # door gap [m]
 TARGET_HALF_WIDTH = 0.16  # desire target segment half-length [m]
 
@@ -40,6 +39,10 @@ def bottleneck_walls(*, room_size: float = ROOM_SIZE, door_width: float = DOOR_W
     ]
 
 
+@register_scene(name="bottleneck", env_id="sfm_env/Bottleneck-v0",
+                description="A 20 m x 20 m room with a 0.92 m door; 225 pedestrians (``n_pedestrians``) start on a "
+                            "lattice and leave through the door. Agents terminate when their centre crosses x = 20 m.",
+                env_defaults={"max_cycles": 3000, "reward": "time"})
 @reject_unknown_options
 def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians: int = 225,
                reinject: bool = False, door_width: float = DOOR_WIDTH, wall_model: str = "projection",
@@ -55,7 +58,7 @@ def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians:
     reinject : re-inject every pedestrian that crosses the door at the rear of the room
         (x in [0, 4] m) - the paper's stationary measurements.
     door_width : door gap [m] (paper: 0.92).
-    wall_model : "projection" (paper) or "segment" (corners repel; see SPEC §1).
+    wall_model : "projection" (paper) or "segment" (corners repel; docs/model.md, "Walls").
     removal_distance : an evacuated pedestrian is removed once this far [m] beyond x = 20
         (it no longer touches anyone in the room); None keeps everyone until the far wall at x = 40
         as in the authors' runs.
@@ -90,4 +93,6 @@ def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians:
         reinjection=Reinjection(x_range=(0.0, 4.0), y_range=(0.0, ROOM_SIZE)) if reinject else None,
         wall_model=wall_model, bounds=((0.0, OUTSIDE_END), (0.0, ROOM_SIZE)),
         seed=int(rng.integers(2**63)), name="bottleneck",
+        features={"door": Door(gap=((ROOM_SIZE, c - door_width / 2.0), (ROOM_SIZE, c + door_width / 2.0)),
+                               into_room=(-1.0, 0.0), wall_length=c - door_width / 2.0)},
     )

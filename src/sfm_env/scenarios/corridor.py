@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InvalidParameter, require_at_most, require_bool, require_non_negative, require_positive, require_seed
+from ..errors import (InvalidParameter, reject_unknown_options, require_at_most, require_bool, require_non_negative,
+                      require_positive, require_seed)
 from ..geometry import Direction
 from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
 from ..scene import MAX_COORDINATE, Scene
-from ..errors import reject_unknown_options
+from .registry import register_scene
 
 LENGTH = 28.0  # corridor period [m]
 WIDTH = 22.0  # corridor width [m]
@@ -32,19 +33,32 @@ def corridor_lattice(*, n: int, length: float, width: float, rng: np.random.Gene
     return np.c_[gx.ravel(), gy.ravel()][:n] + rng.uniform(-jitter, jitter, (n, 2))
 
 
+@register_scene(name="corridor", env_id="sfm_env/Corridor-v0",
+                description="A 28 m x 22 m corridor, periodic in x, everyone heading +x at global density ``density`` "
+                            "(p/m^2). Without exits an episode only truncates.",
+                env_defaults={"max_cycles": 500, "reward": "progress"})
 @reject_unknown_options
 def corridor(*, params: SFMParams | None = None, density: float = 1.0, seed: int = 0,
              length: float = LENGTH, width: float = WIDTH, wall_model: str = "projection",
              initial_speed_sigma: float = 0.1, one_sided_walls: bool = True) -> Scene:
     """The corridor scene at global density ``density`` = N/(length width) [p/m^2] (paper: 0.5 to 9).
 
-    ``one_sided_walls`` (default True): the two walls act through the signed distance (nothing is
-    walkable behind them), so a centre the crowd pushes beyond a wall's line is pushed back instead
-    of out (with two-sided walls dense, stiff-friction corridors lose pedestrians through the walls
-    in the start transient: 28 m x 22 m at 9 p/m^2, k_t = 2.4e6: 19 in the first 0.25 s). Identical
-    to the paper's two-sided walls in every state where no centre reaches a wall's line;
-    ``False``: the paper's two-sided walls, where such a crossing raises
-    :class:`~sfm_env.SimulationUnstable`.
+    Parameters
+    ----------
+    params : SFMParams (paper defaults if None).
+    density : global density N/(length width) [p/m^2] (paper: 0.5 to 9).
+    seed : seeds the jittered lattice and the initial velocities.
+    length : corridor period along x [m] (paper: 28).
+    width : distance between the walls y = 0 and y = width [m] (paper: 22).
+    wall_model : "projection" (paper) or "segment" (docs/model.md, "Walls").
+    initial_speed_sigma : standard deviation [m/s] of each initial velocity component.
+    one_sided_walls : the two walls act through the signed distance (nothing is walkable behind
+        them), so a centre the crowd pushes beyond a wall's line is pushed back instead of out
+        (with two-sided walls dense, stiff-friction corridors lose pedestrians through the walls
+        in the start transient: 28 m x 22 m at 9 p/m^2, k_n = 1.2e6, k_t = 2.4e6: 19 in the first
+        0.25 s). Identical to the paper's two-sided walls in every state where no centre reaches a
+        wall's line; False: the paper's two-sided walls, where such a crossing raises
+        :class:`~sfm_env.SimulationUnstable`.
     """
     params = require_params(params)
     seed = require_seed("seed", seed)
