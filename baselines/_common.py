@@ -26,7 +26,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = REPO / "docs"
 
-# Measured single-thread cost on the 2-core dev machine (SPEC preamble, issue 4 note):
+# Measured single-thread cost on the 2-core dev machine (docs/performance.md):
 BOTTLENECK_NS_PER_PED_STEP = 75.0  # 225 pedestrians, re-injection medium runs (120 s in ~21 s wall, measurements included)
 CORRIDOR_NS_PER_PED_STEP = 136.0  # rho = 7, 4312 pedestrians
 

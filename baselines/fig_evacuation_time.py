@@ -66,7 +66,7 @@ def main(argv=None):
 
 
 def compare_wall_models(args, rows) -> None:
-    """SPEC §1's check: t_e at v_d = 2, k_n = 0 with the projection wall rule (the main sweep's runs)
+    """The wall-model check (docs/model.md, "Walls"): t_e at v_d = 2, k_n = 0 with the projection wall rule (the main sweep's runs)
     against wall_model="segment" (corner-aware walls), same seeds."""
     seeds = sorted({r["seed"] for r in rows})
     segment = run_sweep(args, name="evacuation-segment-walls", experiment="evacuation",

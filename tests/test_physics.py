@@ -1,4 +1,4 @@
-"""Every force term against an analytic or exact answer (SPEC §1)."""
+"""Every force term against an analytic or exact answer (docs/model.md, "Equation of motion")."""
 import math
 
 import numpy as np
@@ -206,7 +206,7 @@ def test_neighbor_list_forces_equal_brute_force(periodic):
 
 
 def spec_forces(x, v, p, period):
-    """Independent O(N^2) numpy evaluation of the SPEC formula: pairs + desire toward +x."""
+    """Independent O(N^2) numpy evaluation of the model's formula (docs/model.md): pairs + desire toward +x."""
     d = x[:, None, :] - x[None, :, :]
     if period:
         d[..., 0] -= period * np.rint(d[..., 0] / period)

@@ -1,4 +1,4 @@
-"""The paper's scenes (SPEC §2) and scene validation."""
+"""The paper's scenes (docs/model.md, "Scenes") and scene validation."""
 import math
 
 import numpy as np

@@ -283,10 +283,12 @@ def minimum_image_x(dx, *, period: float | None):
 
 
 def point_segment_distance(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
-    """Euclidean distance [m] from each point (N, 2) to the closed segment ``seg`` (ends included)."""
+    """Euclidean distance [m] from each point (N, 2) to the closed segment ``seg`` (ends included;
+    a segment of zero length is a point); numpy form of :func:`sfm_env.kernels.geometry.wall_vector`."""
     a, b = seg[0], seg[1]
     ab = b - a
-    s = np.clip(((points - a) @ ab) / (ab @ ab), 0.0, 1.0)
+    length2 = float(ab @ ab)
+    s = np.clip(((points - a) @ ab) / length2, 0.0, 1.0) if length2 > 0.0 else np.zeros(len(points))
     return np.hypot(*(points - (a + s[:, None] * ab)).T)
 
 

@@ -30,7 +30,7 @@ def test_perpendicular_contacts_add_as_vectors():
 def test_compression_dependent_stiffness_and_periodic_pair():
     positions = np.array([[0.1, 0.0], [27.7, 0.0]])  # 0.4 m apart across x = 28
     forces = body_force_magnitudes(
-        positions=positions, radii=RADIUS, k_n=lambda x: 96.1 + 12694.1 * x, periodic_x=28.0
+        positions=positions, radii=RADIUS, k_n=96.1, k_n2=12694.1, periodic_x=28.0
     )
     np.testing.assert_allclose(forces, (96.1 + 12694.1 * 0.06) * 0.06)
 
@@ -40,3 +40,15 @@ def test_count_above_force_uses_strict_thresholds():
     assert counts == {5.0: 3, 20.0: 2, 30.0: 1, 60.0: 1}
     assert tuple(counts) == DEFAULT_THRESHOLDS
     assert count_above_force(body_force_magnitudes=[10.0], thresholds=(1.0,)) == {1.0: 1}
+
+
+def test_the_read_out_is_the_engines_body_force():
+    """The same overlap in the simulator (A = 0, no friction) and in the read-out."""
+    import sfm_env
+
+    p = sfm_env.SFMParams(A=0.0, k_t=0.0, k_n=96.1, k_n2=12694.1)
+    positions = np.array([[0.0, 0.0], [0.41, 0.0]])
+    scene = sfm_env.Scene(params=p, positions=positions, radii=RADIUS, targets=None, max_initial_overlap=0.1)
+    engine = np.hypot(*sfm_env.Simulator(scene).forces.T)
+    np.testing.assert_allclose(body_force_magnitudes(positions=positions, radii=RADIUS, k_n=96.1, k_n2=12694.1),
+                               engine, rtol=1e-13)

@@ -82,8 +82,7 @@ def test_periodic_pairs_across_the_boundary_and_unwrapped_coordinates():
     assert list(zip(i, j)) == [(0, 2)]
 
 
-def test_everyone_in_one_cell_is_processed_in_bounded_blocks(monkeypatch):
-    monkeypatch.setattr(contacts, "_CANDIDATE_BLOCK", 500)
+def test_everyone_in_one_cell():
     rng = np.random.default_rng(2)
     positions = rng.uniform(0.0, 0.3, size=(120, 2))
     assert_same_pairs(

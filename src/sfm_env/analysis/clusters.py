@@ -32,6 +32,7 @@ import networkx as nx
 import numpy as np
 
 from ..errors import InvalidParameter
+from ..geometry import point_segment_distance
 from .contacts import NODE_INDEX, as_positions, as_radii, contact_graph
 
 Point = tuple[float, float]
@@ -58,14 +59,7 @@ def point_segment_distances(*, points: np.ndarray, segment: Segment) -> np.ndarr
     The closest point is clamped to the segment, ends included (physical contact: a
     pedestrian can touch the end of a jamb).
     """
-    start, end = (np.asarray(p, dtype=float) for p in segment)
-    direction = end - start
-    length_squared = float(direction @ direction)
-    if length_squared == 0.0:
-        return np.hypot(*(points - start).T)
-    along = np.clip((points - start) @ direction / length_squared, 0.0, 1.0)
-    closest = start + along[:, None] * direction
-    return np.hypot(*(points - closest).T)
+    return point_segment_distance(np.asarray(points, dtype=float).reshape(-1, 2), np.asarray(segment, dtype=float))
 
 
 def door_jambs(

@@ -1,4 +1,4 @@
-"""Comfort / pressure read-out from the body force (SPEC §5, paper §"Body force" data).
+"""Comfort / pressure read-out from the body force (paper §"Body force" data; docs/model.md).
 
 The paper's measurements in the Buenos Aires subway (spring 2019, preliminary) put the
 levels at: "uncomfortable" for a body force of 5-20 N applied for at least ten minutes, or
@@ -6,28 +6,43 @@ levels at: "uncomfortable" for a body force of 5-20 N applied for at least ten m
 briefly; such forces correspond to densities around 5 p/m^2. :data:`DEFAULT_THRESHOLDS`
 (5, 20, 30, 60 N) are those levels. The counts here are instantaneous: whether a force is
 *sustained* must be judged over a time series of snapshots.
+
+The body force is the engine's own (:func:`sfm_env.kernels.force_law.body_magnitude`), not a
+copy: what is measured is what the simulation applied.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Final
 
 import numpy as np
+from numba import njit
 
+from ..kernels.force_law import body_magnitude
+from ..kernels.state import model_record
+from ..params import SFMParams
 from .contacts import as_positions, as_radii, contact_pairs, pair_separations
 
 DEFAULT_THRESHOLDS: Final = (5.0, 20.0, 30.0, 60.0)
 """Body-force levels [N] from the paper's Buenos Aires subway measurements."""
 
-Stiffness = float | Callable[[np.ndarray], np.ndarray]
+
+@njit(cache=True)
+def _body_forces(overlaps, model):
+    """The engine's body force [N] of each contact overlap [m] (all > 0)."""
+    out = np.empty(overlaps.shape[0])
+    for k in range(overlaps.shape[0]):
+        out[k] = body_magnitude(overlaps[k], model)
+    return out
 
 
 def body_force_magnitudes(
     *,
     positions: np.ndarray,
     radii: float | np.ndarray,
-    k_n: Stiffness,
+    k_n: float = SFMParams.k_n,
+    k_n2: float = 0.0,
     periodic_x: float | None = None,
     net: bool = True,
 ) -> np.ndarray:
@@ -35,7 +50,7 @@ def body_force_magnitudes(
 
     The body force on i (paper Eq. of f_g, without the sliding friction)::
 
-        F_i = | sum_j k_n g(R_ij - r_ij) n_ij |,   g(x) = max(x, 0),  n_ij = (x_i - x_j)/r_ij
+        F_i = | sum_j (k_n + k_n2 g) g n_ij |,   g = g(R_ij - r_ij) = max(., 0),  n_ij = (x_i - x_j)/r_ij
 
     Walls are **not** included (only the contact pairs of :func:`contact_pairs`). A
     coincident pair (r_ij = 0) has no defined direction and contributes nothing.
@@ -43,19 +58,19 @@ def body_force_magnitudes(
     Args:
         positions: (N, 2) centres [m].
         radii: scalar or (N,) radii [m].
-        k_n: body stiffness [kg/s^2] (paper default 1.2e5), or a function of the overlap
-            array x [m] returning the stiffness, e.g. the Beijing-subway fit of SPEC §5,
-            ``lambda x: 96.1 + 12694.1 * x`` (so that the force is k_n(x) x).
+        k_n: body stiffness [kg/s^2] (paper default 1.2e5).
+        k_n2: overlap-dependent stiffness [kg/(m s^2)] (default 0, the paper's linear spring; the
+            Beijing-subway fit is ``k_n=96.1, k_n2=12694.1`` in winter).
         periodic_x: period length in x [m] (minimum image), or None.
         net: True (default) for the magnitude of the vector sum above; False for the sum of
-            the pair magnitudes, sum_j k_n g(R_ij - r_ij), the total compression felt even
-            when pushes from opposite sides cancel.
+            the pair magnitudes, the total compression felt even when pushes from opposite
+            sides cancel.
     """
     positions = as_positions(positions)
     radii = as_radii(radii, n_pedestrians=positions.shape[0])
+    model = model_record(SFMParams(k_n=k_n, k_n2=k_n2))
     i, j, overlap = contact_pairs(positions=positions, radii=radii, periodic_x=periodic_x)
-    stiffness = k_n(overlap) if callable(k_n) else k_n
-    pair_force = np.asarray(stiffness, dtype=float) * overlap  # |f_ij| [N]
+    pair_force = _body_forces(np.ascontiguousarray(overlap, dtype=float), model)  # |f_ij| [N]
     n_pedestrians = positions.shape[0]
     if not net:
         return np.bincount(i, weights=pair_force, minlength=n_pedestrians) + np.bincount(

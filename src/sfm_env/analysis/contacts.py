@@ -1,7 +1,7 @@
 """Contact (granular) network of a crowd snapshot.
 
 Two pedestrians i, j are *in contact* when their disks overlap (paper, Eq. of the
-granular cluster; SPEC §3)::
+granular cluster; docs/model.md, "Measurements")::
 
     r_ij < R_i + R_j,        overlap_ij = R_i + R_j - r_ij > 0      [m]
 
@@ -20,6 +20,8 @@ import networkx as nx
 import numpy as np
 
 from ..errors import InvalidParameter
+from ..geometry import minimum_image_x as geometry_minimum_image_x
+from ..kernels.neighbors import overlapping_pairs
 
 EDGE_OVERLAP: Final = "overlap"
 """Edge attribute of :func:`contact_graph`: R_i + R_j - r_ij [m]."""
@@ -34,7 +36,6 @@ N_CONTACTS: Final = "n_contacts"
 N_PEDESTRIANS: Final = "n_pedestrians"
 
 # Upper bound on the number of candidate pairs held in memory at once by contact_pairs.
-_CANDIDATE_BLOCK: Final = 2_000_000
 
 
 def as_positions(positions: np.ndarray, *, name: str = "positions") -> np.ndarray:
@@ -72,10 +73,9 @@ def check_period(periodic_x: float | None) -> None:
 
 
 def minimum_image_x(dx: np.ndarray, *, periodic_x: float | None) -> np.ndarray:
-    """Minimum-image x separation: dx - L round(dx / L) for period L [m]; dx if L is None."""
-    if periodic_x is None:
-        return dx
-    return dx - periodic_x * np.round(dx / periodic_x)
+    """Minimum-image x separation: dx - L rint(dx / L) for period L [m]; dx if L is None
+    (:func:`sfm_env.geometry.minimum_image_x`)."""
+    return geometry_minimum_image_x(dx, period=periodic_x)
 
 
 def pair_separations(
@@ -87,26 +87,6 @@ def pair_separations(
     return separation
 
 
-def _cell_coordinates(
-    coordinate: np.ndarray, *, cell_size: float, period: float | None
-) -> tuple[np.ndarray, int, bool]:
-    """Cell index along one axis, the number of cells and whether the axis wraps.
-
-    A periodic axis with fewer than three cells is treated as a single cell (every pedestrian
-    a candidate of every other in that direction), so the 3-cell stencil never visits the
-    same cell twice.
-    """
-    if period is not None:
-        n_cells = int(period // cell_size)
-        if n_cells < 3:
-            return np.zeros(coordinate.shape, dtype=np.int64), 1, False
-        wrapped = np.mod(coordinate, period)
-        cells = np.minimum((wrapped / (period / n_cells)).astype(np.int64), n_cells - 1)
-        return cells, n_cells, True
-    cells = np.floor((coordinate - coordinate.min()) / cell_size).astype(np.int64)
-    return cells, int(cells.max()) + 1, False
-
-
 def contact_pairs(
     *, positions: np.ndarray, radii: float | np.ndarray, periodic_x: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -114,10 +94,9 @@ def contact_pairs(
 
     A pair (i, j), i < j, is returned when r_ij < R_i + R_j, with overlap
     R_i + R_j - r_ij > 0 [m]; r_ij uses the minimum image in x when ``periodic_x`` (the period
-    length in m) is given. The search bins centres into cells of side >= 2 max(R) and only
-    compares a pedestrian with the 3x3 cells around it, so the cost grows like N for a crowd
-    of bounded density (N ~ 6000 takes milliseconds); candidates are processed in blocks so
-    memory stays bounded even when everyone sits in one cell.
+    length in m) is given. The search is the engine's cell grid
+    (:func:`sfm_env.kernels.neighbors.overlapping_pairs`, cells >= 2 max(R), 3x3 stencil), so the
+    cost grows like N for a crowd of bounded density (N ~ 6000 takes milliseconds).
 
     Args:
         positions: (N, 2) centres [m].
@@ -131,61 +110,11 @@ def contact_pairs(
     n_pedestrians = positions.shape[0]
     radii = as_radii(radii, n_pedestrians=n_pedestrians)
     check_period(periodic_x)
-    empty = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0))
-    reach = 2.0 * float(radii.max()) if n_pedestrians else 0.0
-    if n_pedestrians < 2 or reach <= 0.0:
-        return empty
-
-    cell_x, n_cells_x, wrap_x = _cell_coordinates(
-        positions[:, 0], cell_size=reach, period=periodic_x
-    )
-    cell_y, n_cells_y, _ = _cell_coordinates(positions[:, 1], cell_size=reach, period=None)
-    keys = cell_x * n_cells_y + cell_y
-    occupied, cell_of_pedestrian, occupancy = np.unique(
-        keys, return_inverse=True, return_counts=True
-    )
-    # members[c, k] = k-th pedestrian in occupied cell c, padded with -1.
-    order = np.argsort(cell_of_pedestrian, kind="stable")
-    first_in_cell = np.concatenate(([0], np.cumsum(occupancy)[:-1]))
-    rank = np.arange(n_pedestrians) - first_in_cell[cell_of_pedestrian[order]]
-    members = np.full((occupied.size + 1, int(occupancy.max())), -1, dtype=np.int64)
-    members[cell_of_pedestrian[order], rank] = order  # last row stays -1: "no such cell"
-
-    offsets_x = (-1, 0, 1) if n_cells_x > 1 else (0,)
-    stencil: list[np.ndarray] = []
-    for offset_x in offsets_x:
-        neighbour_x = cell_x + offset_x
-        if wrap_x:
-            neighbour_x = np.mod(neighbour_x, n_cells_x)
-        for offset_y in (-1, 0, 1):
-            neighbour_y = cell_y + offset_y
-            valid = (neighbour_x >= 0) & (neighbour_x < n_cells_x)
-            valid &= (neighbour_y >= 0) & (neighbour_y < n_cells_y)
-            neighbour_key = neighbour_x * n_cells_y + neighbour_y
-            slot = np.minimum(np.searchsorted(occupied, neighbour_key), occupied.size - 1)
-            found = valid & (occupied[slot] == neighbour_key)
-            stencil.append(np.where(found, slot, occupied.size))
-    neighbour_cells = np.stack(stencil, axis=1)  # (N, stencil size)
-
-    width = neighbour_cells.shape[1] * members.shape[1]
-    block = max(1, _CANDIDATE_BLOCK // width)
-    found_i, found_j, found_overlap = [], [], []
-    for start in range(0, n_pedestrians, block):
-        stop = min(start + block, n_pedestrians)
-        candidates = members[neighbour_cells[start:stop]].reshape(stop - start, width)
-        rows = np.arange(start, stop)[:, None]
-        keep = candidates > rows
-        i = np.broadcast_to(rows, candidates.shape)[keep]
-        j = candidates[keep]
-        separation = pair_separations(positions=positions, i=i, j=j, periodic_x=periodic_x)
-        overlap = radii[i] + radii[j] - np.hypot(separation[:, 0], separation[:, 1])
-        touching = overlap > 0.0
-        found_i.append(i[touching])
-        found_j.append(j[touching])
-        found_overlap.append(overlap[touching])
-    i, j, overlap = (np.concatenate(parts) for parts in (found_i, found_j, found_overlap))
+    if n_pedestrians < 2 or float(radii.max()) <= 0.0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
+    i, j, overlap = overlapping_pairs(positions, radii, period=periodic_x or 0.0, tolerance=0.0)
     order = np.lexsort((j, i))
-    return i[order], j[order], overlap[order]
+    return i[order].astype(np.int64), j[order].astype(np.int64), overlap[order]
 
 
 def contact_graph(

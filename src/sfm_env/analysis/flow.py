@@ -189,7 +189,7 @@ def local_density_and_flow(
 
 # Approximate shape of the Jamarat-bridge fundamental diagram (Helbing, Johansson &
 # Al-Abideen 2007, Phys. Rev. E 75, 046109), drawn by hand through the features quoted in
-# SPEC §3: flow rises to a peak of about 1.8 p/(m s) near 4 p/m^2 and falls to about 0.5 at
+# docs/model.md ("Measurements"): flow rises to a peak of about 1.8 p/(m s) near 4 p/m^2 and falls to about 0.5 at
 # 7-9 p/m^2. Not the measured data points.
 _JAMARAT_DENSITY: Final = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0,
                            6.5, 7.0, 7.5, 8.0, 8.5, 9.0)

@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry import TARGET_DIRECTION, TARGET_NONE, TARGET_POINT
-from ..kernels.geometry import nearest_on_segment
+from ..kernels.geometry import column_visited, minimum_image, nearest_on_segment, sort_into_cells, wrap
 
 OWN = 6  # own velocity (2), preferred speed, target vector (2), target distance
 PER_NEIGHBOUR = 5  # relative position (2), relative velocity (2), mask
@@ -69,9 +69,15 @@ def scene_extent(walls: np.ndarray) -> float:
     return float(np.hypot(*(pts.max(axis=0) - pts.min(axis=0))))
 
 
+#: rings of cells searched around a pedestrian's own: cells of half the sensing radius, two rings
+#: out (25 cells of (r/2)^2 = 6.25 r^2 instead of 9 of r^2 cover the same disc of radius r)
+RINGS = 2
+
+
 @njit(cache=True)
 def nearest_neighbours(x, active, k, radius, period, density_radius, index, distance, density_count):
-    """K nearest active neighbours of every active pedestrian within ``radius`` [m] (cell list).
+    """K nearest active neighbours of every active pedestrian within ``radius`` [m], on the engine's
+    cell grid (:func:`sfm_env.kernels.geometry.sort_into_cells`, cells of ``radius / 2``).
 
     Fills ``index`` (N, k) with neighbour indices sorted by distance (-1 = none) and
     ``distance`` (N, k) [m]; ``density_count[i]`` = active pedestrians other than i within
@@ -84,86 +90,52 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
     density_count[:] = 0
     if n == 0:
         return
-    xmin = np.inf
-    ymin = np.inf
-    xmax = -np.inf
-    ymax = -np.inf
+    wrapped = np.empty((n, 2))
     for i in range(n):
-        if active[i]:
-            px = x[i, 0] % period if period > 0.0 else x[i, 0]
-            xmin = min(xmin, px)
-            xmax = max(xmax, px)
-            ymin = min(ymin, x[i, 1])
-            ymax = max(ymax, x[i, 1])
-    if not xmin <= xmax:
-        return
-    # cells of half the sensing radius, searched two rings out: 25 cells of (r/2)^2 = 6.25 r^2
-    # instead of 9 cells of r^2 (the same disc of radius r is covered)
-    cell = 0.5 * radius
-    rings = 2
-    if period > 0.0:
-        xmin = 0.0
-        ncx = int(period // cell)
-        if ncx < 2 * rings + 1:
-            ncx = 1
-        cw = period / ncx
-    else:
-        ncx = int((xmax - xmin) // cell) + 1
-        cw = cell
-    ncy = int((ymax - ymin) // cell) + 1
-    head = np.full(ncx * ncy, -1, np.int64)
-    nxt = np.full(n, -1, np.int64)
-    cx = np.zeros(n, np.int64)
-    cy = np.zeros(n, np.int64)
-    for i in range(n):
-        if not active[i]:
-            continue
-        px = x[i, 0] % period if period > 0.0 else x[i, 0]
-        cx[i] = min(int((px - xmin) / cw), ncx - 1)
-        cy[i] = min(int((x[i, 1] - ymin) / cell), ncy - 1)
-        c = cx[i] * ncy + cy[i]
-        nxt[i] = head[c]
-        head[c] = i
+        wrapped[i, 0] = wrap(x[i, 0], period)
+        wrapped[i, 1] = x[i, 1]
+    ncx, ncy, cell_of, cell_start, items = sort_into_cells(wrapped, active, 0.5 * radius, period)
     r2 = radius * radius
     rd2 = density_radius * density_radius
     for i in range(n):
         if not active[i]:
             continue
         found = 0
-        for ox in range(-rings, rings + 1):
-            if ncx == 1 and ox != 0:
-                continue
-            gx = cx[i] + ox
+        cx = cell_of[i] % ncx
+        cy = cell_of[i] // ncx
+        for ox in range(-RINGS, RINGS + 1):
+            gx = cx + ox
             if period > 0.0:
+                if column_visited(ox, RINGS, ncx, True):
+                    continue
                 gx %= ncx
             elif gx < 0 or gx >= ncx:
                 continue
-            for oy in range(-rings, rings + 1):
-                gy = cy[i] + oy
+            for oy in range(-RINGS, RINGS + 1):
+                gy = cy + oy
                 if gy < 0 or gy >= ncy:
                     continue
-                j = head[gx * ncy + gy]
-                while j >= 0:
-                    if j != i:
-                        dx = x[j, 0] - x[i, 0]
-                        if period > 0.0:
-                            dx -= period * math.floor(dx / period + 0.5)
-                        dy = x[j, 1] - x[i, 1]
-                        d2 = dx * dx + dy * dy
-                        if d2 <= rd2:
-                            density_count[i] += 1
-                        if d2 <= r2:
-                            d = math.sqrt(d2)
-                            if found < k or d < distance[i, k - 1]:
-                                slot = min(found, k - 1)
-                                while slot > 0 and distance[i, slot - 1] > d:
-                                    distance[i, slot] = distance[i, slot - 1]
-                                    index[i, slot] = index[i, slot - 1]
-                                    slot -= 1
-                                distance[i, slot] = d
-                                index[i, slot] = j
-                                found = min(found + 1, k)
-                    j = nxt[j]
+                c = gy * ncx + gx
+                for slot_k in range(cell_start[c], cell_start[c + 1]):
+                    j = items[slot_k]
+                    if j == i:
+                        continue
+                    dx = minimum_image(x[j, 0] - x[i, 0], period)
+                    dy = x[j, 1] - x[i, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 <= rd2:
+                        density_count[i] += 1
+                    if d2 <= r2:
+                        d = math.sqrt(d2)
+                        if found < k or d < distance[i, k - 1]:
+                            slot = min(found, k - 1)
+                            while slot > 0 and distance[i, slot - 1] > d:
+                                distance[i, slot] = distance[i, slot - 1]
+                                index[i, slot] = index[i, slot - 1]
+                                slot -= 1
+                            distance[i, slot] = d
+                            index[i, slot] = j
+                            found = min(found + 1, k)
 
 
 @njit(cache=True)
@@ -192,25 +164,18 @@ def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_co
             row[3] = a[r, 0] / norm
             row[4] = a[r, 1] / norm
         elif kind[r] != TARGET_NONE:
-            abx = b[r, 0] - a[r, 0]
-            aby = b[r, 1] - a[r, 1]
-            s = 0.0
+            qx, qy = a[r, 0], a[r, 1]
             if kind[r] != TARGET_POINT:
-                length2 = abx * abx + aby * aby
-                if length2 > 0.0:
-                    s = min(max(((px - a[r, 0]) * abx + (py - a[r, 1]) * aby) / length2, 0.0), 1.0)
-            row[3] = a[r, 0] + s * abx - px
-            row[4] = a[r, 1] + s * aby - py
+                qx, qy = nearest_on_segment(px, py, a[r, 0], a[r, 1], b[r, 0], b[r, 1])
+            row[3] = qx - px
+            row[4] = qy - py
             row[5] = math.hypot(row[3], row[4])
         for m in range(k):
             j = nb_index[i, m]
             if j < 0:
                 break
             base = OWN + PER_NEIGHBOUR * m
-            dx = x[j, 0] - px
-            if period > 0.0:
-                dx -= period * math.floor(dx / period + 0.5)
-            row[base] = dx
+            row[base] = minimum_image(x[j, 0] - px, period)
             row[base + 1] = x[j, 1] - py
             row[base + 2] = v[j, 0] - v[i, 0]
             row[base + 3] = v[j, 1] - v[i, 1]

@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .geometry import FASTMATH
+from .geometry import FASTMATH, nearest_on_segment
 
 #: the terms that depend on the velocity (the split integrators treat them by exact flows)
 DISSIPATIVE_TERMS = ("desire", "friction")
@@ -137,12 +137,9 @@ def desire_direction(px, py, kind, ax, ay, bx, by):
         dx = ax - px
         dy = ay - py
     elif kind == 2:
-        abx = bx - ax
-        aby = by - ay
-        s = ((px - ax) * abx + (py - ay) * aby) / (abx * abx + aby * aby)
-        s = min(max(s, 0.0), 1.0)
-        dx = ax + s * abx - px
-        dy = ay + s * aby - py
+        qx, qy = nearest_on_segment(px, py, ax, ay, bx, by)
+        dx = qx - px
+        dy = qy - py
     else:
         return 0.0, 0.0
     norm = math.sqrt(dx * dx + dy * dy)
