@@ -301,7 +301,8 @@ def plot_series(ax, rows, *, by: str, x: str, y: str, label, where=None, logx_ze
     data = grouped(rows, by=by, x=x, y=y, where=where)
     for key, (xs, mean, std, count) in data.items():
         sem = std / np.sqrt(np.maximum(count, 1))
-        print(f"  {y} vs {x} at {by} = {key:g} (mean +- std/sqrt(n), n): " + ", ".join(
+        shown = f"{key:g}" if isinstance(key, (int, float)) else key
+        print(f"  {y} vs {x} at {by} = {shown} (mean +- std/sqrt(n), n): " + ", ".join(
             f"{a:g}: {m:.4g}" + (f" +- {e:.2g} ({n})" if n > 1 else "") for a, m, e, n in zip(xs, mean, sem, count)))
         if logx_zero is not None:
             xs = np.where(xs == 0, logx_zero, xs)

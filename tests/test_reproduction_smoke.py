@@ -110,3 +110,12 @@ def test_folder_table_lists_every_run_of_a_shared_folder_in_a_fixed_order(tmp_pa
     table = read_table(tmp_path / "results.csv")
     assert [(r["k_n"], r["seed"], r["twice"]) for r in table] == [(2.0, 0, 4.0), (5.0, 0, 10.0), (5.0, 1, 11.0),
                                                                  (10.0, 0, 20.0)]
+
+
+def test_column_figure_script_smoke(tmp_path):
+    stdout = run_script("fig_column.py", tmp_path)
+    assert (tmp_path / "figures" / "evacuation_time_column-smoke.png").stat().st_size > 10_000
+    table = read_table(tmp_path / "sweeps" / "column-bottleneck-smoke" / "results.csv")
+    assert len(table) == 4 and not any(r["error"] for r in table)
+    assert {r["scene"] for r in table} == {"bottleneck", "bottleneck_column"}
+    assert "with the column" in stdout

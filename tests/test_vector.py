@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sfm_env
-from sfm_env.vector import BatchedSimulator, VectorEnv
+from sfm_env.vector import BatchedSimulator
 
 
 def bottlenecks(*speeds):
@@ -60,40 +60,3 @@ def test_batch_refuses_scenes_of_other_geometry():
     with pytest.raises(sfm_env.InvalidParameter, match="re-injection"):
         BatchedSimulator([sfm_env.scenarios.bottleneck(seed=0, reinject=True)])
 
-
-def make_env(**options):
-    return VectorEnv(functools.partial(sfm_env.scenarios.bottleneck, n_pedestrians=36), 4, seed=7,
-                     steps_per_action=200, **options)
-
-
-def test_vector_env_arrays_rewards_and_determinism():
-    env, twin = make_env(), make_env()
-    obs, info = env.reset()
-    assert obs.shape == (4, 36, 5) and np.all(obs[..., 4] == 1.0)
-    assert twin.reset()[1]["seeds"] == info["seeds"]
-    actions = np.zeros((4, 36, 2))
-    actions[..., 0] = 2.0  # 2 m/s straight to the target
-    for _ in range(3):
-        obs, reward, terminated, truncated, _ = env.step(actions)
-        assert np.array_equal(obs, twin.step(actions)[0])
-    assert reward.shape == (4, 36) and not terminated.any() and not truncated.any()
-    # walking toward the door at up to 2 m/s: the mean velocity along the target direction is positive
-    assert 0.2 < reward.mean() < 2.0
-    actions[..., 1] = np.pi  # heading away from the target
-    for _ in range(3):
-        _, reward, *_ = env.step(actions)
-    assert reward.mean() < 0.0
-
-
-def test_vector_env_auto_resets_ended_scenes():
-    env = make_env(max_episode_steps=2)
-    first, _ = env.reset()
-    actions = np.zeros((4, 36, 2))
-    env.step(actions)
-    obs, _, terminated, truncated, info = env.step(actions)
-    assert truncated.all() and not terminated.any()
-    assert sorted(info["final_observation"]) == [0, 1, 2, 3]
-    assert np.all(env.episode_steps == 0) and np.all(env.batch.times == 0.0)
-    assert not np.array_equal(obs[..., :2], info["final_observation"][0][..., :2])
-    with pytest.raises(sfm_env.InvalidParameter, match="actions"):
-        env.step(np.zeros((4, 35, 2)))

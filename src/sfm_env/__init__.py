@@ -15,11 +15,12 @@ from .scene import Reinjection, Scene
 from .simulator import Simulator
 from . import envs  # registers the PettingZoo ids (sfm_env/Bottleneck-v0, ...)
 from .evaluation import evaluate
+from .vector import make_vec
 
 __version__ = "0.1.0"
 
 __all__ = [
     "SFMParams", "Scene", "Simulator", "Route", "Direction", "Reinjection", "scenarios",
     "SFMError", "InvalidParameter", "UnknownOption", "SimulationUnstable", "__version__",
-    "envs", "evaluate",
+    "envs", "evaluate", "make_vec",
 ]

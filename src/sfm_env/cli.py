@@ -144,6 +144,10 @@ def run_command(args) -> dict:
             raise InvalidParameter(f"{flag} {str(path)!r} is a directory; give a file name (e.g. {path / 'run.npz'})")
     params = _params_from_args(args)
     scene = _make_scene(args, params)
+    compile0 = time.perf_counter()
+    warm_up = Simulator(scene.subset(range(min(scene.n_pedestrians, 4))), dt=args.dt, integrator=args.integrator)
+    warm_up.step(2)  # loads (or compiles) every kernel the run needs, so that wall_time is the run's alone
+    compile_time = time.perf_counter() - compile0
     sim = Simulator(scene, dt=args.dt, integrator=args.integrator)
     recorder = TrajectoryRecorder(frame_interval=args.record_interval) if args.out else None
     frames: list = []
@@ -175,6 +179,7 @@ def run_command(args) -> dict:
         "simulated_time": round(sim.time, 6),
         "steps": sim.steps,
         "wall_time": round(wall, 3),
+        "compile_time": round(compile_time, 3),
         "wall_seconds_per_simulated_second": round(wall / sim.time, 4) if sim.time else None,
         "ns_per_pedestrian_step": round(wall / max(sim.steps, 1) / scene.n_pedestrians * 1e9, 1),
         "mean_speed": float(np.hypot(*v.T).mean()) if len(v) else 0.0,

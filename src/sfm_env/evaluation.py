@@ -110,7 +110,11 @@ def _env_option(text: str):
 def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Arguments of ``sfm-env evaluate`` (the CLI wires them)."""
     parser.add_argument("env_id", nargs="?", default="sfm_env/Bottleneck-v0", help="registered env id")
-    parser.add_argument("--policy", default="desire", choices=sorted(POLICIES), help="built-in policy")
+    parser.add_argument("--policy", default="desire",
+                        help=f"a built-in policy ({', '.join(sorted(POLICIES))}) or your own as module:Class or "
+                             f"path/to/file.py:Class (an object with act(observations) -> actions)")
+    parser.add_argument("--policy-arg", dest="policy_args", type=_env_option, action="append", default=[],
+                        metavar="KEY=VALUE", help="keyword argument of the policy, e.g. --policy-arg speed=1.5")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="episode seeds")
     parser.add_argument("--fraction", type=float, default=0.8, help="evacuated fraction that defines t_e")
     parser.add_argument("--set", dest="env_options", type=_env_option, action="append", default=[],
@@ -121,8 +125,8 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
 
 def run_evaluate(args: argparse.Namespace) -> EvaluationResult:
     """Run ``sfm-env evaluate`` from parsed arguments; prints the result."""
-    result = evaluate(make_policy(args.policy), args.env_id, seeds=args.seeds, fraction=args.fraction,
-                      **dict(args.env_options))
+    result = evaluate(make_policy(args.policy, **dict(args.policy_args)), args.env_id, seeds=args.seeds,
+                      fraction=args.fraction, **dict(args.env_options))
     if args.json:
         print(json.dumps(result.summary()))
     else:

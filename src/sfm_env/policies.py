@@ -13,8 +13,7 @@ import numpy as np
 
 from .errors import InvalidParameter, require_non_negative, require_positive
 
-PREFERRED_SPEED = 2  # observation column of v_d
-LOCAL_DENSITY = -1  # observation column of the local density
+from .envs.observations import LOCAL_DENSITY, PREFERRED_SPEED  # named observation columns
 
 
 @runtime_checkable
@@ -121,11 +120,54 @@ class LinearPolicy(BatchPolicy):
         return np.stack([speed, heading], axis=1)
 
 
-POLICIES = {"desire": DesireForcePolicy, "random": RandomPolicy, "density": DensityAwarePolicy}
+class ConstantSpeedPolicy(BatchPolicy):
+    """Everyone at one desired speed ``speed`` [m/s], straight to the target (the "best constant
+    speed" baseline: a grid over ``speed``)."""
+
+    def __init__(self, speed: float):
+        self.speed = require_non_negative("speed", speed, "m/s")
+
+    def act(self, observations):
+        n = len(observations)
+        return np.stack([np.full(n, self.speed), np.zeros(n)], axis=1)
+
+
+POLICIES = {"desire": DesireForcePolicy, "random": RandomPolicy, "density": DensityAwarePolicy,
+            "constant": ConstantSpeedPolicy}
 
 
 def make_policy(name: str, **kwargs) -> BatchPolicy:
-    """A built-in policy by name: ``"desire"`` (default), ``"random"``, ``"density"``."""
+    """A policy by name - ``"desire"`` (default), ``"random"``, ``"density"``, ``"constant"`` - or
+    ``"module:Class"`` / ``"path/to/file.py:Class"`` for your own (any object with ``act``)."""
+    if not isinstance(name, str):
+        raise InvalidParameter(f"policy must be a name or 'module:Class', got {name!r}")
+    if ":" in name:
+        return _import_policy(name)(**kwargs)
     if name not in POLICIES:
-        raise InvalidParameter(f"policy must be one of {sorted(POLICIES)}, got {name!r}")
+        raise InvalidParameter(f"policy must be one of {sorted(POLICIES)} or 'module:Class', got {name!r}")
     return POLICIES[name](**kwargs)
+
+
+def _import_policy(spec: str):
+    """The class ``Class`` of ``"module:Class"`` or ``"path/to/file.py:Class"``."""
+    import importlib
+    import importlib.util
+    from pathlib import Path
+
+    where, _, attribute = spec.rpartition(":")
+    try:
+        if where.endswith(".py"):
+            path = Path(where)
+            module_spec = importlib.util.spec_from_file_location(path.stem, path)
+            if module_spec is None or not path.exists():
+                raise FileNotFoundError(where)
+            module = importlib.util.module_from_spec(module_spec)
+            module_spec.loader.exec_module(module)
+        else:
+            module = importlib.import_module(where)
+        policy_class = getattr(module, attribute)
+    except (ImportError, FileNotFoundError, AttributeError) as error:
+        raise InvalidParameter(f"cannot load policy {spec!r}: {error}") from None
+    if not callable(getattr(policy_class, "act", None)):
+        raise InvalidParameter(f"policy {spec!r} has no act(observations) method")
+    return policy_class

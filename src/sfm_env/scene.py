@@ -250,6 +250,18 @@ class Scene:
                             radii=self.radii[order], masses=self.masses[order],
                             desired_speeds=self.desired_speeds[order], max_initial_overlap=None)
 
+    def subset(self, indices) -> "Scene":
+        """The same scene with only the pedestrians ``indices`` (in that order): e.g. a tiny copy that
+        compiles the kernels of a scene before it is timed."""
+        indices = np.asarray(indices, dtype=np.int64).reshape(-1)
+        n = self.n_pedestrians
+        if len(indices) and (indices.min() < 0 or indices.max() >= n):
+            raise InvalidParameter(f"subset indices must be in range({n}), got {indices!r}")
+        targets = self.target_spec if is_single_target(self.target_spec, n) else [self.target_spec[i] for i in indices]
+        return self.replace(positions=self.positions[indices], velocities=self.velocities[indices], targets=targets,
+                            radii=self.radii[indices], masses=self.masses[indices],
+                            desired_speeds=self.desired_speeds[indices])
+
     def sorted_spatially(self, strip: float = 0.4) -> tuple["Scene", np.ndarray]:
         """This scene renumbered so that neighbours are close in memory: cut along its longer extent
         into strips ``strip`` [m] wide (about one pedestrian), numbered strip by strip and, within a

@@ -33,7 +33,7 @@ from .params import SFMParams
 from .scene import Scene
 
 TOP_KEYS = {"id", "description", "params", "env", "scene"}
-CUSTOM_KEYS = {"walls", "wall_sides", "exits", "route", "removal_distance", "wall_model", "crowd"}
+CUSTOM_KEYS = {"walls", "wall_sides", "obstacles", "exits", "route", "removal_distance", "wall_model", "crowd"}
 CROWD_KEYS = {"n_pedestrians", "x_range", "y_range", "initial_speed_sigma"}
 #: largest scene file read [bytes]: a scene is a few kB; reading /dev/zero must not run out of memory
 MAX_FILE_BYTES = 1_000_000
@@ -153,6 +153,7 @@ def _check_env_value(key: str, value, annotation: str, path) -> None:
     ``str``, optionally ``| None``); the values themselves are checked when the env is made."""
     kinds = {part.strip() for part in annotation.split("|")}
     ok = ((value is None and "None" in kinds)
+          or ("bool" in kinds and isinstance(value, bool))
           or ("str" in kinds and isinstance(value, str))
           or ("int" in kinds and isinstance(value, int) and not isinstance(value, bool))
           or ("float" in kinds and isinstance(value, (int, float)) and not isinstance(value, bool)))
@@ -196,7 +197,7 @@ def _targets(route, where: str) -> list:
 
 
 def custom_scene(*, params: SFMParams, seed: int, walls, exits, route, crowd: dict, removal_distance=None,
-                 wall_model: str = "projection", wall_sides=None, name: str = "custom",
+                 wall_model: str = "projection", wall_sides=None, obstacles=(), name: str = "custom",
                  where: str = "custom scene") -> Scene:
     """A room from a scene file: a lattice crowd in a rectangle heading along ``route`` (list of targets).
 
@@ -224,5 +225,5 @@ def custom_scene(*, params: SFMParams, seed: int, walls, exits, route, crowd: di
     bounds = ((float(points[:, 0].min()), float(points[:, 0].max())),
               (float(points[:, 1].min()), float(points[:, 1].max()))) if removal_distance is None and len(points) else None
     return Scene(params=params, positions=positions, velocities=velocities, walls=walls, wall_sides=wall_sides,
-                 exits=exits, targets=Route(*_targets(route, where)), removal_distance=removal_distance,
+                 obstacles=obstacles, exits=exits, targets=Route(*_targets(route, where)), removal_distance=removal_distance,
                  wall_model=wall_model, bounds=bounds, seed=int(rng.integers(2**63)), name=name)

@@ -210,3 +210,38 @@ def theoretical_dt_limit(*, params, integrator: str, overlap: float, contacts: i
     gamma = friction_coefficient(max(overlap, 0.0), model)
     damping = 0.0 if integrator in EXACT_DAMPING else 1.0 / params.tau + contacts * gamma * w
     return stable_dt_limit(omega2=contacts * stiffness * w, damping=damping)
+
+
+#: the largest velocity-Verlet steps validated inside the accuracy noise (docs/accuracy.md,
+#: "Speed vs accuracy" and "Caveat found by the full reproduction"), by scene family and parameter
+#: region: (scene names, condition, dt [s], evidence)
+VALIDATED_STEPS = (
+    (("bottleneck", "bottleneck_column"), "k_n >= 1.2e5 and k_t <= 2.4e5", 1e-3,
+     "1 ms vs 1e-4 over the full evacuation grid: chi-square 12.2/7 (k_n = 1.2e5) and 8.3/7 (1.2e6)"),
+    (("corridor",), "k_t <= 2.4e5 and density < 8", 1e-3,
+     "1 ms vs 1e-4 for the softest, densest runs (rho = 7, 9, k_n = 0): v_x, degree, overlap, flow to 3-4 digits"),
+    (("corridor",), "k_t <= 2.4e5 and density >= 8", 2.5e-4, "1 ms is unstable in the start transient at rho >= 8"),
+)
+PAPER_DT = 1e-4
+
+
+def validated_dt(*, scene_name: str, params, scene=None) -> tuple[float, str]:
+    """``(dt [s], why)``: the largest step validated inside the accuracy noise for this registered
+    scene and parameter region (:data:`VALIDATED_STEPS`), else the paper's 1e-4 s (soft crowds
+    at high v_d, stiff friction, the overlap-dependent stiffness and scenes not studied: none was
+    validated at a larger step)."""
+    density = None
+    if scene is not None and scene.periodic_x:
+        (_, _), (y0, y1) = scene.bounds if scene.bounds else ((0.0, 0.0), (0.0, 1.0))
+        density = scene.n_pedestrians / (scene.periodic_x * (y1 - y0))
+    for names, condition, dt, evidence in VALIDATED_STEPS:
+        if scene_name not in names or params.k_n2 != 0.0 or params.k_t > 2.4e5:
+            continue
+        if "k_n >= 1.2e5" in condition and params.k_n < 1.2e5:
+            continue
+        if "density < 8" in condition and (density is None or density >= 8.0):
+            continue
+        if "density >= 8" in condition and (density is None or density < 8.0):
+            continue
+        return dt, f"validated for {names[0]} with {condition}: {evidence}"
+    return PAPER_DT, "the paper's step (no larger step validated for this scene and parameters)"

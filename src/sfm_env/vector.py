@@ -1,23 +1,14 @@
 """Batched scenes for RL: B independent scenes of the same geometry stepped in one compiled call.
 
 :class:`BatchedSimulator` stacks the state of B :class:`~sfm_env.Simulator` objects into
-``(B, N, ...)`` arrays (each simulator keeps views of its slice, so ``sims[b].positions`` etc.
-still work) and advances all of them with one call of :func:`advance_batch`, which runs the
+``(B, N, ...)`` arrays (each simulator is attached to views of its slice, so ``sims[b].positions``
+etc. still work) and advances all of them with one call of :func:`advance_batch`, which runs the
 engine's own time loop (:func:`sfm_env.kernels.time_loop.advance`) scene after scene: the
 physics is the engine's, and each scene evolves exactly as the same scene stepped alone.
 
-:class:`VectorEnv` is the array-in/array-out environment on top of it (auto-reset, no Python
-loop over agents):
-
-* action ``(B, N, 2)``: desired speed [m/s] (clipped to ``[0, max_speed]``) and heading [rad]
-  relative to the direction of the pedestrian's target (``set_desire(mode="relative")``).
-* observation ``(B, N, 5)``: x, y [m], vx, vy [m/s], active (1.0 / 0.0).
-* reward ``(B, N)``: velocity along the direction of the target ``v . e`` [m/s] after the
-  action's steps (0 for inactive pedestrians).
-* ``terminated (B,)``: every pedestrian evacuated or removed; ``truncated (B,)``: the episode
-  reached ``max_episode_steps`` actions or the scene became unstable (``infos["unstable"]``).
-  An ended scene is replaced at once by a fresh one (next seed from the env's generator);
-  the returned observation is the new scene's and ``infos["final_observation"]`` the old one's.
+:class:`SFMVectorEnv` (``sfm_env.make_vec``) is the RL environment on top of it: the PettingZoo
+env's task (:mod:`sfm_env.envs.task`) over B scenes x N agents flattened into a
+:class:`gymnasium.vector.VectorEnv`.
 """
 from __future__ import annotations
 
@@ -27,7 +18,10 @@ import numpy as np
 from numba import njit, prange
 from numba.typed import List
 
-from .errors import InvalidParameter, require_positive
+import gymnasium
+from gymnasium.vector.utils import batch_space
+
+from .errors import InvalidParameter, require_integer, require_positive, require_seed
 from .kernels.integrators import VELOCITY_VERLET
 from .kernels.parallel import int_zeros
 from .kernels.state import Bodies, Desire, Exits, Guards, Routes, Upkeep
@@ -118,10 +112,34 @@ class BatchedSimulator:
         if not scenes:
             raise InvalidParameter("BatchedSimulator needs at least one scene, got none")
         self.dt = require_positive("dt", dt, "s")
-        self.sims = [Simulator(scene, dt=self.dt, integrator=integrator, skin=skin, parallel=False)
-                     for scene in scenes]
-        self._check_same_geometry(scenes)
-        first = self.sims[0]
+        self._adopt([Simulator(scene, dt=self.dt, integrator=integrator, skin=skin, parallel=False)
+                     for scene in scenes])
+
+    @classmethod
+    def from_simulators(cls, sims, *, parallel: bool = False) -> "BatchedSimulator":
+        """A batch of existing simulators (same geometry, dt, integrator and skin; serial kernels),
+        which it then owns: they are attached to views of its stacked state."""
+        sims = list(sims)
+        if not sims:
+            raise InvalidParameter("BatchedSimulator needs at least one simulator, got none")
+        batch = cls.__new__(cls)
+        if parallel not in (True, False):
+            raise InvalidParameter(f"parallel must be True or False, got {parallel!r}")
+        batch.parallel = parallel
+        batch.dt = sims[0].dt
+        batch._adopt(sims)
+        return batch
+
+    def _adopt(self, sims) -> None:
+        first = sims[0]
+        for sim in sims:
+            if sim.auto_dt or sim.dt != first.dt or sim.integrator != first.integrator or sim.skin != first.skin:
+                raise InvalidParameter("a batch's simulators must share one fixed dt, integrator and skin")
+            if sim.force_scratch is not None:
+                raise InvalidParameter("a batch steps every scene with the serial kernel (parallel=False "
+                                       "simulators); spread the scenes instead with BatchedSimulator(parallel=True)")
+        self.sims = sims
+        self._check_same_geometry([sim.scene for sim in sims])
         self.arrays = {name: np.stack([sim.per_pedestrian_arrays()[name] for sim in self.sims])
                        for name in first.per_pedestrian_arrays()}
         self._lists = List([sim.neighbor_lists for sim in self.sims])
@@ -163,11 +181,18 @@ class BatchedSimulator:
         """(B,) simulated time [s] of each scene."""
         return np.array([sim.time for sim in self.sims])
 
-    def replace(self, b: int, scene: Scene) -> None:
-        """Start scene slot ``b`` afresh with ``scene`` (same geometry; used by auto-reset)."""
-        self._check_same_geometry([scene])
+    def replace(self, b: int, scene: Scene | Simulator) -> None:
+        """Start scene slot ``b`` afresh with ``scene`` (or a new simulator of one; same geometry; used
+        by auto-reset)."""
         first = self.sims[0]
-        sim = Simulator(scene, dt=self.dt, integrator=first.integrator, skin=first.skin, parallel=False)
+        if isinstance(scene, Simulator):
+            sim = scene
+            self._check_same_geometry([sim.scene])
+            if sim.dt != first.dt or sim.integrator != first.integrator or sim.force_scratch is not None:
+                raise InvalidParameter("the replacing simulator must share the batch's dt and integrator (serial)")
+        else:
+            self._check_same_geometry([scene])
+            sim = Simulator(scene, dt=self.dt, integrator=first.integrator, skin=first.skin, parallel=False)
         sim.attach_arrays({name: stacked[b] for name, stacked in self.arrays.items()})
         self._lists[b] = sim.neighbor_lists
         self._models[b] = sim.model
@@ -175,10 +200,10 @@ class BatchedSimulator:
 
     def set_desire(self, *, speed: np.ndarray, heading: np.ndarray, mode: str = "relative") -> None:
         """Set every scene's desire at once: ``speed`` and ``heading`` ``(B, N)`` as for
-        :meth:`Simulator.set_desire` (which checks them)."""
+        :meth:`Simulator.set_desire` (which checks them). As there, the new desire acts from the next
+        force evaluation: the integration is that of the scenes stepped one by one."""
         for b, sim in enumerate(self.sims):
             sim.set_desire(speed=speed[b], heading=heading[b], mode=mode)
-            sim.invalidate_forces()
 
     def step(self, n: int = 1, *, raise_unstable: bool = True) -> np.ndarray:
         """Advance every scene ``n`` steps in one compiled call.
@@ -242,101 +267,151 @@ class BatchedSimulator:
                                        f"must be equal)")
 
 
-class VectorEnv:
-    """B scenes as one array-in/array-out RL environment with auto-reset (see the module doc).
+class SFMVectorEnv(gymnasium.vector.VectorEnv):
+    """B scenes x N agents of one environment id, flattened into ``num_envs = B N`` slots of a
+    :class:`gymnasium.vector.VectorEnv` (slot ``b N + i`` is agent ``ped_i`` of scene b), stepped
+    in one compiled call per control step (:class:`BatchedSimulator`).
 
-    Parameters
-    ----------
-    scene_factory : callable ``scene_factory(seed=int) -> Scene`` (e.g.
-        ``functools.partial(sfm_env.scenarios.bottleneck, n_pedestrians=225)``).
-    n_scenes : B.
-    seed : seeds the generator of the scene seeds (same seed, same episodes).
-    dt : time step [s]; ``steps_per_action`` steps are integrated per :meth:`step`.
-    max_episode_steps : actions after which an episode is truncated.
-    max_speed : largest desired speed an action may ask [m/s].
-    parallel : step the B scenes on all cores (identical results, see :class:`BatchedSimulator`).
+    The task is the PettingZoo env's (:mod:`sfm_env.envs.task`: same spaces, actions, observations,
+    rewards, exits): ``single_observation_space`` / ``single_action_space`` are the env's, arrays are
+    float32. With B = 1 and ``exit_mode="remove"`` an episode equals the PettingZoo env's bit for bit.
+
+    Slots: an agent that exits is ``terminated`` in that step; its slot then stays dead until its
+    scene ends - ``infos["alive"]`` False, reward 0, observation frozen (mask it). A scene ends when
+    nobody in it is alive, or at ``max_cycles`` (alive slots ``truncated``), or when a step blows up
+    (``infos["unstable"][b]``; alive slots truncated). ``metadata["autoreset_mode"]`` is
+    ``SAME_STEP``: an ended scene is reset within the step - the returned observations of its slots
+    are the new episode's, the last ones are ``infos["final_obs"]`` (rows flagged in
+    ``infos["_final_obs"]``). Scene seeds: ``seed, seed + 1, ...`` at the first reset, then the next
+    integers, one per new episode.
+
+    Parameters: ``env_id`` (an sfm_env id) and its keyword arguments; ``num_envs`` B (scenes);
+    ``seed``; ``parallel`` spreads the scenes (and their observations) over the cores.
     """
 
-    def __init__(self, scene_factory: Callable[..., Scene], n_scenes: int, *, seed: int = 0, dt: float = 1e-4,
-                 integrator: str = "velocity_verlet", steps_per_action: int = 500, max_episode_steps: int = 1000,
-                 max_speed: float = 6.0, parallel: bool = False):
-        if int(n_scenes) != n_scenes or n_scenes < 1:
-            raise InvalidParameter(f"n_scenes must be a positive integer, got {n_scenes!r}")
-        for name, value in (("steps_per_action", steps_per_action), ("max_episode_steps", max_episode_steps)):
-            if int(value) != value or value < 1:
-                raise InvalidParameter(f"{name} must be a positive integer, got {value!r}")
-        self.scene_factory = scene_factory
-        self.n_scenes = int(n_scenes)
-        self.steps_per_action = int(steps_per_action)
-        self.max_episode_steps = int(max_episode_steps)
-        self.max_speed = require_positive("max_speed", max_speed, "m/s")
-        self._dt = dt
-        self._integrator = integrator
-        self._parallel = parallel
-        self._rng = np.random.default_rng(seed)
-        self.batch: BatchedSimulator | None = None
-        self.episode_steps = np.zeros(self.n_scenes, np.int64)
+    metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP, "render_modes": []}
 
-    def reset(self, *, seed: int | None = None):
-        """Start B fresh scenes; returns ``(observation (B, N, 5), infos)``."""
+    def __init__(self, env_id: str, *, num_envs: int, seed: int = 0, parallel: bool = False, **env_kwargs):
+        from .envs import make
+
+        self.n_scenes = require_integer("num_envs", num_envs, minimum=1)
+        if parallel not in (True, False):
+            raise InvalidParameter(f"parallel must be True or False, got {parallel!r}")
+        self.parallel = parallel
+        self.env_id = env_id
+        self.template = make(env_id, seed=require_seed("seed", seed), **env_kwargs)
+        self.task = self.template.task
+        self.n_agents = len(self.template.possible_agents)
+        self.num_envs = self.n_scenes * self.n_agents
+        self.single_observation_space = self.task.observation_space
+        self.single_action_space = self.task.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self.closed = False
+        self._next_seed = self.template._next_seed
+        self.batch: BatchedSimulator | None = None
+
+    # ------------------------------------------------------------------ episodes
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Fresh scenes (seeds ``seed + b``); returns ``(observations (B N, size) float32, infos)``."""
         if seed is not None:
-            self._rng = np.random.default_rng(seed)
-        seeds = self._next_seeds(self.n_scenes)
-        self.batch = BatchedSimulator([self.scene_factory(seed=s) for s in seeds], dt=self._dt,
-                                      integrator=self._integrator, parallel=self._parallel)
-        self.episode_steps[:] = 0
-        return self.observe(), {"seeds": seeds}
+            self._next_seed = require_seed("seed", seed)
+        seeds = self._take_seeds(self.n_scenes)
+        sims = [self.template.new_simulator(s, parallel=False) for s in seeds]
+        self.batch = BatchedSimulator.from_simulators(sims, parallel=self.parallel)
+        self.seeds = np.array(seeds)
+        self.alive = np.ones((self.n_scenes, self.n_agents), dtype=bool)
+        self.cycles = np.zeros(self.n_scenes, np.int64)
+        self.default_speed = np.stack([sim.scene.desired_speeds for sim in sims])
+        self._last = self._observe()
+        return self._last.reshape(self.num_envs, -1).copy(), {"alive": self.alive.ravel().copy(),
+                                                             "seeds": self.seeds.copy()}
 
     def step(self, actions):
-        """Apply ``actions`` (B, N, 2), integrate ``steps_per_action`` steps of every scene.
-
-        Returns ``(observation, reward (B, N), terminated (B,), truncated (B,), infos)``.
-        """
+        """One control step of every scene: ``actions`` (B N, 2) in the action space (dead slots
+        ignored). Returns ``(observations, rewards, terminations, truncations, infos)`` as arrays of
+        ``num_envs`` slots (float32 observations and rewards)."""
         if self.batch is None:
             raise InvalidParameter("call reset() before step()")
+        b_n = (self.n_scenes, self.n_agents)
+        try:
+            actions = np.asarray(actions, dtype=float).reshape(b_n + (2,))
+        except (TypeError, ValueError):
+            raise InvalidParameter(f"actions must be {self.num_envs} x 2 numbers (the action space is "
+                                   f"{self.single_action_space} per slot)") from None
+        task, batch, template = self.task, self.batch, self.template
+        given = self.alive.copy()
+        values = task.check_actions(np.where(given[..., None], actions, np.nan), given,
+                                    lambda b, i: f"scene {b} ped_{i}")
+        speed, heading, mode = task.desire(values, given, self.default_speed, self._target_directions)
+        batch.set_desire(speed=speed, heading=heading, mode=mode)
+        progress = task.reward == "progress"
+        start = task.step_start(time=batch.times, alive=self.alive, positions=batch.positions if progress else None,
+                                directions=self._target_directions() if progress else None)
+        unstable = batch.step(template.substeps, raise_unstable=False)
+        a = batch.arrays
+        rewards, exited = task.outcome(start, time=batch.times, exit_time=a["exits.exit_time"],
+                                       evacuated=a["exits.evacuated"], positions=batch.positions if progress else None,
+                                       period=batch.sims[0].scene.periodic_x)
+        observations = self._observe()
+        observations[~self.alive] = self._last[~self.alive]  # frozen once out
+        self.alive &= ~exited
+        self.cycles += 1
+        truncated_scene = (self.cycles >= template.max_cycles) | unstable
+        ended = truncated_scene | ~self.alive.any(axis=1)
+        terminations = exited.copy()
+        truncations = self.alive & truncated_scene[:, None]
+        infos = {"alive": self.alive.ravel().copy(), "exit_time": a["exits.exit_time"].ravel().copy(),
+                 "unstable": unstable.copy(), "seeds": self.seeds.copy()}
+        self._last = observations
+        if ended.any():
+            final = np.zeros(b_n, dtype=bool)
+            final[ended] = True
+            infos["final_obs"] = observations.reshape(self.num_envs, -1).copy()
+            infos["_final_obs"] = final.ravel()
+            for b in np.flatnonzero(ended):
+                (new_seed,) = self._take_seeds(1)
+                batch.replace(int(b), self.template.new_simulator(new_seed, parallel=False))
+                self.seeds[b] = new_seed
+                self.alive[b] = True
+                self.cycles[b] = 0
+                self.default_speed[b] = batch.sims[b].scene.desired_speeds
+            fresh = self._observe()
+            observations[ended] = fresh[ended]
+            self._last = observations
+            infos["alive"] = self.alive.ravel().copy()
+            infos["seeds"] = self.seeds.copy()
+        return (observations.reshape(self.num_envs, -1).copy(), rewards.ravel().astype(np.float32),
+                terminations.ravel(), truncations.ravel(), infos)
+
+    def close(self, **kwargs):
+        self.batch = None
+        self.closed = True
+
+    # ------------------------------------------------------------------ internals
+    def _take_seeds(self, count: int) -> list[int]:
+        seeds = list(range(self._next_seed, self._next_seed + count))
+        self._next_seed += count
+        return seeds
+
+    def _target_directions(self) -> np.ndarray:
+        return np.stack([sim.target_directions() for sim in self.batch.sims])
+
+    def _observe(self) -> np.ndarray:
         batch = self.batch
-        actions = np.asarray(actions, dtype=float)
-        shape = (self.n_scenes, batch.n_pedestrians, 2)
-        if actions.shape != shape or not np.isfinite(actions).all():
-            raise InvalidParameter(f"actions must be a finite {shape} array (speed [m/s], heading [rad]), "
-                                   f"got shape {actions.shape}")
-        speed = np.clip(actions[..., 0], 0.0, self.max_speed)
-        batch.set_desire(speed=np.where(batch.arrays["bodies.active"], speed, 0.0), heading=actions[..., 1],
-                         mode="relative")
-        unstable = batch.step(self.steps_per_action, raise_unstable=False)
-        self.episode_steps += 1
-        observation = self.observe()
-        reward = self.rewards()
-        active = batch.arrays["bodies.active"]
-        terminated = ~(active & ~batch.arrays["exits.evacuated"]).any(axis=1)
-        truncated = (self.episode_steps >= self.max_episode_steps) | unstable
-        ended = np.flatnonzero(terminated | truncated)
-        infos = {"unstable": unstable, "final_observation": {int(b): observation[b].copy() for b in ended}}
-        if len(ended):
-            for b, s in zip(ended, self._next_seeds(len(ended))):
-                batch.replace(int(b), self.scene_factory(seed=s))
-                self.episode_steps[b] = 0
-            observation = self.observe()
-        return observation, reward, terminated, truncated & ~terminated, infos
+        a = batch.arrays
+        first = batch.sims[0]
+        return self.task.observe(positions=batch.positions, velocities=a["bodies.v"], active=a["bodies.active"],
+                                 default_speed=self.default_speed,
+                                 routes=(a["routes.ptr"], a["routes.kind"], a["routes.a"], a["routes.b"]),
+                                 stage=a["routes.stage"], walls=first.boundary.walls,
+                                 thickness=first.boundary.props[:, 3], period=first.boundary.period,
+                                 parallel=self.parallel)
 
-    def observe(self) -> np.ndarray:
-        """(B, N, 5) observation: x, y [m], vx, vy [m/s], active."""
-        batch = self.batch
-        out = np.empty((self.n_scenes, batch.n_pedestrians, OBSERVATION_SIZE))
-        out[..., 0:2] = batch.positions
-        out[..., 2:4] = batch.arrays["bodies.v"]
-        out[..., 4] = batch.arrays["bodies.active"]
-        return out
 
-    def rewards(self) -> np.ndarray:
-        """(B, N) velocity along the direction of each pedestrian's target ``v . e`` [m/s]."""
-        batch = self.batch
-        n = batch.n_pedestrians
-        out = np.zeros((self.n_scenes, n))
-        for b, sim in enumerate(batch.sims):
-            out[b] = np.einsum("ij,ij->i", sim.bodies.v, sim.target_directions()) * sim.bodies.active
-        return out
-
-    def _next_seeds(self, count: int) -> list[int]:
-        return [int(s) for s in self._rng.integers(0, 2**31 - 1, size=count)]
-
+def make_vec(env_id: str, num_envs: int = 1, **env_kwargs) -> SFMVectorEnv:
+    """``num_envs`` scenes of ``env_id`` as one :class:`gymnasium.vector.VectorEnv` of B x N agent
+    slots (:class:`SFMVectorEnv`); the keyword arguments are the env's (as for ``pettingzoo.make``)
+    plus ``seed`` and ``parallel``."""
+    return SFMVectorEnv(env_id, num_envs=num_envs, **env_kwargs)

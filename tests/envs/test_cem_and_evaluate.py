@@ -25,7 +25,7 @@ def test_cem_smoke():
 
 def test_evaluate_default_policy_matches_the_simulator():
     result = sfm_env.evaluate(DesireForcePolicy(), "sfm_env/Bottleneck-v0", seeds=[0, 1], n_pedestrians=20,
-                              desired_speed=2.0)
+                              desired_speed=2.0, dt="paper")
     times = []
     for seed in (0, 1):
         scene = sfm_env.scenarios.bottleneck(params=sfm_env.SFMParams(desired_speed=2.0), n_pedestrians=20, seed=seed)

@@ -23,7 +23,7 @@ def test_default_policy_is_bit_identical_to_the_plain_simulator():
     env = sfm_env.envs.make("sfm_env/Bottleneck-v0", max_cycles=150, **ROOM)
     _, exits = run_default_episode(env, seed=4)
     sim = sfm_env.Simulator(sfm_env.scenarios.bottleneck(params=sfm_env.SFMParams(desired_speed=2.0),
-                                                         n_pedestrians=30, seed=4), dt=1e-4)
+                                                         n_pedestrians=30, seed=4), dt=env.dt)
     sim.run_until_evacuated(fraction=1.0, t_max=15.0)
     expected = sim.exit_times
     assert np.isfinite(expected).sum() >= 25  # most of the room is out within 15 s

@@ -29,6 +29,13 @@ from ..geometry import TARGET_DIRECTION, TARGET_NONE, TARGET_POINT
 from ..kernels.geometry import column_visited, minimum_image, nearest_on_segment, sort_into_cells, wrap
 
 OWN = 6  # own velocity (2), preferred speed, target vector (2), target distance
+#: named columns of the layout (use these, not numbers)
+VELOCITY = slice(0, 2)  # own velocity [m/s]
+PREFERRED_SPEED = 2  # own v_d [m/s]
+TARGET_VECTOR = slice(3, 5)  # to the nearest point of the current target [m]
+TARGET_DISTANCE = 5  # [m]
+WALL_VECTOR = slice(-3, -1)  # to the nearest wall or obstacle surface [m]
+LOCAL_DENSITY = -1  # [p/m^2]
 PER_NEIGHBOUR = 5  # relative position (2), relative velocity (2), mask
 TAIL = 3  # wall vector (2), local density
 DENSITY_RADIUS = 1.0  # [m]
@@ -38,6 +45,13 @@ OPEN_PLANE_EXTENT = 100.0  # L [m] when a scene has no walls
 
 def observation_size(n_neighbors: int) -> int:
     return OWN + PER_NEIGHBOUR * n_neighbors + TAIL
+
+
+def neighbour_columns(k: int) -> dict[str, slice | int]:
+    """The columns of the k-th nearest neighbour (0-based): ``offset`` (x_j - x_i, 2) [m],
+    ``velocity`` (v_j - v_i, 2) [m/s], ``present`` (1 or 0)."""
+    base = OWN + PER_NEIGHBOUR * k
+    return {"offset": slice(base, base + 2), "velocity": slice(base + 2, base + 4), "present": base + 4}
 
 
 def observation_bounds(*, n_neighbors: int, speed_limit: float, max_desired_speed: float,

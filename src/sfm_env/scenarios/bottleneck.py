@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import (InvalidParameter, reject_unknown_options, require_at_most, require_bool, require_integer,
-                      require_non_negative, require_positive, require_seed)
+from ..errors import (InvalidParameter, reject_unknown_options, require_at_most, require_bool, require_choice,
+                      require_integer, require_non_negative, require_positive, require_seed)
 from ..geometry import Route
 from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
 from ..scene import Door, Reinjection, Scene
@@ -22,6 +22,24 @@ ROOM_SIZE = 20.0  # room side [m]
 OUTSIDE_END = 40.0  # far wall of the outside region [m]
 DOOR_WIDTH = 0.92  # door gap [m]
 TARGET_HALF_WIDTH = 0.16  # desire target segment half-length [m]
+START_MODES = ("lattice", "jittered", "random")
+START_MARGIN = 0.01  # [m] kept free between two start discs, and between a disc and a wall
+
+
+def random_positions(*, n: int, radius: float, size: float, rng: np.random.Generator, tries: int = 200_000):
+    """n centres in the square room [0, size]^2 by random sequential addition (no overlap, off the walls)."""
+    low, high = radius + START_MARGIN, size - radius - START_MARGIN
+    placed = np.empty((n, 2))
+    count = 0
+    for _ in range(tries):
+        p = rng.uniform(low, high, 2)
+        if count == 0 or np.min(np.hypot(*(placed[:count] - p).T)) >= 2.0 * radius + START_MARGIN:
+            placed[count] = p
+            count += 1
+            if count == n:
+                return placed
+    raise InvalidParameter(f"start='random' could not place {n} pedestrians without overlap in the room; use "
+                           f"start='lattice' or fewer pedestrians")
 
 
 def bottleneck_walls(*, room_size: float = ROOM_SIZE, door_width: float = DOOR_WIDTH,
@@ -46,14 +64,15 @@ def bottleneck_walls(*, room_size: float = ROOM_SIZE, door_width: float = DOOR_W
 @reject_unknown_options
 def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians: int = 225,
                reinject: bool = False, door_width: float = DOOR_WIDTH, wall_model: str = "projection",
-               removal_distance: float | None = 3.0, initial_speed_sigma: float = 0.1) -> Scene:
+               removal_distance: float | None = 3.0, initial_speed_sigma: float = 0.1,
+               start: str = "lattice") -> Scene:
     """The bottleneck evacuation scene.
 
     Parameters
     ----------
     params : SFMParams (paper defaults if None).
     seed : seeds the initial velocities and the re-injection stream.
-    n_pedestrians : placed on the first cells of a ceil(sqrt(N)) x ceil(sqrt(N)) lattice filling
+    n_pedestrians : number of pedestrians, placed on the first cells of a ceil(sqrt(N)) x ceil(sqrt(N)) lattice filling
         the room (225 -> the paper's 15 x 15).
     reinject : re-inject every pedestrian that crosses the door at the rear of the room
         (x in [0, 4] m) - the paper's stationary measurements.
@@ -63,8 +82,13 @@ def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians:
         (it no longer touches anyone in the room); None keeps everyone until the far wall at x = 40
         as in the authors' runs.
     initial_speed_sigma : standard deviation [m/s] of each initial velocity component.
+    start : "lattice" (the paper's: the seed changes only the initial velocities), "jittered" (each
+        lattice point moved by a seeded uniform offset of up to half a lattice spacing less a
+        radius, so no two overlap) or "random" (seeded random positions in the room, no overlap) -
+        starts that differ from seed to seed, e.g. for RL copies.
     """
     params = require_params(params)
+    start = require_choice("start", start, START_MODES)
     seed = require_seed("seed", seed)
     n = require_integer("n_pedestrians", n_pedestrians, minimum=1)
     reinject = require_bool("reinject", reinject)
@@ -82,6 +106,13 @@ def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians:
     positions = np.c_[gx.ravel(), gy.ravel()][:n]
     rng = np.random.default_rng(seed)
     velocities = rng.normal(0.0, initial_speed_sigma, (n, 2))
+    if start != "lattice":  # its own stream: the lattice start stays the paper's, bit for bit
+        placement = np.random.default_rng([seed, 1])
+        if start == "jittered":
+            reach = max(0.5 * spacing - params.radius - START_MARGIN, 0.0)
+            positions = positions + placement.uniform(-reach, reach, positions.shape)
+        else:
+            positions = random_positions(n=n, radius=params.radius, size=ROOM_SIZE, rng=placement)
     c = ROOM_SIZE / 2.0
     target = Route(((ROOM_SIZE, c - TARGET_HALF_WIDTH), (ROOM_SIZE, c + TARGET_HALF_WIDTH)),
                    ((OUTSIDE_END, 0.0), (OUTSIDE_END, ROOM_SIZE)))

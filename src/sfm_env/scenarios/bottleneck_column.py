@@ -30,7 +30,7 @@ def bottleneck_column(*, params: SFMParams | None = None, seed: int = 0, n_pedes
                       column_diameter: float = COLUMN_DIAMETER, column_distance: float = COLUMN_DISTANCE,
                       column_offset: float = 0.0, reinject: bool = False, door_width: float = DOOR_WIDTH,
                       wall_model: str = "projection", removal_distance: float | None = 3.0,
-                      initial_speed_sigma: float = 0.1) -> Scene:
+                      initial_speed_sigma: float = 0.1, start: str = "lattice") -> Scene:
     """The bottleneck with a column before the door.
 
     Parameters
@@ -46,6 +46,7 @@ def bottleneck_column(*, params: SFMParams | None = None, seed: int = 0, n_pedes
     wall_model : "projection" (paper) or "segment" (docs/model.md, "Walls").
     removal_distance : evacuees are removed once this far [m] beyond the door (None: never).
     initial_speed_sigma : standard deviation [m/s] of each initial velocity component.
+    start : the bottleneck's start ("lattice", "jittered" or "random").
 
     Start positions of the lattice that the column would overlap are moved radially off it (to
     ``START_CLEARANCE`` from its surface); the rest is the paper's start exactly.
@@ -59,7 +60,7 @@ def bottleneck_column(*, params: SFMParams | None = None, seed: int = 0, n_pedes
                                f"{offset} m) must stand inside the room, clear of the door wall")
     base = bottleneck(params=params, seed=seed, n_pedestrians=n_pedestrians, reinject=reinject,
                       door_width=door_width, wall_model=wall_model, removal_distance=removal_distance,
-                      initial_speed_sigma=initial_speed_sigma)
+                      initial_speed_sigma=initial_speed_sigma, start=start)
     positions = base.positions.copy()
     clearance = radius + base.radii + START_CLEARANCE
     offsets = positions - centre

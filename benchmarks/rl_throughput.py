@@ -1,0 +1,125 @@
+"""RL throughput: agent decisions/s and physics steps/s of the batched env, and the PettingZoo
+env's dict-API overhead against its physics, in one run.
+
+    python benchmarks/rl_throughput.py                       # 225 pedestrians x 64 scenes, 2 cores
+    python benchmarks/rl_throughput.py --scenes 8 --steps 5  # quick
+
+Names (never mixed): an **agent decision** is one agent's action in one control step; a
+**physics step** is one pedestrian advanced by one integration step (dt). At control interval
+0.1 s and dt = 1 ms one decision costs 100 physics steps.
+
+Scene: the paper's bottleneck, 225 pedestrians, k_n = 1.2e5, v_d = 4 (the validated step of
+its parameter region, ``sfm_env.stability.validated_dt``: 1 ms), the default policy's actions
+(the plain SFM), full observations (9 + 5 K = 39 floats) and the "time" reward. The batched env
+(``sfm_env.make_vec``) is timed serially (``parallel=False``) and with its scenes spread over the
+cores (``parallel=True``), alternately, fastest of ``--repeats``; within a step it reports where
+the time goes (physics, observations, the rest).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import pettingzoo
+
+import sfm_env
+from sfm_env.policies import DesireForcePolicy, act_on_dict
+
+ENV_ID = "sfm_env/Bottleneck-v0"
+
+
+def batched_run(*, scenes: int, steps: int, parallel: bool, env_kwargs: dict) -> dict:
+    vec = sfm_env.make_vec(ENV_ID, num_envs=scenes, parallel=parallel, **env_kwargs)
+    obs, _ = vec.reset(seed=0)
+    actions = np.c_[obs[:, 2], np.zeros(len(obs))].astype(np.float32)  # (v_d, 0): the plain SFM
+    vec.step(actions)  # compile / warm
+    physics = observe = 0.0
+    step_of = vec.batch.step
+    observe_of = vec._observe
+
+    def timed_step(*args, **kwargs):
+        nonlocal physics
+        t = time.perf_counter()
+        out = step_of(*args, **kwargs)
+        physics += time.perf_counter() - t
+        return out
+
+    def timed_observe():
+        nonlocal observe
+        t = time.perf_counter()
+        out = observe_of()
+        observe += time.perf_counter() - t
+        return out
+
+    vec.batch.step = timed_step
+    vec._observe = timed_observe
+    start = time.perf_counter()
+    for _ in range(steps):
+        vec.step(actions)
+    wall = time.perf_counter() - start
+    decisions = steps * vec.num_envs
+    physics_steps = decisions * vec.template.substeps
+    return {"parallel": parallel, "scenes": scenes, "agents": vec.n_agents, "steps": steps, "wall_s": wall,
+            "decisions_per_s": decisions / wall, "physics_steps_per_s": physics_steps / wall,
+            "share_physics": physics / wall, "share_observations": observe / wall,
+            "share_rest": 1.0 - (physics + observe) / wall, "dt": vec.template.dt}
+
+
+def parallel_env_overhead(*, steps: int, env_kwargs: dict) -> dict:
+    env = pettingzoo.make("parallel", ENV_ID, **env_kwargs)
+    obs, _ = env.reset(seed=0)
+    policy = DesireForcePolicy()
+    env.step(act_on_dict(policy, obs))
+    physics = 0.0
+    step_of = env.sim.step
+
+    def timed(n):
+        nonlocal physics
+        t = time.perf_counter()
+        step_of(n)
+        physics += time.perf_counter() - t
+
+    env.sim.step = timed
+    start = time.perf_counter()
+    for _ in range(steps):
+        obs, *_ = env.step(act_on_dict(policy, obs))
+    wall = time.perf_counter() - start
+    return {"steps": steps, "wall_s": wall, "decisions_per_s": steps * len(env.possible_agents) / wall,
+            "overhead_vs_physics": (wall - physics) / physics, "dt": env.dt}
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=64)
+    ap.add_argument("--steps", type=int, default=20, help="control steps timed per run")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--pedestrians", type=int, default=225)
+    args = ap.parse_args(argv)
+    env_kwargs = dict(n_pedestrians=args.pedestrians, desired_speed=4.0, k_n=1.2e5, max_cycles=100_000)
+    best: dict = {}
+    for _ in range(args.repeats):
+        for parallel in (False, True):
+            run = batched_run(scenes=args.scenes, steps=args.steps, parallel=parallel, env_kwargs=env_kwargs)
+            key = "batched_parallel" if parallel else "batched_serial"
+            if key not in best or run["wall_s"] < best[key]["wall_s"]:
+                best[key] = run
+        run = parallel_env_overhead(steps=args.steps * 3, env_kwargs=env_kwargs)
+        if "parallel_env" not in best or run["wall_s"] < best["parallel_env"]["wall_s"]:
+            best["parallel_env"] = run
+    for key in ("batched_serial", "batched_parallel"):
+        r = best[key]
+        print(f"{key:17s} {r['scenes']} x {r['agents']} agents, dt {r['dt']:g} s: "
+              f"{r['decisions_per_s']:,.0f} agent decisions/s, {r['physics_steps_per_s'] / 1e6:,.1f} M physics steps/s "
+              f"(physics {100 * r['share_physics']:.0f} %, observations {100 * r['share_observations']:.0f} %, "
+              f"rest {100 * r['share_rest']:.0f} %)")
+    r = best["parallel_env"]
+    print(f"parallel_env      1 x {args.pedestrians} agents, dt {r['dt']:g} s: {r['decisions_per_s']:,.0f} agent "
+          f"decisions/s; dict API + observations + rewards = {100 * r['overhead_vs_physics']:.1f} % of the physics")
+    print(json.dumps(best))
+    return best
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,207 @@
+"""The RL task, defined once for the PettingZoo env (:mod:`.base`) and the batched vector env
+(:mod:`sfm_env.vector`): spaces, actions -> desire, observations, rewards, exits and episode end.
+
+Everything works on B scenes of N agents at once, as ``(B, N, ...)`` arrays (the PettingZoo env is
+the case B = 1), so the two environments are the same environment: with B = 1 the vector env
+equals the PettingZoo env bit for bit over a full episode (``tests/envs/test_vector_env.py``).
+
+Actions (``action_mode``), per agent, one *agent decision* per control step:
+
+* ``"relative"`` (default): ``[speed v (m/s) in [0, v_max], heading offset (rad) in [-pi, pi]]``
+  from the direction to the current target, re-evaluated at every physics step: ``(v_d, 0)`` is
+  the plain SFM.
+* ``"velocity"``: the desired velocity ``(v_x, v_y)`` in ``[-v_max, v_max]^2`` m/s (its direction fixed
+  over the control interval).
+* ``"residual"``: ``[a_speed, a_heading]`` in ``[-1, 1]^2``, the plain SFM plus a bounded correction:
+  speed ``v_d (1 + a_speed)`` (in [0, 2 v_d]) and heading offset ``(pi/2) a_heading``; **zero is the
+  plain SFM exactly**, so a policy that starts near zero starts from the SFM.
+
+Exits (``exit_mode``): ``"remove"`` (PettingZoo style: an agent that crosses the exit is
+terminated in that step and leaves ``env.agents``) or ``"absorb"`` (for trainers that need a fixed
+agent set: it stays, with a zero reward, its observation frozen at the exit step and
+``infos[agent]["alive"] = False``; everyone terminates together when the last agent is out).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+from numba import njit, prange
+
+from ..errors import InvalidParameter, require_at_most, require_choice, require_integer, require_positive
+from ..geometry import minimum_image_x
+from ..params import MAX_DESIRED_SPEED
+from . import observations as layout
+
+ACTION_MODES = ("relative", "velocity", "residual")
+REWARDS = ("time", "shared", "progress")
+EXIT_MODES = ("remove", "absorb")
+#: the residual action's heading range: a_heading = 1 turns the desire by this much [rad]
+RESIDUAL_HEADING = 0.5 * math.pi
+
+
+@njit(cache=True)
+def _observe_scene(b, x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage, walls, thickness,
+                   k, sensing_radius, period, low, high, out):
+    """Every agent's observation in scene b (layout: :mod:`.observations`) into ``out[b]``."""
+    n = x.shape[1]
+    kk = max(k, 1)
+    nb_index = np.empty((n, kk), np.int64)
+    nb_dist = np.empty((n, kk))
+    count = np.empty(n, np.int64)
+    layout.nearest_neighbours(x[b], active[b], kk, sensing_radius, period, layout.DENSITY_RADIUS, nb_index, nb_dist,
+                              count)
+    idx = np.arange(n)
+    kind = np.empty(n, np.int64)
+    a = np.empty((n, 2))
+    bb = np.empty((n, 2))
+    for i in range(n):
+        t = route_ptr[b, i] + stage[b, i]
+        kind[i] = route_kind[b, t]
+        a[i, 0] = route_a[b, t, 0]
+        a[i, 1] = route_a[b, t, 1]
+        bb[i, 0] = route_b[b, t, 0]
+        bb[i, 1] = route_b[b, t, 1]
+    layout.fill_observations(idx, x[b], v[b], default_speed[b], kind, a, bb, nb_index, count, walls, thickness, k,
+                             period, low, high, out[b])
+
+
+@njit(cache=True)
+def observe_scenes(x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage, walls, thickness, k,
+                   sensing_radius, period, low, high, out):
+    """:func:`_observe_scene` for every scene, one after the other."""
+    for b in range(x.shape[0]):
+        _observe_scene(b, x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage, walls,
+                       thickness, k, sensing_radius, period, low, high, out)
+
+
+@njit(cache=True, parallel=True)
+def observe_scenes_parallel(x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage, walls,
+                            thickness, k, sensing_radius, period, low, high, out):
+    """:func:`observe_scenes` with the scenes spread over the cores (scenes are independent)."""
+    for b in prange(x.shape[0]):
+        _observe_scene(np.int64(b), x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage,
+                       walls, thickness, k, sensing_radius, period, low, high, out)
+
+
+@dataclass(frozen=True)
+class StepStart:
+    """What the rewards need from the start of a control step: time [s] of each scene (B,), the
+    agents alive (B, N), and for the progress reward their wrapped positions (B, N, 2) [m] and
+    target directions (B, N, 2)."""
+
+    time: np.ndarray
+    alive: np.ndarray
+    positions: np.ndarray | None
+    directions: np.ndarray | None
+
+
+class Task:
+    """The task of one kind of scene (agents, spaces and the step's arithmetic).
+
+    ``scene``: one scene of the kind (its walls, exits and pedestrian count fix the spaces);
+    ``speed_limit``: the simulator's instability speed [m/s] (bounds of the velocity features).
+    """
+
+    def __init__(self, scene, *, speed_limit: float, action_mode: str = "relative", reward: str = "time",
+                 exit_mode: str = "remove", n_neighbors: int = 6, sensing_radius: float = 3.0,
+                 max_desired_speed: float | None = None):
+        self.action_mode = require_choice("action_mode", action_mode, ACTION_MODES)
+        self.reward = require_choice("reward", reward, REWARDS)
+        self.exit_mode = require_choice("exit_mode", exit_mode, EXIT_MODES)
+        self.n_neighbors = require_integer("n_neighbors", n_neighbors, minimum=0)
+        self.sensing_radius = require_positive("sensing_radius", sensing_radius, "m")
+        if self.sensing_radius < layout.DENSITY_RADIUS:
+            raise InvalidParameter(f"sensing_radius must be >= {layout.DENSITY_RADIUS} m (the density circle), got "
+                                   f"{sensing_radius!r}")
+        self.n_agents = scene.n_pedestrians
+        self.has_exits = len(scene.exits) > 0
+        self.default_speed = scene.desired_speeds.copy()
+        self.max_desired_speed = require_at_most("max_desired_speed", require_positive(
+            "max_desired_speed",
+            2.0 * max(float(self.default_speed.max(initial=0.0)), 0.5) if max_desired_speed is None
+            else max_desired_speed, "m/s"), MAX_DESIRED_SPEED, "m/s", "sfm_env.params.MAX_DESIRED_SPEED")
+        self.speed_limit = float(speed_limit)
+        self.extent = layout.scene_extent(scene.boundary_segments)
+        self.obs_low, self.obs_high = layout.observation_bounds(
+            n_neighbors=self.n_neighbors, speed_limit=self.speed_limit, max_desired_speed=self.max_desired_speed,
+            extent=self.extent, sensing_radius=self.sensing_radius)
+        self.observation_space = spaces.Box(self.obs_low, self.obs_high, dtype=np.float32)
+        if self.action_mode == "relative":
+            self.action_space = spaces.Box(np.array([0.0, -np.pi], np.float32),
+                                           np.array([self.max_desired_speed, np.pi], np.float32), dtype=np.float32)
+        elif self.action_mode == "velocity":
+            v = self.max_desired_speed
+            self.action_space = spaces.Box(-v, v, shape=(2,), dtype=np.float32)
+        else:
+            self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self._low = self.action_space.low.astype(float)
+        self._high = self.action_space.high.astype(float)
+
+    # ------------------------------------------------------------------ actions
+    def check_actions(self, values: np.ndarray, given: np.ndarray, name_of=None) -> np.ndarray:
+        """``values`` (B, N, 2) [float] with NaN where not ``given``; NaN/inf given raises naming the
+        agent (``name_of(b, i)``); returns them clipped into the action space."""
+        bad = given & ~np.isfinite(values).all(axis=-1)
+        if bad.any():
+            b, i = map(int, np.argwhere(bad)[0])
+            who = name_of(b, i) if name_of else f"scene {b} agent {i}"
+            raise InvalidParameter(f"action of agent {who!r} is not finite: {values[b, i].tolist()}")
+        return np.clip(values, self._low, self._high)
+
+    def desire(self, values: np.ndarray, given: np.ndarray, default_speed: np.ndarray, target_directions):
+        """The desire of (B, N) agents from their clipped actions ``values`` (B, N, 2): ``(speed (B, N),
+        heading (B, N), mode)`` for :meth:`Simulator.set_desire`; agents without an action (``given``
+        False) follow the plain SFM. ``target_directions()`` -> (B, N, 2), called for "velocity" only."""
+        if self.action_mode == "relative":
+            return (np.where(given, values[..., 0], default_speed), np.where(given, values[..., 1], 0.0),
+                    "relative")
+        if self.action_mode == "residual":
+            speed = np.where(given, default_speed * (1.0 + values[..., 0]), default_speed)
+            return speed, np.where(given, RESIDUAL_HEADING * values[..., 1], 0.0), "relative"
+        e = target_directions()
+        speed = np.where(given, np.hypot(values[..., 0], values[..., 1]), default_speed)
+        heading = np.where(given, np.arctan2(values[..., 1], values[..., 0]), np.arctan2(e[..., 1], e[..., 0]))
+        return speed, heading, "absolute"
+
+    # ------------------------------------------------------------------ observations
+    def observe(self, *, positions, velocities, active, default_speed, routes, stage, walls, thickness, period,
+                parallel: bool = False) -> np.ndarray:
+        """(B, N, obs size) float32 observations of every agent (layout: :mod:`.observations`):
+        ``positions`` wrapped (B, N, 2) [m], ``velocities`` (B, N, 2) [m/s], ``active`` (B, N),
+        ``default_speed`` (B, N) [m/s], ``routes`` the (B, ...) route arrays (ptr, kind, a, b),
+        ``stage`` (B, N); the scene's walls/obstacles and their thickness; the period [m]."""
+        out = np.empty(positions.shape[:2] + (self.observation_space.shape[0],), np.float32)
+        (observe_scenes_parallel if parallel else observe_scenes)(
+            positions, velocities, active, default_speed, *routes, stage, walls, thickness, self.n_neighbors,
+            self.sensing_radius, float(period), self.obs_low, self.obs_high, out)
+        return out
+
+    # ------------------------------------------------------------------ rewards and exits
+    def step_start(self, *, time, alive, positions, directions) -> StepStart:
+        progress = self.reward == "progress"
+        return StepStart(time=np.asarray(time, float), alive=alive.copy(),
+                         positions=positions if progress else None, directions=directions if progress else None)
+
+    def outcome(self, start: StepStart, *, time, exit_time, evacuated, positions=None, period=None):
+        """Rewards (B, N) and the agents that exited in the step (B, N), from the state after it.
+
+        ``time`` (B,) [s] and ``exit_time`` (B, N) [s], ``evacuated`` (B, N); agents not alive at the
+        step start get a zero reward. ``"time"``: minus the time inside during the step (so an agent's
+        return is minus its exit time); ``"shared"``: every alive agent gets minus the scene's total
+        time inside; ``"progress"``: the displacement [m] along the target direction."""
+        alive = start.alive
+        exited = alive & evacuated & (exit_time > start.time[:, None])
+        end = np.asarray(time, float)[:, None]
+        inside = np.where(alive, np.minimum(np.where(exited, exit_time, end), end) - start.time[:, None], 0.0)
+        if self.reward == "time":
+            rewards = -inside
+        elif self.reward == "shared":
+            rewards = np.where(alive, -inside.sum(axis=1, keepdims=True), 0.0)
+        else:
+            moved = positions - start.positions
+            moved[..., 0] = minimum_image_x(moved[..., 0], period=period)
+            rewards = np.where(alive, np.einsum("bnk,bnk->bn", moved, start.directions), 0.0)
+        return rewards, exited
