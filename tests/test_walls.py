@@ -184,3 +184,17 @@ def test_a_centre_a_radius_beyond_a_one_sided_wall_is_unstable():
 def test_wall_sides_are_validated(bad):
     with pytest.raises(sfm_env.InvalidParameter, match="wall_sides"):
         single_pedestrian(position=(0.0, 1.0), walls=[((-5.0, 0.0), (5.0, 0.0))], wall_sides=bad)
+
+
+def test_a_centre_on_a_wall_line_up_to_round_off_is_reported_not_pushed_along_the_wall():
+    """Found by the property test: a centre on the line x = 0 of a wall from (0, 6) to (0, 0) has a
+    projection distance of ~2e-16 m, not 0 - its 'normal' then points along the wall (a 1e5 N
+    push in y) and the pedestrian later leaves the room unreported. Within 1 nm is on the line."""
+    box = [((0.0, 0.0), (6.0, 0.0)), ((6.0, 0.0), (6.0, 6.0)), ((6.0, 6.0), (0.0, 6.0)), ((0.0, 6.0), (0.0, 0.0))]
+    for integrator in ("velocity_verlet", "semi_implicit_euler", "split", "split_implicit"):
+        scene = sfm_env.Scene(params=SFMParams(), positions=[(0.0, 1.0), (2.0, 1.0)], targets=None, walls=box,
+                              bounds=((0.0, 6.0), (0.0, 6.0)), max_initial_overlap=None)
+        sim = sfm_env.Simulator(scene, dt=1e-5, integrator=integrator)
+        with pytest.raises(sfm_env.SimulationUnstable, match="on the line of wall 3") as error:
+            sim.step(10)
+        assert error.value.pedestrian == 0

@@ -16,6 +16,7 @@ from .kernels.bookkeeping import rebuild
 from .kernels.force_pass import compute_forces
 from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, WALL_CROSSING,
                              desire_forces)
+from .kernels.geometry import ON_LINE
 from .kernels.integrators import SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET
 from .kernels.parallel import force_scratch
 from .kernels.state import Bodies, Boundary, Desire, Exits, Guards, Routes, Upkeep, model_record
@@ -78,7 +79,7 @@ class Simulator:
         that slides into a jamb's line back at over 10 m/s, which is the model, not a blow-up). It is a detector, not a cap: velocities are never clipped.
     min_distance_fraction : float
         Two centres closer than this fraction of R_i + R_j are reported as unstable (as is a
-        centre exactly on a wall).
+        centre on a wall's line, within 1 nm).
     seed : seed of the re-injection random stream (default: the scene's seed).
     parallel : bool or "auto"
         Force kernel and neighbour-list builds on all numba threads (:mod:`sfm_env.kernels.parallel`:
@@ -533,8 +534,9 @@ class Simulator:
                         f"the crowd pushed it into the wall, whose push at the line is A e^(R/B) + k_n R = "
                         f"{wall_push:.3g} N; lower the density or the desired speed, or stiffen the body force (k_n)")
         elif code == UNSTABLE_OVERLAP and wall >= 0:
-            reason = (f"centre exactly on the line of {self.scene.describe_wall(wall)} ({where}): "
-                      f"no normal is defined")
+            reason = (f"centre on the line of {self.scene.describe_wall(wall)} (within {ON_LINE:g} m: no normal "
+                      f"is defined), or more than its radius beyond a one-sided wall or inside an obstacle "
+                      f"({where}): an impossible overlap")
         elif code == UNSTABLE_OVERLAP:
             reason = (f"centre came closer than {self.min_distance_fraction:g} x the contact distance "
                       f"to another pedestrian ({where})")

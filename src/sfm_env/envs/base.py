@@ -236,8 +236,8 @@ class SFMParallelEnv(ParallelEnv):
         if not self.agents:
             return {}, {}, {}, {}, {}
         sim, task = self.sim, self.task
-        listed = [self.agent_index[a] for a in self.agents]
-        self._apply_actions(actions)
+        listed = np.flatnonzero(self._alive) if task.exit_mode == "remove" else np.arange(len(self._alive))
+        self._apply_actions(actions, listed)
         start = task.step_start(time=[sim.time], alive=self._alive[None],
                                 positions=sim.positions[None] if task.reward == "progress" else None,
                                 directions=sim.target_directions()[None] if task.reward == "progress" else None)
@@ -257,29 +257,27 @@ class SFMParallelEnv(ParallelEnv):
         observations = self._observe()
         observations[~self._alive] = self._last_obs[~self._alive]  # frozen once out (absorb)
         self._last_obs = observations
-        exit_times = sim.exit_times
         self._alive &= ~exited
         truncate = self.cycles >= self.max_cycles or unstable is not None
         everyone_out = not self._alive.any()
         absorb = task.exit_mode == "absorb"
-        obs, rew, term, trunc, infos = {}, {}, {}, {}, {}
-        for i in listed:
-            name = self.possible_agents[i]
-            obs[name] = observations[i]
-            rew[name] = float(rewards[i])
-            info = {}
-            if exited[i]:
-                info["exit_time"] = float(exit_times[i])
-            if absorb:
-                info["alive"] = bool(self._alive[i])
-                term[name] = everyone_out
-                trunc[name] = truncate and not everyone_out
-            else:
-                term[name] = bool(exited[i])
-                trunc[name] = truncate and not exited[i]
-            if unstable is not None:
+        names = self.agents
+        obs = dict(zip(names, observations[listed]))
+        rew = dict(zip(names, rewards[listed].tolist()))
+        if absorb:
+            term = dict.fromkeys(names, everyone_out)
+            trunc = dict.fromkeys(names, truncate and not everyone_out)
+            infos = {name: {"alive": alive} for name, alive in zip(names, self._alive[listed].tolist())}
+        else:
+            gone = exited[listed].tolist()
+            term = dict(zip(names, gone))
+            trunc = dict(zip(names, [truncate and not g for g in gone])) if truncate else dict.fromkeys(names, False)
+            infos = {name: {} for name in names}
+        for i in np.flatnonzero(exited):
+            infos[self.possible_agents[i]]["exit_time"] = float(sim.exit_times[i])
+        if unstable is not None:
+            for info in infos.values():
                 info["unstable"] = unstable
-            infos[name] = info
         if truncate or (absorb and everyone_out):
             self.agents = []
         elif not absorb:
@@ -289,16 +287,20 @@ class SFMParallelEnv(ParallelEnv):
         return obs, rew, term, trunc, infos
 
     # ------------------------------------------------------------------ actions
-    def _apply_actions(self, actions: dict) -> None:
+    def _apply_actions(self, actions: dict, listed: np.ndarray) -> None:
+        """Set the desire from the action dict; ``listed`` are the indices of ``self.agents``."""
         n = len(self.possible_agents)
         values = np.full((n, 2), np.nan)
         given = np.zeros(n, dtype=bool)
         if actions:
-            try:
-                idx = np.fromiter((self.agent_index[a] for a in actions), np.int64, len(actions))
-            except (KeyError, TypeError) as err:
-                raise InvalidParameter(f"unknown agent {err.args[0]!r} in actions (agents are 'ped_0'...'ped_"
-                                       f"{n - 1}')") from None
+            if len(actions) == len(self.agents) and list(actions) == self.agents:
+                idx = listed  # the usual case: one action per listed agent, in order
+            else:
+                try:
+                    idx = np.fromiter((self.agent_index[a] for a in actions), np.int64, len(actions))
+                except (KeyError, TypeError) as err:
+                    raise InvalidParameter(f"unknown agent {err.args[0]!r} in actions (agents are 'ped_0'...'ped_"
+                                           f"{n - 1}')") from None
             try:
                 stacked = np.asarray(list(actions.values()), dtype=float).reshape(len(idx), 2)
             except (TypeError, ValueError):

@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from ..geometry import TARGET_DIRECTION, TARGET_NONE, TARGET_POINT
-from ..kernels.geometry import column_visited, minimum_image, nearest_on_segment, sort_into_cells, wrap
+from ..kernels.geometry import minimum_image, nearest_on_segment, sort_into_cells, wrap
 
 OWN = 6  # own velocity (2), preferred speed, target vector (2), target distance
 #: named columns of the layout (use these, not numbers)
@@ -83,20 +83,30 @@ def scene_extent(walls: np.ndarray) -> float:
     return float(np.hypot(*(pts.max(axis=0) - pts.min(axis=0))))
 
 
-#: rings of cells searched around a pedestrian's own: cells of half the sensing radius, two rings
-#: out (25 cells of (r/2)^2 = 6.25 r^2 instead of 9 of r^2 cover the same disc of radius r)
-RINGS = 2
+#: cell size of the neighbour search, a hair over the density radius: the density circle lies in
+#: the own cell and the first ring, and anything in ring r + 1 is at least r cells away
+CELL_OVER_DENSITY_RADIUS = 1.0 + 1e-9
+
+
+@njit(cache=True, inline="always")
+def _closer(d, j, d_other, j_other):
+    """Neighbour order: by distance, ties by index (so the result does not depend on visiting order)."""
+    return d < d_other or (d == d_other and j < j_other)
 
 
 @njit(cache=True)
 def nearest_neighbours(x, active, k, radius, period, density_radius, index, distance, density_count):
     """K nearest active neighbours of every active pedestrian within ``radius`` [m], on the engine's
-    cell grid (:func:`sfm_env.kernels.geometry.sort_into_cells`, cells of ``radius / 2``).
+    cell grid (:func:`sfm_env.kernels.geometry.sort_into_cells`, cells of ``density_radius``).
 
-    Fills ``index`` (N, k) with neighbour indices sorted by distance (-1 = none) and
-    ``distance`` (N, k) [m]; ``density_count[i]`` = active pedestrians other than i within
-    ``density_radius`` (<= radius) [m]. x is minimum-imaged when ``period`` > 0. Cost O(N) at
-    bounded density.
+    Fills ``index`` (N, k) with neighbour indices sorted by distance, ties by index (-1 = none)
+    and ``distance`` (N, k) [m]; ``density_count[i]`` = active pedestrians other than i within
+    ``density_radius`` (<= radius) [m]. x is minimum-imaged when ``period`` > 0.
+
+    The search visits rings of cells outward (Chebyshev ring r: cells r columns or rows away) and
+    stops after ring r >= 1 once k neighbours are found no farther than r cells (nothing unvisited
+    can be closer: cells are at least ``density_radius`` wide), so in a crowd it reads about 9
+    cells instead of the whole sensing disc. Cost O(N) at bounded density.
     """
     n = x.shape[0]
     index[:] = -1
@@ -108,7 +118,13 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
     for i in range(n):
         wrapped[i, 0] = wrap(x[i, 0], period)
         wrapped[i, 1] = x[i, 1]
-    ncx, ncy, cell_of, cell_start, items = sort_into_cells(wrapped, active, 0.5 * radius, period)
+    reach = density_radius * CELL_OVER_DENSITY_RADIUS
+    ncx, ncy, cell_of, cell_start, items = sort_into_cells(wrapped, active, reach, period)
+    rings = int(math.ceil(radius / reach))
+    periodic = period > 0.0
+    # on a periodic axis each column is visited once, at its offset of smallest size
+    lowest = -((ncx - 1) // 2) if periodic else -rings
+    highest = ncx // 2 if periodic else rings
     r2 = radius * radius
     rd2 = density_radius * density_radius
     for i in range(n):
@@ -117,39 +133,45 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
         found = 0
         cx = cell_of[i] % ncx
         cy = cell_of[i] // ncx
-        for ox in range(-RINGS, RINGS + 1):
-            gx = cx + ox
-            if period > 0.0:
-                if column_visited(ox, RINGS, ncx, True):
-                    continue
-                gx %= ncx
-            elif gx < 0 or gx >= ncx:
-                continue
-            for oy in range(-RINGS, RINGS + 1):
+        for r in range(rings + 1):
+            if r > ncx and r > ncy:
+                break
+            for oy in range(-r, r + 1):
                 gy = cy + oy
                 if gy < 0 or gy >= ncy:
                     continue
-                c = gy * ncx + gx
-                for slot_k in range(cell_start[c], cell_start[c + 1]):
-                    j = items[slot_k]
-                    if j == i:
+                step = 1 if (oy == -r or oy == r) else max(2 * r, 1)
+                for ox in range(-r, r + 1, step):
+                    if ox < lowest or ox > highest:
                         continue
-                    dx = minimum_image(x[j, 0] - x[i, 0], period)
-                    dy = x[j, 1] - x[i, 1]
-                    d2 = dx * dx + dy * dy
-                    if d2 <= rd2:
-                        density_count[i] += 1
-                    if d2 <= r2:
-                        d = math.sqrt(d2)
-                        if found < k or d < distance[i, k - 1]:
-                            slot = min(found, k - 1)
-                            while slot > 0 and distance[i, slot - 1] > d:
-                                distance[i, slot] = distance[i, slot - 1]
-                                index[i, slot] = index[i, slot - 1]
-                                slot -= 1
-                            distance[i, slot] = d
-                            index[i, slot] = j
-                            found = min(found + 1, k)
+                    gx = cx + ox
+                    if periodic:
+                        gx %= ncx
+                    elif gx < 0 or gx >= ncx:
+                        continue
+                    c = gy * ncx + gx
+                    for slot_k in range(cell_start[c], cell_start[c + 1]):
+                        j = items[slot_k]
+                        if j == i:
+                            continue
+                        dx = minimum_image(x[j, 0] - x[i, 0], period)
+                        dy = x[j, 1] - x[i, 1]
+                        d2 = dx * dx + dy * dy
+                        if d2 <= rd2:
+                            density_count[i] += 1
+                        if d2 <= r2:
+                            d = math.sqrt(d2)
+                            if found < k or _closer(d, j, distance[i, k - 1], index[i, k - 1]):
+                                slot = min(found, k - 1)
+                                while slot > 0 and _closer(d, j, distance[i, slot - 1], index[i, slot - 1]):
+                                    distance[i, slot] = distance[i, slot - 1]
+                                    index[i, slot] = index[i, slot - 1]
+                                    slot -= 1
+                                distance[i, slot] = d
+                                index[i, slot] = j
+                                found = min(found + 1, k)
+            if r >= 1 and found == k and distance[i, k - 1] <= r * reach:
+                break
 
 
 @njit(cache=True)

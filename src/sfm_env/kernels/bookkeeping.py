@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .geometry import FASTMATH, segment_parameter, side_of_line
+from .geometry import BORROWING, segment_parameter, side_of_line
 from .neighbors import build_neighbor_list, wrap_periodic
 from .parallel import build_neighbor_list_parallel
 
@@ -28,7 +28,7 @@ def rebuild(bodies, boundary, model, upkeep, blocks=0):
     return lists
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**BORROWING)
 def route_and_exit_bookkeeping(x, x_old, active, t_new, routes, exits):
     """After a drift from ``x_old`` to ``x``: advance route stages (a pedestrian that crossed the
     line through its current segment target heads for the next one) and record exit crossings
@@ -81,7 +81,7 @@ def route_and_exit_bookkeeping(x, x_old, active, t_new, routes, exits):
     return exited
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**BORROWING)
 def remove_evacuees(bodies, exits):
     """Deactivate every evacuee farther than ``exits.removal_distance`` [m] beyond its exit line
     (its force is zeroed); returns whether anyone was removed (the lists must then be rebuilt)."""

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from .force_law import desire_direction, desire_force, has_contact_terms, interaction_force
-from .geometry import FASTMATH, crossing_point, rounds_free_end, wall_offset, wrap
+from .geometry import BORROWING, FASTMATH, ON_LINE, crossing_point, rounds_free_end, wall_offset, wrap
 from .indexing import row
 
 #: heading modes for the desire direction (set by policies / the RL environment)
@@ -32,14 +32,14 @@ UNSTABLE_SPEED = 2
 WALL_CROSSING = 3  # a centre crossed a two-sided wall segment in the last drift
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**BORROWING)
 def desire_forces(bodies, out, desire, routes, tau):
     """Overwrite ``out`` (N, 2) with the desire force ``m (v_d e - v)/tau`` [N] (zero for inactive
     pedestrians and for those whose target is None)."""
     desire_force_rows(0, bodies.x.shape[0], bodies, out, desire, routes, tau)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**BORROWING)
 def desire_force_rows(start, stop, bodies, out, desire, routes, tau):
     """:func:`desire_forces` for the pedestrians ``start <= i < stop`` only."""
     x = bodies.x
@@ -206,7 +206,7 @@ def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipat
     return code, culprit, reach
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**BORROWING)
 def add_wall_forces(bodies, out, lists, boundary, model, crossing_dt, dissipative):
     """Add the force of every listed wall within the cut-off to ``out`` (walls are at rest).
 
@@ -217,8 +217,9 @@ def add_wall_forces(bodies, out, lists, boundary, model, crossing_dt, dissipativ
     with contact distance ``R_i + thickness`` (round, never clipped) and the cut-off counted from
     its surface.
 
-    Returns ``(code, pedestrian, wall)``. ``UNSTABLE_OVERLAP``: a centre exactly on a wall's line
-    (no normal) or more than its radius beyond a one-sided wall's line or inside an obstacle's surface. With ``crossing_dt`` > 0 [s] the
+    Returns ``(code, pedestrian, wall)``. ``UNSTABLE_OVERLAP``: a centre on a wall's line (closer
+    than :data:`~.geometry.ON_LINE`: no normal), more than its radius beyond a one-sided wall's
+    line, or more than its radius inside an obstacle's surface. With ``crossing_dt`` > 0 [s] the
     drift just made (``x_old = x - crossing_dt v``) is checked too: a centre whose path crossed a
     two-sided wall segment gives ``WALL_CROSSING`` (the projection rule would push it further
     out: the escape would be permanent, so it is caught in the step it happens), unless it crossed
@@ -230,7 +231,7 @@ def add_wall_forces(bodies, out, lists, boundary, model, crossing_dt, dissipativ
     return add_wall_force_rows(0, bodies.x.shape[0], bodies, out, lists, boundary, model, crossing_dt, dissipative)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**BORROWING)
 def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative):
     """:func:`add_wall_forces` for the pedestrians ``start <= i < stop`` only."""
     x = bodies.x
@@ -270,7 +271,7 @@ def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossi
             rx, ry, d = wall_offset(px, py, ax, ay, bx, by, projection and thickness == 0.0, side)
             if d >= cutoff + thickness:
                 continue
-            if d == 0.0 or d < thickness - radius[u]:  # on the line (no normal), or a radius deep in the wall
+            if abs(d) < ON_LINE or d < thickness - radius[u]:  # on the line (no normal), or a radius deep
                 if code == STABLE:
                     code = UNSTABLE_OVERLAP
                     culprit = i

@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 
 from .force_law import friction_coefficient
-from .geometry import FASTMATH, wall_offset, wrap
+from .geometry import FASTMATH, ON_LINE, wall_offset, wrap
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -87,7 +87,7 @@ def collect_contacts(h, bodies, inv_mass, lists, boundary, model, implicit=False
             rx, ry, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0],
                                     walls[wl, 1, 1], boundary.projection and thickness == 0.0, boundary.props[wl, 0])
             contact_distance = radius[i] + thickness
-            if d >= contact_distance or d == 0.0:
+            if d >= contact_distance or abs(d) < ON_LINE:
                 continue
             gamma = friction_coefficient(contact_distance - d, model)
             first[c] = i

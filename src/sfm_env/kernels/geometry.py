@@ -14,6 +14,18 @@ from numba import njit
 #: LLVM fast-math flags for the kernels: everything but 'nnan'/'ninf', so that NaN/inf stay
 #: detectable (an unstable step must be reported, not optimised away).
 FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+#: compile options of the per-step kernels that read their arrays out of the state records
+#: (:mod:`.state`) and neither allocate nor return an array: without NRT reference counting.
+#: Reading an array out of a record otherwise costs an atomic increment and decrement per array
+#: and call - about 1 us per step for the ~30 arrays a step reads (9 % of a 225-pedestrian
+#: bottleneck step; ``benchmarks/kernel.py``, docs/performance.md). The caller holds the
+#: references for the duration of the call, so borrowing them is safe. Numba refuses to compile
+#: an allocation in such a kernel, so a change that needs one fails loudly.
+BORROWING = {"cache": True, "fastmath": FASTMATH, "_nrt": False}
+#: [m] a centre closer than this to a wall's line is *on* it: the projection's round-off
+#: (~1e-16 of the coordinates) leaves such a normal pointing anywhere, along the wall included.
+#: No physical state comes near (its overlap with the wall would be the whole radius).
+ON_LINE = 1e-9
 
 
 # ---------------------------------------------------------------------------- periodic x
@@ -225,17 +237,3 @@ def sort_into_cells(x, active, reach, period):
             items[fill[c]] = i
             fill[c] += 1
     return ncx, ncy, cell_of, cell_start, items
-
-
-@njit(cache=True, inline="always")
-def column_visited(offset, rings, columns, periodic):
-    """Whether column offset ``offset`` (of ``-rings..rings``) repeats one already visited: on a
-    periodic axis of fewer than ``2 rings + 1`` columns the stencil wraps onto itself, and each
-    distinct column is visited once (for the first offset that reaches it)."""
-    if not periodic or columns >= 2 * rings + 1:
-        return False
-    target = offset % columns
-    for earlier in range(-rings, offset):
-        if earlier % columns == target:
-            return True
-    return False

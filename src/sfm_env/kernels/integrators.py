@@ -47,7 +47,7 @@ from numba import njit
 from .force_pass import compute_forces
 from .forces import STABLE, UNSTABLE_SPEED, desire_forces
 from .friction_split import collect_contacts, desire_relax, friction_solve, relax_velocities
-from .geometry import FASTMATH
+from .geometry import BORROWING, FASTMATH
 from .motion import kick_drift_rows, kick_rows, kicked, too_fast
 from .parallel import forces_kick_drift_parallel, kick_drift_parallel
 from .state import Bodies
@@ -64,12 +64,18 @@ IMPLICIT_TOLERANCE = 1e-4  # [m/s] the solve stops when no sliding speed changed
 def kick_and_drift(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep, partial):
     """Kick by ``h`` [s] and drift by ``dt`` [s] every active pedestrian (on several cores with a
     parallel scratch); returns ``(first too fast or -1, anyone moved half a skin)``."""
-    half_skin2 = 0.25 * upkeep.skin * upkeep.skin
     if partial is not None:
         return kick_drift_parallel(partial.shape[0], bodies.x, bodies.v, bodies.f, bodies.mass, bodies.active, h,
-                                   dt, check_speed, max_speed2, x_old, keep_old, upkeep.x_ref, half_skin2)
+                                   dt, check_speed, max_speed2, x_old, keep_old, upkeep.x_ref,
+                                   0.25 * upkeep.skin * upkeep.skin)
+    return _kick_and_drift_serial(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep)
+
+
+@njit(**BORROWING)
+def _kick_and_drift_serial(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep):
+    """:func:`kick_and_drift` on one core (borrowing the records' arrays: no reference counting)."""
     return kick_drift_rows(0, bodies.x.shape[0], bodies.x, bodies.v, bodies.f, bodies.mass, bodies.active, h, dt,
-                           check_speed, max_speed2, x_old, keep_old, upkeep.x_ref, half_skin2)
+                           check_speed, max_speed2, x_old, keep_old, upkeep.x_ref, 0.25 * upkeep.skin * upkeep.skin)
 
 
 # ---------------------------------------------------------------------------- velocity Verlet
