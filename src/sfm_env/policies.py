@@ -28,7 +28,7 @@ def act_on_dict(policy: Policy, observations: dict) -> dict:
     if not observations:
         return {}
     agents = list(observations)
-    actions = np.asarray(policy.act(np.stack([observations[a] for a in agents])), dtype=np.float32)
+    actions = np.asarray(policy.act(np.array([observations[a] for a in agents])), dtype=np.float32)
     return dict(zip(agents, actions))
 
 

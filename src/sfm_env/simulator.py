@@ -24,6 +24,9 @@ from .kernels.time_loop import EVENT_EXIT, EVENT_UNSTABLE, advance
 from .progress import ProgressBar
 from .scene import Scene
 
+#: the Verlet-list skin [m] of the paper-step runs (validated at dt = 1e-4 s; "auto" above)
+DEFAULT_SKIN = 0.06
+
 INTEGRATORS = {
     "velocity_verlet": VELOCITY_VERLET,
     "semi_implicit_euler": SEMI_IMPLICIT_EULER,
@@ -90,7 +93,7 @@ class Simulator:
     """
 
     def __init__(self, scene: Scene, dt: float | str = 1e-4, integrator: str = "velocity_verlet", *,
-                 skin: float | str = 0.06, max_speed: float | None = None, min_distance_fraction: float = 0.1,
+                 skin: float | str = DEFAULT_SKIN, max_speed: float | None = None, min_distance_fraction: float = 0.1,
                  seed: int | None = None, parallel: bool | str = False):
         if not isinstance(scene, Scene):
             raise InvalidParameter(f"scene must be a Scene, got {type(scene).__name__}")

@@ -18,8 +18,8 @@ from ..errors import (InvalidParameter, InvalidType, SimulationUnstable, require
                       require_integer, require_positive, require_seed)
 from ..params import SFMParams
 from ..scene import Scene
-from ..simulator import INTEGRATORS, Simulator
-from ..stability import validated_dt
+from ..simulator import DEFAULT_SKIN, INTEGRATORS, Simulator
+from ..stability import PAPER_DT, validated_dt
 from .task import ACTION_MODES, EXIT_MODES, REWARDS, Task
 
 PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(SFMParams))
@@ -86,7 +86,8 @@ DOCSTRING_TEMPLATE = """
     options ({scene_options}), and ``control_interval`` (s of physics per step, default 0.1),
     ``dt`` (physics step; default None: the largest step validated inside the accuracy noise for the
     scene and its parameters, :func:`sfm_env.stability.validated_dt`; ``"paper"``: 1e-4),
-    ``integrator``, ``parallel`` (the two-core kernel), ``max_cycles`` (default {max_cycles}),
+    ``integrator``, ``skin`` (neighbour-list skin; default: ``"auto"`` above dt = 1e-4 s, as the
+    validated steps were run, else 0.06 m), ``parallel`` (the two-core kernel), ``max_cycles`` (default {max_cycles}),
     ``render_mode`` (``"rgb_array"``, ``"human"``), ``action_mode``, ``exit_mode``, ``reward``
     (default ``"{reward}"``), ``n_neighbors``, ``sensing_radius``, ``max_desired_speed`` (v_max,
     default 2 x the largest v_d), ``on_unstable``, ``color_by`` (``"speed"`` or ``"contacts"``),
@@ -118,7 +119,7 @@ class SFMParallelEnv(ParallelEnv):
                  action_mode: str = "relative", reward: str | None = None, exit_mode: str = "remove",
                  n_neighbors: int = 6, sensing_radius: float = 3.0, max_desired_speed: float | None = None,
                  color_by: str = "speed", seed: int = 0, parallel: bool | str = False, on_unstable: str = "raise",
-                 **scene_options):
+                 skin: float | str | None = None, **scene_options):
         self.control_interval = require_positive("control_interval", control_interval, "s")
         self.integrator = require_choice("integrator", integrator, INTEGRATORS)
         self.max_cycles = require_integer("max_cycles", self.default_max_cycles if max_cycles is None else max_cycles,
@@ -140,10 +141,13 @@ class SFMParallelEnv(ParallelEnv):
         scene = self._scene(self._next_seed)  # validates the options, fixes the agents and spaces
         self.dt, self.dt_source = self._physics_step(dt, scene)
         self.substeps = control_steps(control_interval=self.control_interval, dt=self.dt)
+        # the validated steps above 1e-4 s were validated with the step's own skin ("auto"); the
+        # paper's step with the simulator's default
+        self.skin = ("auto" if self.dt > PAPER_DT else DEFAULT_SKIN) if skin is None else skin
         n = scene.n_pedestrians
         self.possible_agents = [f"ped_{i}" for i in range(n)]
         self.agent_index = {a: i for i, a in enumerate(self.possible_agents)}
-        probe = Simulator(scene, dt=self.dt, integrator=self.integrator)
+        probe = Simulator(scene, dt=self.dt, integrator=self.integrator, skin=self.skin)
         self.task = Task(scene, speed_limit=probe.max_speed, action_mode=action_mode,
                          reward=self.default_reward if reward is None else reward, exit_mode=exit_mode,
                          n_neighbors=n_neighbors, sensing_radius=sensing_radius, max_desired_speed=max_desired_speed)
@@ -202,7 +206,7 @@ class SFMParallelEnv(ParallelEnv):
 
     def new_simulator(self, seed: int, *, parallel: bool | str | None = None) -> Simulator:
         """The simulator of one episode of this env (the scene of ``seed``; ``parallel`` overrides the env's)."""
-        return Simulator(self._scene(seed), dt=self.dt, integrator=self.integrator,
+        return Simulator(self._scene(seed), dt=self.dt, integrator=self.integrator, skin=self.skin,
                          parallel=self.parallel if parallel is None else parallel)
 
     # ------------------------------------------------------------------ spaces
@@ -302,7 +306,7 @@ class SFMParallelEnv(ParallelEnv):
                     raise InvalidParameter(f"unknown agent {err.args[0]!r} in actions (agents are 'ped_0'...'ped_"
                                            f"{n - 1}')") from None
             try:
-                stacked = np.asarray(list(actions.values()), dtype=float).reshape(len(idx), 2)
+                stacked = np.array(list(actions.values()), dtype=float).reshape(len(idx), 2)
             except (TypeError, ValueError):
                 raise InvalidParameter(f"every action must be 2 numbers (the action space is "
                                        f"{self.task.action_space}); got {list(actions.values())[:3]!r}...") from None
