@@ -299,7 +299,8 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
             raise InvalidParameter(f"parallel must be True or False, got {parallel!r}")
         self.parallel = parallel
         self.env_id = env_id
-        self.template = make(env_id, seed=require_seed("seed", seed), **env_kwargs)
+        first_seed = require_seed("seed", seed)
+        self.template = make(env_id, seed=first_seed, **env_kwargs)
         self.task = self.template.task
         self.n_agents = len(self.template.possible_agents)
         self.num_envs = self.n_scenes * self.n_agents
@@ -309,7 +310,7 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = None
         self.closed = False
-        self._next_seed = self.template._next_seed
+        self._next_seed = first_seed
         self.batch: BatchedSimulator | None = None
 
     # ------------------------------------------------------------------ episodes

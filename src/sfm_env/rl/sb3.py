@@ -11,8 +11,10 @@ trains one policy shared by every agent at the batched engine's speed.
 
 A slot's ``done`` is its agent's exit (``terminated``) or the scene's end (``truncated``; then
 ``infos[i]["TimeLimit.truncated"]``), with ``infos[i]["terminal_observation"]`` the last observation.
-A slot whose agent left stays dead until its scene resets: zero reward, frozen observation
-(``infos[i]["alive"]`` False) - the "black death" convention of SuperSuit.
+A slot whose agent left stays dead until its scene resets: zero reward, an all-zero observation
+(``infos[i]["alive"]`` False) - the "black death" convention of SuperSuit (the vector env itself
+freezes the last observation; zeros keep a value function from confusing a dead slot with a
+live agent at the door).
 
 :func:`supersuit_vec_env` is the SuperSuit chain for the PettingZoo env (``black_death_v3`` ->
 ``pettingzoo_env_to_vec_env_v1`` -> ``concat_vec_envs_v1``) with the ``seed`` method SB3 calls when
@@ -64,6 +66,7 @@ def sb3_vec_env(vec_env):
             for i in np.flatnonzero(dones):
                 slot_infos[i]["terminal_observation"] = (last[i] if final[i] else observations[i]).copy()
                 slot_infos[i]["TimeLimit.truncated"] = bool(truncations[i] and not terminations[i])
+            observations[~alive] = 0.0  # a dead slot sees zeros (black death), not its frozen last view
             return observations, rewards, dones, slot_infos
 
         def close(self):
