@@ -33,9 +33,12 @@ def task_kwargs(task: str, **overrides) -> dict:
     return {**TASKS[task], **overrides}
 
 
-def score(policy, task: str, *, seeds=EVAL_SEEDS, **overrides) -> dict:
-    """Evacuation times [s] of ``policy`` on the task's held-out seeds: ``{"mean", "sem", "times"}``."""
+def score(policy, task: str, *, seeds=None, **overrides) -> dict:
+    """Evacuation times [s] of ``policy`` on the task's held-out seeds (``seeds``: default ``EVAL_SEEDS``):
+    ``{"mean", "std", "sem", "times"}``
+    (``std``: the sample standard deviation over the seeds; ``sem = std / sqrt(n)``)."""
+    seeds = EVAL_SEEDS if seeds is None else seeds
     result = sfm_env.evaluate(policy, ENV_ID, seeds=list(seeds), **task_kwargs(task, **overrides))
     times = np.asarray(result.evacuation_times, float)
-    return {"mean": float(times.mean()), "sem": float(times.std() / np.sqrt(len(times))),
-            "times": times.round(3).tolist()}
+    std = float(times.std(ddof=1)) if len(times) > 1 else 0.0
+    return {"mean": float(times.mean()), "std": std, "sem": std / np.sqrt(len(times)), "times": times.round(3).tolist()}

@@ -1,6 +1,7 @@
 """Cross-entropy method on a linear policy (numpy only) for the shared crowd reward.
 
     nice -n 10 python baselines/train_cem.py --n-pedestrians 40 --horizon 100 --iterations 6 --population 10
+    python baselines/train_cem.py --task stiff --horizon 400 --iterations 8 --population 12 --out runs/cem-stiff
 
 Policy: :class:`sfm_env.policies.LinearPolicy` (all-zero parameters = the plain SFM, the
 starting mean). Score of a parameter vector: the shared return (minus the person-seconds spent
@@ -11,6 +12,9 @@ refits mean and sigma. Prints the default policy's score and the best mean's.
 from __future__ import annotations
 
 import argparse
+import json
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -30,9 +34,11 @@ def shared_return(env, policy, seeds) -> float:
 
 
 def train(*, n_pedestrians=40, horizon=100, iterations=6, population=10, elite=0.3, sigma=0.5, seeds=(0, 1),
-          desired_speed=2.0, seed=0, log=print):
-    env = sfm_env.envs.make("sfm_env/Bottleneck-v0", n_pedestrians=n_pedestrians, desired_speed=desired_speed,
-                            max_cycles=horizon, reward="shared")
+          desired_speed=2.0, seed=0, log=print, env_kwargs=None):
+    """CEM on the bottleneck (``env_kwargs``: a benchmark task's settings, :mod:`rl_tasks`, instead
+    of ``n_pedestrians``/``desired_speed``); returns ``(default score, best score, best params)``."""
+    settings = dict(n_pedestrians=n_pedestrians, desired_speed=desired_speed) if env_kwargs is None else env_kwargs
+    env = sfm_env.envs.make("sfm_env/Bottleneck-v0", **{**settings, "max_cycles": horizon, "reward": "shared"})
     scale = np.maximum(np.abs(env.obs_high.astype(float)), 1e-6)
     size = LinearPolicy.n_params(len(scale))
     rng = np.random.default_rng(seed)
@@ -65,10 +71,27 @@ def main(argv=None):
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--desired-speed", type=float, default=2.0)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--task", default=None, help="a benchmark task of rl_tasks.py (its env settings)")
+    parser.add_argument("--out", default=None, help="folder for params.npy and result.json")
     args = parser.parse_args(argv)
-    train(n_pedestrians=args.n_pedestrians, horizon=args.horizon, iterations=args.iterations,
-          population=args.population, sigma=args.sigma, seeds=args.seeds, desired_speed=args.desired_speed,
-          seed=args.seed)
+    env_kwargs = None
+    if args.task:
+        import rl_tasks
+
+        env_kwargs = {k: v for k, v in rl_tasks.task_kwargs(args.task).items() if k != "max_cycles"}
+    t0 = time.perf_counter()
+    baseline, best, params = train(n_pedestrians=args.n_pedestrians, horizon=args.horizon, iterations=args.iterations,
+                                   population=args.population, sigma=args.sigma, seeds=args.seeds,
+                                   desired_speed=args.desired_speed, seed=args.seed, env_kwargs=env_kwargs)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        np.save(out / "params.npy", params)
+        used = {k: v for k, v in vars(args).items()
+                if not (args.task and k in ("n_pedestrians", "desired_speed"))}  # a task's settings win
+        (out / "result.json").write_text(json.dumps({"task": args.task, "env": env_kwargs, "default_score": baseline,
+                                                     "best_score": best, "wall_s": time.perf_counter() - t0,
+                                                     "args": used}, indent=1))
 
 
 if __name__ == "__main__":

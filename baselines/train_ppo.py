@@ -114,7 +114,7 @@ def train(args) -> dict:
                 self.next_eval += args.eval_every
             return True
 
-    record(0)  # the untrained policy: the plain SFM up to the initial noise (deterministic: exactly the SFM)
+    record(0)  # the untrained policy: its mean action is ~0 (the action head starts near zero): ~ the SFM
     model.learn(total_timesteps=args.decisions, callback=Evaluate())
     if curve[-1]["decisions"] < model.num_timesteps:
         record(model.num_timesteps)

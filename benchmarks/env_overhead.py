@@ -4,7 +4,7 @@
 
 Runs the bottleneck with the default policy (DesireForcePolicy through env.step, dicts in and
 out, observations included) and the Simulator alone (sim.step in the same chunks); prints wall
-times, the overhead, env steps/s and agent-steps/s.
+times, the overhead, env steps/s and agent decisions/s (one per agent per env step).
 """
 from __future__ import annotations
 
@@ -29,12 +29,12 @@ def time_env(*, n: int, dt: float, control_interval: float, cycles: int, desired
         physics[0] += time.perf_counter() - t0
 
     env.sim.step = timed_step
-    agent_steps = 0
+    decisions = 0
     start = time.perf_counter()
     while env.agents:
-        agent_steps += len(env.agents)
+        decisions += len(env.agents)
         obs, *_ = env.step(act_on_dict(policy, obs))
-    return time.perf_counter() - start, env.cycles, agent_steps, env.sim.n_evacuated, physics[0]
+    return time.perf_counter() - start, env.cycles, decisions, env.sim.n_evacuated, physics[0]
 
 
 def time_simulator(*, n: int, dt: float, control_interval: float, cycles: int, desired_speed: float, seed: int):
@@ -66,7 +66,7 @@ def main(argv=None):
     for _ in range(args.repeats):  # alternate and keep the best: the machine is shared
         t, out_sim = time_simulator(**common)
         t_sim = min(t_sim, t)
-        t, steps, agent_steps, out_env, physics = time_env(**common)
+        t, steps, decisions, out_env, physics = time_env(**common)
         t_env = min(t_env, t)
         in_env = min(in_env, (t - physics) / physics)
     assert out_env == out_sim, (out_env, out_sim)
@@ -76,7 +76,7 @@ def main(argv=None):
           f"overhead: {100 * (t_env / t_sim - 1):.1f} %")
     print(f"in-process (immune to machine load): non-physics time of env.step + policy = "
           f"{100 * in_env:.1f} % of the physics inside it")
-    print(f"env steps/s: {steps / t_env:.1f}   agent-steps/s: {agent_steps / t_env:.0f}")
+    print(f"env steps/s: {steps / t_env:.1f}   agent decisions/s: {decisions / t_env:.0f}")
 
 
 if __name__ == "__main__":

@@ -68,26 +68,44 @@ def batched_run(*, scenes: int, steps: int, parallel: bool, env_kwargs: dict) ->
 
 
 def parallel_env_overhead(*, steps: int, env_kwargs: dict) -> dict:
+    """The PettingZoo env stepped with the plain SFM's actions; times inside one run: the whole
+    ``env.step``, its physics (``sim.step``), observations and actions-in, and the policy's own
+    dict -> array -> dict (``act_on_dict``, outside ``env.step``)."""
     env = pettingzoo.make("parallel", ENV_ID, **env_kwargs)
     obs, _ = env.reset(seed=0)
     policy = DesireForcePolicy()
     env.step(act_on_dict(policy, obs))
-    physics = 0.0
-    step_of = env.sim.step
+    parts = {"physics": 0.0, "observations": 0.0, "actions_in": 0.0}
 
-    def timed(n):
-        nonlocal physics
-        t = time.perf_counter()
-        step_of(n)
-        physics += time.perf_counter() - t
+    def timed(owner, name, key):
+        inner = getattr(owner, name)
 
-    env.sim.step = timed
-    start = time.perf_counter()
+        def call(*args, **kwargs):
+            t = time.perf_counter()
+            out = inner(*args, **kwargs)
+            parts[key] += time.perf_counter() - t
+            return out
+        setattr(owner, name, call)
+
+    timed(env.sim, "step", "physics")
+    timed(env, "_observe", "observations")
+    timed(env, "_apply_actions", "actions_in")
+    in_step = in_policy = 0.0
     for _ in range(steps):
-        obs, *_ = env.step(act_on_dict(policy, obs))
-    wall = time.perf_counter() - start
+        t = time.perf_counter()
+        actions = act_on_dict(policy, obs)
+        t1 = time.perf_counter()
+        obs, *_ = env.step(actions)
+        in_policy += t1 - t
+        in_step += time.perf_counter() - t1
+    physics = parts["physics"]
+    wall = in_step + in_policy
     return {"steps": steps, "wall_s": wall, "decisions_per_s": steps * len(env.possible_agents) / wall,
-            "overhead_vs_physics": (wall - physics) / physics, "dt": env.dt}
+            "ms_per_step": {"env_step": 1e3 * in_step / steps, "policy_dicts": 1e3 * in_policy / steps,
+                            **{k: 1e3 * v / steps for k, v in parts.items()},
+                            "rest": 1e3 * (in_step - sum(parts.values())) / steps},
+            "overhead_vs_physics": (in_step - physics) / physics,
+            "overhead_with_policy_dicts": (wall - physics) / physics, "dt": env.dt}
 
 
 def main(argv=None) -> dict:
@@ -115,8 +133,12 @@ def main(argv=None) -> dict:
               f"(physics {100 * r['share_physics']:.0f} %, observations {100 * r['share_observations']:.0f} %, "
               f"rest {100 * r['share_rest']:.0f} %)")
     r = best["parallel_env"]
+    ms = r["ms_per_step"]
     print(f"parallel_env      1 x {args.pedestrians} agents, dt {r['dt']:g} s: {r['decisions_per_s']:,.0f} agent "
-          f"decisions/s; dict API + observations + rewards = {100 * r['overhead_vs_physics']:.1f} % of the physics")
+          f"decisions/s; env.step outside its physics = {100 * r['overhead_vs_physics']:.1f} % of the physics "
+          f"({100 * r['overhead_with_policy_dicts']:.1f} % with the policy's dict<->array); ms per step: physics "
+          f"{ms['physics']:.3f}, observations {ms['observations']:.3f}, actions in {ms['actions_in']:.3f}, rest "
+          f"{ms['rest']:.3f}, policy dicts {ms['policy_dicts']:.3f}")
     print(json.dumps(best))
     return best
 

@@ -1,7 +1,7 @@
 """Cost per pedestrian-step against N at fixed density, and batched-scene throughput.
 
     nice -n 10 python benchmarks/scaling.py --density 7 --sizes 225 1000 5000 20000 50000 [--parallel]
-    nice -n 10 python benchmarks/scaling.py --batched 1 8 64      # agent-steps/s, 225-pedestrian bottlenecks
+    nice -n 10 python benchmarks/scaling.py --batched 1 8 64      # physics steps/s (pedestrians x integration steps), 225-pedestrian bottlenecks
 
 Scaling: corridors of fixed width (``--width``, default 5.5 m) made longer to hold N pedestrians
 at ``--density``; each size runs about ``--work`` pedestrian-steps (at least 20 steps), the
@@ -58,7 +58,7 @@ def cost_per_pedestrian_step(*, n: int, density: float, width: float, parallel: 
 
 
 def batched_throughput(*, n_scenes: int, steps: int, n_pedestrians: int = 225, parallel: bool = False) -> dict:
-    """Agent-steps per second of ``n_scenes`` bottlenecks stepped in one compiled call
+    """Physics steps (pedestrians advanced by one integration step) per second of ``n_scenes`` bottlenecks stepped in one compiled call
     (``parallel``: scenes spread over the cores)."""
     batch = BatchedSimulator([sfm_env.scenarios.bottleneck(seed=s, n_pedestrians=n_pedestrians)
                               for s in range(n_scenes)], parallel=parallel)
@@ -67,7 +67,7 @@ def batched_throughput(*, n_scenes: int, steps: int, n_pedestrians: int = 225, p
     batch.step(steps)
     wall = time.perf_counter() - start
     return {"scenes": n_scenes, "pedestrians": n_pedestrians, "steps": steps, "parallel": parallel,
-            "agent_steps_per_s": round(n_scenes * n_pedestrians * steps / wall)}
+            "physics_steps_per_s": round(n_scenes * n_pedestrians * steps / wall)}
 
 
 def plot(rows, *, density: float, path: Path) -> None:
