@@ -61,6 +61,18 @@ def parse_mode(description: str, argv=None, add_arguments=None) -> argparse.Name
     return args
 
 
+def key_value(text: str):
+    """``KEY=VALUE`` of a command line (``--set``, ``--where``) -> ``(key, value)``, VALUE read as JSON
+    (numbers, true/false, null) or else kept as the string; an argparse ``type=``."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key, json.loads(value)
+    except json.JSONDecodeError:
+        return key, value
+
+
 def step_label(args) -> str:
     """The bottleneck runs' time step, for figure titles."""
     if args.dt is not None:

@@ -1,7 +1,8 @@
 """Paper Fig. vd_vs_te: mean evacuation time (80 % of 225 out) vs desired speed v_d, one curve per k_n.
 
 Paper: 10 runs per point, v_d from 0.5 to 10 m/s, k_n in {0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6}.
-Claim: at fixed v_d, t_e decreases with k_n; soft crowds (k_n <= 1.2e5) show faster-is-slower
+The published points (``data/paper/evacuation_time.csv``) are drawn on ours as open squares
+(``baselines/compare_paper.py`` gives the per-point table). Claim: at fixed v_d, t_e decreases with k_n; soft crowds (k_n <= 1.2e5) show faster-is-slower
 then faster-is-faster (FIS+FIF); k_n = 1.2e6 shows no FIS at all.
 
     python baselines/fig_evacuation_time.py --quick     # v_d 2..10, k_n {0, 1.2e5, 1.2e6}, 2 seeds
@@ -16,6 +17,7 @@ import numpy as np  # noqa: E402
 from _common import (label_axes, BOTTLENECK_NS_PER_PED_STEP, bottleneck_steps, estimate_cpu_hours,  # noqa: E402
                      kn_label, new_figure, parse_mode, part_seeds, step_label, plot_series, print_estimate,
                      run_sweep, save_figure)
+from compare_paper import load_paper, overlay_paper  # noqa: E402
 
 FULL_KN = [0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6]
 FULL_VD = [0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]
@@ -50,7 +52,11 @@ def main(argv=None):
         rows += run_sweep(args, name="evacuation", experiment="evacuation", grid=grid,
                           seeds=part_seeds(args, step, s["seeds"]), fixed={**s["fixed"], **step})
     fig, (ax,) = new_figure(height=4.8)
-    plot_series(ax, rows, by="k_n", x="desired_speed", y="evacuation_time", label=kn_label)
+    data = plot_series(ax, rows, by="k_n", x="desired_speed", y="evacuation_time", label=kn_label)
+    if args.mode != "smoke":  # the paper's scene: its published points (open squares, bars sd/sqrt(n)) on ours
+        paper = load_paper()
+        for i, k_n in enumerate(data):
+            overlay_paper(ax, paper, k_n, color=f"C{i}", ms=4, alpha=0.7, label="paper" if i == 0 else None)
     seeds = ", ".join(f"{part_seeds(args, step, s['seeds'])} seeds" + (f" ($k_n$ {min(g['k_n']):g}-{max(g['k_n']):g})"
                                                                          if len(parts) > 1 else "")
                       for g, step in parts)

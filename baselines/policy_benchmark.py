@@ -26,6 +26,7 @@ import sfm_env
 from sfm_env.policies import ConstantSpeedPolicy, DensityAwarePolicy, DesireForcePolicy, LinearPolicy
 
 import rl_tasks
+from _common import key_value
 
 REPO = Path(__file__).resolve().parents[1]
 SPEEDS = (1.0, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0)
@@ -119,30 +120,20 @@ def plot_curves(curves: dict, reference: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def _setting(text: str):
-    key, sep, value = text.partition("=")
-    if not sep:
-        raise SystemExit(f"--set takes KEY=VALUE, got {text!r}")
-    try:
-        return key, json.loads(value)
-    except json.JSONDecodeError:
-        return key, value
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", choices=sorted(rl_tasks.TASKS), default="stiff")
     ap.add_argument("--cem", type=Path, default=None)
     ap.add_argument("--ppo", action="append", default=[],
                     help="NAME=FOLDER of a train_ppo.py run (the row is 'PPO, NAME'; repeatable)")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", type=key_value,
                     help="change an env setting for every policy (e.g. wall_model=segment: policies trained on "
                          "the paper's walls, scored on another wall rule); VALUE is JSON or a string")
     ap.add_argument("--skip-hand-made", action="store_true", help="reuse the hand-made rows of --out")
     ap.add_argument("--out", type=Path, default=None, help="default docs/benchmark/<task>.json")
     ap.add_argument("--figure", type=Path, default=None)
     args = ap.parse_args(argv)
-    overrides = dict(_setting(item) for item in args.set)
+    overrides = dict(args.set)
     suffix = "".join(f"-{k}-{v}" for k, v in overrides.items())
     out = args.out or REPO / "docs" / "benchmark" / f"{args.task}{suffix}.json"
     if args.skip_hand_made and out.exists():

@@ -119,3 +119,17 @@ def test_column_figure_script_smoke(tmp_path):
     assert len(table) == 4 and not any(r["error"] for r in table)
     assert {r["scene"] for r in table} == {"bottleneck", "bottleneck_column"}
     assert "with the column" in stdout
+
+
+def test_evacuation_factors_script_shows_the_evacuees_push_back():
+    """baselines/evacuation_factors.py at two seeds: removing evacuees at the door line speeds the
+    low-speed evacuation by ~10 % (docs/reproduction.md, §1, the low-speed residual)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("evacuation_factors", BASELINES / "evacuation_factors.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    r = module.main(["--seeds", "2", "--variants", "as run", "removed at the door"])
+    kept, removed = r["as run"]["t_e"][0], r["removed at the door"]["t_e"][0]
+    assert 105.0 < kept < 125.0 and removed < 0.95 * kept
+    assert r["as run"]["not_reached"] == 0 and r["as run"]["first"][0] < 3.0
