@@ -91,9 +91,23 @@ def test_run_auto_lands_on_duration():
     assert len(sim.dt_history) >= sim.steps / stability.AUTO_INTERVAL
 
 
-def _auto_survives(scene, integrator, duration):
+def _auto_survives(scene, integrator, duration, *, fine_dt=None):
+    """dt="auto" runs ``duration`` with finite velocities. With ``fine_dt``, a wall crossing is
+    accepted when it is physical: the same pedestrian crosses the same wall at a fixed step 10x
+    below the state's stability estimate (the crowd pushed it through; docs/model.md "Nobody
+    leaves through a wall unnoticed") — a step-size artefact of "auto" would vanish there."""
     sim = Simulator(scene, dt="auto", integrator=integrator)
-    sim.run(duration)
+    try:
+        sim.run(duration)
+    except SimulationUnstable as error:
+        if fine_dt is None or error.wall is None or "crossed" not in error.reason:
+            raise
+        fine = Simulator(scene, dt=fine_dt, integrator=integrator)
+        with pytest.raises(SimulationUnstable) as again:
+            fine.run(min(duration, error.time + 0.5))
+        assert again.value.wall == error.wall and again.value.pedestrian == error.pedestrian, (error, again.value)
+        assert abs(again.value.time - error.time) < 0.5
+        return
     assert np.isfinite(sim.velocities).all()
 
 
@@ -109,7 +123,10 @@ def test_auto_stable_fast_subset(integrator, k_n, k_t):
 def test_auto_stable_full_grid(integrator, k_n, k_t):
     _auto_survives(corridor(params=SFMParams(k_n=k_n, k_t=k_t), density=7.0, length=28.0, width=8.0, seed=0),
                    integrator, 1.0)
-    _auto_survives(bottleneck(params=SFMParams(k_n=k_n, k_t=k_t, desired_speed=6.0), seed=0), integrator, 3.0)
+    # soft crowds at v_d = 6 with stiff friction push pedestrian 89 through the door wall at ~2.7 s at
+    # any stable step (measured down to 1e-5 s): physical, so accepted when a fine step repeats it
+    _auto_survives(bottleneck(params=SFMParams(k_n=k_n, k_t=k_t, desired_speed=6.0), seed=0), integrator, 3.0,
+                   fine_dt=1e-5)
 
 
 def test_auto_skin_grows_with_the_step_within_its_range():
