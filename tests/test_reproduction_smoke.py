@@ -133,3 +133,17 @@ def test_evacuation_factors_script_shows_the_evacuees_push_back():
     kept, removed = r["as run"]["t_e"][0], r["removed at the door"]["t_e"][0]
     assert 105.0 < kept < 125.0 and removed < 0.95 * kept
     assert r["as run"]["not_reached"] == 0 and r["as run"]["first"][0] < 3.0
+
+
+def test_regime_table_script_runs_a_tiny_grid():
+    """baselines/regime_table.py (docs/environment.md, "Which settings show faster-is-slower") at 20
+    pedestrians: one row per (N, k_n), one cell per v_d, finite times, faster walking -> sooner out."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("regime_table", BASELINES / "regime_table.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    table = module.main(["--sizes", "20", "--k-n", "1.2e5", "--speeds", "1", "4", "--seeds", "2"])
+    (cells,) = table.values()
+    slow, fast = cells
+    assert 0.0 < fast[0] < slow[0] < 60.0 and all(math.isfinite(c[1]) for c in cells)
