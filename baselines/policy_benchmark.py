@@ -123,7 +123,9 @@ def plot_curves(curves: dict, reference: dict, path: Path) -> None:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", choices=sorted(rl_tasks.TASKS), default="stiff")
-    ap.add_argument("--cem", type=Path, default=None)
+    ap.add_argument("--cem", action="append", default=[],
+                    help="[NAME=]FOLDER of a train_cem.py run (the row is 'CEM, linear policy (shared return)[, NAME]'; "
+                         "repeatable)")
     ap.add_argument("--ppo", action="append", default=[],
                     help="NAME=FOLDER of a train_ppo.py run (the row is 'PPO, NAME'; repeatable)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", type=key_value,
@@ -141,8 +143,10 @@ def main(argv=None):
     else:
         rows = hand_made(args.task, **overrides)
     rows = {k: v for k, v in rows.items() if not k.startswith(("CEM", "PPO"))}
-    if args.cem:
-        rows["CEM, linear policy (shared return)"] = cem_row(args.task, args.cem, **overrides)
+    for item in args.cem:
+        name, _, folder = item.rpartition("=")
+        label = "CEM, linear policy (shared return)" + (f", {name}" if name else "")
+        rows[label] = cem_row(args.task, Path(folder), **overrides)
     ppo = dict(item.split("=", 1) for item in args.ppo)
     for name, folder in ppo.items():
         rows[f"PPO, {name}"] = ppo_row(args.task, Path(folder), **overrides)

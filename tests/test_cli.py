@@ -68,3 +68,15 @@ def test_evaluate_subcommand_runs(capsys):
                  "--set", "desired_speed=2", "--json"]) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert len(result["evacuation_times"]) == 1 and 1.0 < result["evacuation_times"][0] < 60.0
+
+
+def test_run_with_the_capped_integrator_reports_how_often_it_capped(capsys):
+    """--integrator velocity_verlet_limited (the authors' corridor method): the JSON says how many
+    velocities the cap rescaled; at a step far beyond the friction limit it is most of them."""
+    assert main(["run", "corridor", "--density", "5", "--length", "10", "--width", "6", "--k-t", "2.4e7",
+                 "--dt", "1e-3", "--integrator", "velocity_verlet_limited", "--duration", "0.2",
+                 "--no-progress"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["integrator"] == "velocity_verlet_limited" and summary["limited_velocities"] > 1000
+    assert main(["run", "corridor", "--density", "1", "--duration", "0.05", "--no-progress"]) == 0
+    assert "limited_velocities" not in json.loads(capsys.readouterr().out)

@@ -243,3 +243,73 @@ def test_a_claim_left_by_a_dead_sweep_is_taken_over(tmp_path):
     rows = sweep(**kwargs)
     assert rows[0]["run_id"] == rid and not rows[0][ERROR]
     assert not (tmp_path / RUNS_DIR / f"{rid}{CLAIM_SUFFIX}").exists()
+
+
+def _claim_all(runs_dir, ids, start, out):
+    import sfm_env.sweep as sweep_module
+
+    start.wait()
+    out.put(sorted(rid for rid in ids if sweep_module.try_claim(Path(runs_dir), rid)))
+
+
+def test_concurrent_claims_never_grant_one_run_twice(tmp_path):
+    """Two processes racing for the same 400 claims: each run is granted to exactly one. (Found by
+    the two-sweeps test under load: a claim created empty and written after was read by the other
+    sweep as "half-written by a dead process" and taken over; claims now appear whole.)"""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    ids = [f"{k:016x}" for k in range(400)]
+    start, out = ctx.Event(), ctx.Queue()
+    workers = [ctx.Process(target=_claim_all, args=(str(tmp_path), ids, start, out)) for _ in range(2)]
+    for w in workers:
+        w.start()
+    start.set()
+    first, second = out.get(timeout=60), out.get(timeout=60)
+    for w in workers:
+        w.join(timeout=60)
+    assert not set(first) & set(second)
+    assert sorted(first + second) == ids
+    assert not list(tmp_path.glob("*.draft"))  # no draft left behind
+
+
+def test_a_claim_is_whole_the_moment_it_appears(tmp_path, monkeypatch):
+    """The race behind the double computation: another sweep that reads a claim between its creation
+    and its write sees an empty file and takes it over. Every system call that creates the claim's
+    name must leave a readable owner in it."""
+    import sfm_env.sweep as sweep_module
+
+    seen = []
+    real_link, real_open = os.link, os.open
+
+    def check(path):
+        if str(path).endswith(sweep_module.CLAIM_SUFFIX):
+            seen.append(Path(path).read_text())
+
+    def link(src, dst, *args, **kwargs):
+        real_link(src, dst, *args, **kwargs)
+        check(dst)
+
+    def open_(path, flags, *args, **kwargs):
+        fd = real_open(path, flags, *args, **kwargs)
+        if flags & os.O_CREAT:
+            check(path)
+        return fd
+
+    monkeypatch.setattr(sweep_module.os, "link", link)
+    monkeypatch.setattr(sweep_module.os, "open", open_)
+    assert sweep_module.try_claim(tmp_path, "00000000000000aa")
+    assert seen and all(json.loads(text)["pid"] == os.getpid() for text in seen)
+    assert not sweep_module.try_claim(tmp_path, "00000000000000aa")  # held by a live process (this one's own)
+
+
+def test_claims_work_without_hard_links(tmp_path, monkeypatch):
+    import sfm_env.sweep as sweep_module
+
+    def no_links(*args, **kwargs):
+        raise PermissionError("no hard links on this filesystem")
+
+    monkeypatch.setattr(sweep_module.os, "link", no_links)
+    assert sweep_module.try_claim(tmp_path, "00000000000000bb")
+    assert json.loads((tmp_path / "00000000000000bb.claim").read_text())["pid"] == os.getpid()
+    assert not list(tmp_path.glob("*.draft"))

@@ -21,6 +21,7 @@ from . import __version__
 from .errors import InvalidParameter, SFMError
 from .scenarios.registry import all_scenes, option_descriptions, scene_names, scene_spec
 from .params import SFMParams, field_descriptions
+from .simulator import DEFAULT_DISPLACEMENT_LIMIT, INTEGRATORS
 
 def _add_param_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("model parameters (SFMParams; paper defaults)")
@@ -57,7 +58,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("scene", choices=scene_names(), help="registered scene (sfm_env.scenarios.registry)")
     run.add_argument("--seed", type=int, default=0, help="random seed (initial velocities, re-injection)")
     run.add_argument("--dt", type=float, default=1e-4, help="time step [s]")
-    run.add_argument("--integrator", default="velocity_verlet", help="time integrator")
+    run.add_argument("--integrator", default="velocity_verlet", choices=sorted(INTEGRATORS),
+                     help="time integrator (velocity_verlet_limited: the authors' capped method, never a default; "
+                          "the JSON then reports limited_velocities)")
+    run.add_argument("--displacement-limit", type=float, default=DEFAULT_DISPLACEMENT_LIMIT,
+                     help="velocity_verlet_limited only: the most a pedestrian moves in one step [m]")
     _add_param_arguments(run)
     _add_scene_arguments(run)
     r = run.add_argument_group("run")
@@ -145,10 +150,11 @@ def run_command(args) -> dict:
     params = _params_from_args(args)
     scene = _make_scene(args, params)
     compile0 = time.perf_counter()
-    warm_up = Simulator(scene.subset(range(min(scene.n_pedestrians, 4))), dt=args.dt, integrator=args.integrator)
+    warm_up = Simulator(scene.subset(range(min(scene.n_pedestrians, 4))), dt=args.dt, integrator=args.integrator,
+                        displacement_limit=args.displacement_limit)
     warm_up.step(2)  # loads (or compiles) every kernel the run needs, so that wall_time is the run's alone
     compile_time = time.perf_counter() - compile0
-    sim = Simulator(scene, dt=args.dt, integrator=args.integrator)
+    sim = Simulator(scene, dt=args.dt, integrator=args.integrator, displacement_limit=args.displacement_limit)
     recorder = TrajectoryRecorder(frame_interval=args.record_interval) if args.out else None
     frames: list = []
     observers = []
@@ -185,6 +191,7 @@ def run_command(args) -> dict:
         "mean_speed": float(np.hypot(*v.T).mean()) if len(v) else 0.0,
         "mean_vx": float(v[:, 0].mean()) if len(v) else 0.0,
         "n_evacuated": sim.n_evacuated,
+        **({"limited_velocities": sim.limited_velocities} if sim.integrator == "velocity_verlet_limited" else {}),
     }
     if evacuation is not None:
         summary["evacuation_fraction"] = args.fraction

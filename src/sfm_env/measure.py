@@ -165,7 +165,8 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
                  seed: int = 0, duration: float = 50.0, t_stationary: float = 30.0, sample_interval: float = 1.0,
                  length: float = 28.0, width: float = 22.0, measuring_radius: float = 1.0, dt: float = 1e-4,
                  skin: float | str = 0.06, trajectory_path=None, frame_interval: float = 0.1,
-                 one_sided_walls: bool = True, scene: str = "corridor", **scene_options) -> dict:
+                 one_sided_walls: bool = True, integrator: str = "velocity_verlet", scene: str = "corridor",
+                 **scene_options) -> dict:
     """Periodic corridor (paper Figs. degree_dens, overlap_dens, kn_vs_vx_corridor, vx_profile,
     strain_rate_vs_kn, flow_density). ``one_sided_walls`` as in :func:`~sfm_env.scenarios.corridor`
     (False: the paper's two-sided walls, where a crowd that pushes someone through raises).
@@ -176,12 +177,14 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
     gamma_dot = (<v_x>(y_c) - <v_x>(0.5)) / |y_c - 0.5| [1/s] with y_c the bin centre just below
     width/2 (10.5 m for the paper's 22 m), and ``local_density`` [p/m^2] and ``flow``
     J = rho_local <v_x> [p/(m s)] in a circle of ``measuring_radius`` at the corridor centre.
-    ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` ("auto" for large dt).
+    ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` ("auto" for large dt);
+    ``integrator`` its integrator. With ``"velocity_verlet_limited"`` (the authors' capped method)
+    the result also holds ``limited_velocities``: how many velocities the cap rescaled in the run.
     """
     scene = build_scene(scene, params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
                         density=density, seed=seed, length=length, width=width, one_sided_walls=one_sided_walls,
                         **scene_options)
-    sim = Simulator(scene, dt=dt, skin=skin)
+    sim = Simulator(scene, dt=dt, skin=skin, integrator=integrator)
     times = _sample_times(t_stationary=t_stationary, duration=duration, sample_interval=sample_interval)
     recorder = _recorder(trajectory_path, frame_interval)
     positions, velocities, stats = [], [], []
@@ -204,6 +207,7 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
         **{f"vx_profile_y{c:g}": float(value) for c, value in zip(centres, profile)},
         "n_samples": len(times),
         "n_pedestrians": sim.n_pedestrians,
+        **({"limited_velocities": sim.limited_velocities} if integrator == "velocity_verlet_limited" else {}),
     }
 
 

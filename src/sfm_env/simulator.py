@@ -17,7 +17,7 @@ from .kernels.force_pass import compute_forces
 from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, WALL_CROSSING,
                              desire_forces)
 from .kernels.geometry import ON_LINE
-from .kernels.integrators import SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET
+from .kernels.integrators import SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET, VELOCITY_VERLET_LIMITED
 from .kernels.parallel import force_scratch
 from .kernels.state import Bodies, Boundary, Desire, Exits, Guards, Routes, Upkeep, model_record
 from .kernels.time_loop import EVENT_EXIT, EVENT_UNSTABLE, advance
@@ -32,7 +32,10 @@ INTEGRATORS = {
     "semi_implicit_euler": SEMI_IMPLICIT_EULER,
     "split": SPLIT,  # exact desire + friction flows around velocity Verlet (stiff friction)
     "split_implicit": SPLIT_IMPLICIT,  # exact desire, backward-Euler friction inside the kicks
+    "velocity_verlet_limited": VELOCITY_VERLET_LIMITED,  # LAMMPS fix nve/limit: the authors' capped corridor runs
 }
+#: the displacement cap [m] per step of "velocity_verlet_limited" (the authors' corridor runs: 1 mm at 1e-4 s)
+DEFAULT_DISPLACEMENT_LIMIT = 1e-3
 #: the per-pedestrian arrays of the state records (what a batch of scenes stacks), by record
 PER_PEDESTRIAN_STATE = {
     "bodies": ("x", "v", "f", "radius", "mass", "active"),
@@ -71,7 +74,11 @@ class Simulator:
         ``"semi_implicit_euler"``, or ``"split"`` (exact desire + friction flows around velocity
         Verlet: stable at any step in the friction; see :mod:`sfm_env.kernels.integrators`), or
         ``"split_implicit"`` (the same stability, backward-Euler friction inside the kicks:
-        accurate at stiff friction, first order).
+        accurate at stiff friction, first order), or ``"velocity_verlet_limited"`` (LAMMPS ``fix
+        nve/limit``: Verlet with every speed above ``displacement_limit / dt`` rescaled to it after
+        each half kick - the authors' corridor method, offered to reproduce it: **a cap hides an
+        unstable step**; never a default, serial and fixed-step only, and every rescaling is
+        counted in :attr:`limited_velocities`).
     skin : float or "auto"
         Verlet-list skin [m]: pairs within cutoff + skin are listed; the list is rebuilt when
         someone has moved skin/2. ``"auto"``: :func:`sfm_env.stability.auto_skin` of the step
@@ -84,6 +91,9 @@ class Simulator:
         Two centres closer than this fraction of R_i + R_j are reported as unstable (as is a
         centre on a wall's line, within 1 nm).
     seed : seed of the re-injection random stream (default: the scene's seed).
+    displacement_limit : float
+        "velocity_verlet_limited" only: the most a pedestrian may move in one step [m] (LAMMPS
+        ``xmax``; default 1 mm, the authors').
     parallel : bool or "auto"
         Force kernel and neighbour-list builds on all numba threads (:mod:`sfm_env.kernels.parallel`:
         equal to the serial one to round-off, deterministic run to run). ``"auto"``: parallel when
@@ -94,7 +104,8 @@ class Simulator:
 
     def __init__(self, scene: Scene, dt: float | str = 1e-4, integrator: str = "velocity_verlet", *,
                  skin: float | str = DEFAULT_SKIN, max_speed: float | None = None, min_distance_fraction: float = 0.1,
-                 seed: int | None = None, parallel: bool | str = False):
+                 seed: int | None = None, parallel: bool | str = False,
+                 displacement_limit: float = DEFAULT_DISPLACEMENT_LIMIT):
         if not isinstance(scene, Scene):
             raise InvalidParameter(f"scene must be a Scene, got {type(scene).__name__}")
         require_choice("integrator", integrator, INTEGRATORS)
@@ -108,6 +119,13 @@ class Simulator:
         self.dt_history: list[tuple[float, float]] = []
         self.integrator = integrator
         self._integrator_code = INTEGRATORS[integrator]
+        self.displacement_limit = require_positive("displacement_limit", displacement_limit, "m")
+        capped = self._integrator_code == VELOCITY_VERLET_LIMITED
+        if capped and self.auto_dt:
+            raise InvalidParameter("integrator 'velocity_verlet_limited' takes a fixed dt (its cap is a speed of "
+                                   "displacement_limit / dt), got dt='auto'")
+        if capped and parallel is not False:
+            raise InvalidParameter(f"integrator 'velocity_verlet_limited' runs serially only, got parallel={parallel!r}")
         if skin == "auto":
             skin = stability.auto_skin(dt=stability.DT_MAX if self.auto_dt else self.dt,
                                        desired_speed=float(scene.desired_speeds.max(initial=0.0)))
@@ -138,7 +156,8 @@ class Simulator:
         self.exits = Exits(scene.exits, -1.0 if scene.removal_distance is None else float(scene.removal_distance),
                            np.zeros(n, dtype=np.bool_), np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n))
         self.model = model_record(p)
-        self.guards = Guards(self.max_speed, self.min_distance_fraction)
+        self.guards = Guards(self.max_speed, self.min_distance_fraction, self.displacement_limit if capped else 0.0,
+                             np.zeros(1, np.int64))
         self.upkeep = Upkeep(np.empty((n, 2)), self.skin)
         self._partial = None  # the first lists are built serially: "auto" weighs them
         for i in range(n):
@@ -148,6 +167,13 @@ class Simulator:
         self._forces_valid = False
         if self.auto_dt:
             self._choose_dt()
+
+    @property
+    def limited_velocities(self) -> int:
+        """How many times "velocity_verlet_limited" rescaled a pedestrian's velocity (once per capped
+        half kick) since the start; always 0 for the other integrators. Nonzero means the cap changed
+        the dynamics: with an uncapped integrator that step might have been reported unstable."""
+        return int(self.guards.limited[0])
 
     # ------------------------------------------------------------------ the engine state (public)
     @property
@@ -418,7 +444,7 @@ class Simulator:
     def _advance_fixed(self, n_steps: int, stop_on_exit: bool = False) -> bool:
         """``n_steps`` steps of ``self.dt``; True if it stopped early on an exit (``stop_on_exit``)."""
         want_exit_events = stop_on_exit or self.scene.reinjection is not None or len(self.scene.exits) > 0
-        verlet = self._integrator_code == VELOCITY_VERLET
+        verlet = self._integrator_code in (VELOCITY_VERLET, VELOCITY_VERLET_LIMITED)
         while n_steps > 0:
             if verlet:
                 self.ensure_forces()

@@ -13,7 +13,8 @@ Properties:
   (truncated, empty, not JSON, another run's or another experiment's record) is moved to
   ``out_dir/runs/quarantine/`` with a warning naming it, and its run is done again.
 - **One folder, several sweeps.** Before running a job a sweep claims it
-  (``runs/<run_id>.claim``, created exclusively, holding its host and process id); a second
+  (``runs/<run_id>.claim``, created exclusively and whole - written to a draft, then hard-linked -
+  holding its host and process id); a second
   sweep on the same folder skips the runs claimed by a live sweep and waits for their results
   instead of computing them again. A claim left by a process that died (same host, pid gone) is
   taken over.
@@ -230,21 +231,40 @@ def try_claim(runs_dir: Path, rid: str) -> bool:
     """Claim run ``rid`` for this process; False if a live sweep holds it (a dead one's claim is taken over)."""
     claim = _claim_path(runs_dir, rid)
     owner = json.dumps({"host": socket.gethostname(), "pid": os.getpid(), "time": time.time()})
-    for _ in range(2):
-        try:
-            fd = os.open(claim, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            if _claimer_alive(claim):
-                return False
+    # the claim appears whole or not at all: written to a private file, then hard-linked to its name
+    # (link fails if the name exists). Creating it empty and writing after let a second sweep read
+    # the empty file as "half-written by a dead process", take it over and compute the run twice.
+    draft = runs_dir / f"{rid}{CLAIM_SUFFIX}.{socket.gethostname()}.{os.getpid()}.draft"
+    draft.write_text(owner)
+    try:
+        for _ in range(2):
             try:
-                claim.unlink()
-            except FileNotFoundError:
-                pass
-            continue
+                _link_or_create(draft, claim, owner)
+            except FileExistsError:
+                if _claimer_alive(claim):
+                    return False
+                try:
+                    claim.unlink()
+                except FileNotFoundError:
+                    pass
+                continue
+            return True
+        return False
+    finally:
+        draft.unlink()
+
+
+def _link_or_create(draft: Path, claim: Path, owner: str) -> None:
+    """``claim`` as a hard link to the whole ``draft``; where the filesystem has no hard links, an
+    exclusive create and a write (a short window in which the claim is empty)."""
+    try:
+        os.link(draft, claim)
+    except FileExistsError:
+        raise
+    except OSError:
+        fd = os.open(claim, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         with os.fdopen(fd, "w") as handle:
             handle.write(owner)
-        return True
-    return False
 
 
 def release_claim(runs_dir: Path, rid: str) -> None:

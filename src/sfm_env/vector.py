@@ -45,7 +45,8 @@ def _advance_scene(b, n_steps, dt, times, integrator, bodies, desire, modes, rou
         boundary,
         Exits(exits.segments, removal[b], exits.evacuated[b], exits.exit_time[b], exits.exit_id[b],
               exits.exit_side[b]),
-        models[b], Guards(max_speed[b], min_distance_fraction), Upkeep(upkeep.x_ref[b], upkeep.skin), lists[b])
+        models[b], Guards(max_speed[b], min_distance_fraction, 0.0, np.zeros(1, np.int64)), Upkeep(upkeep.x_ref[b], upkeep.skin),
+        lists[b])
     lists[b] = new_lists
     times[b] = t
     steps_done[b] = done
@@ -112,6 +113,9 @@ class BatchedSimulator:
         if not scenes:
             raise InvalidParameter("BatchedSimulator needs at least one scene, got none")
         self.dt = require_positive("dt", dt, "s")
+        if integrator == "velocity_verlet_limited":
+            raise InvalidParameter("BatchedSimulator does not run 'velocity_verlet_limited' (the capped integrator is "
+                                   "for reproducing the authors' corridor runs, one Simulator at a time)")
         self._adopt([Simulator(scene, dt=self.dt, integrator=integrator, skin=skin, parallel=False)
                      for scene in scenes])
 

@@ -1,4 +1,4 @@
-"""The four integrators, each as the two halves of its step around the shared drift events
+"""The five integrators, each as the two halves of its step around the shared drift events
 (:mod:`.time_loop` runs them: opening, then bookkeeping/removal/rebuild, then closing).
 
 * ``VELOCITY_VERLET`` (0) - as LAMMPS ``fix nve`` (the paper's): half kick
@@ -36,6 +36,13 @@
   contraction (unconditionally stable, momentum kept). First order in the friction
   (``1/(1 + z/2)^2`` vs ``exp(-z)``).
 
+* ``VELOCITY_VERLET_LIMITED`` (4) - velocity Verlet with a displacement cap, as LAMMPS ``fix
+  nve/limit xmax`` (the authors' corridor runs: xmax = 1 mm at dt = 1e-4 s): after each half kick
+  a speed above ``v_max = xmax / dt`` is rescaled to ``v_max`` (direction kept), so no pedestrian
+  moves more than xmax in a step. **A cap hides an unstable step** (the speed guard can no longer
+  fire below v_max); it is offered only to reproduce the authors' method, never a default, and
+  every rescaling is counted (``guards.limited[0]``, ``Simulator.limited_velocities``). Serial only.
+
 Which terms an integrator treats apart comes from the force law's grouping (``dissipative`` in
 the force pass), never from zeroed parameters.
 """
@@ -48,7 +55,8 @@ from .force_pass import compute_forces
 from .forces import STABLE, UNSTABLE_SPEED, desire_forces
 from .friction_split import collect_contacts, desire_relax, friction_solve, relax_velocities
 from .geometry import BORROWING, FASTMATH
-from .motion import kick_drift_rows, kick_rows, kicked, too_fast
+from .indexing import row
+from .motion import first_too_fast, kick_drift_rows, kick_rows, kicked, too_fast
 from .parallel import forces_kick_drift_parallel, kick_drift_parallel
 from .state import Bodies
 
@@ -56,6 +64,7 @@ VELOCITY_VERLET = 0
 SEMI_IMPLICIT_EULER = 1
 SPLIT = 2
 SPLIT_IMPLICIT = 3
+VELOCITY_VERLET_LIMITED = 4
 IMPLICIT_SWEEPS = 20  # at most, Gauss-Seidel sweeps of SPLIT_IMPLICIT's friction solve
 IMPLICIT_TOLERANCE = 1e-4  # [m/s] the solve stops when no sliding speed changed more in a sweep
 
@@ -103,6 +112,46 @@ def verlet_close(bodies, desire, routes, boundary, model, guards, lists, partial
     first = kick_rows(0, bodies.x.shape[0], bodies.v, bodies.f, bodies.mass, bodies.active, 0.5 * dt,
                       code == STABLE, max_speed2)
     return code, culprit, wall, first, False, False
+
+
+# ---------------------------------------------------------------------------- capped velocity Verlet
+@njit(**BORROWING)
+def limit_speeds(v, active, v_max):
+    """LAMMPS ``fix nve/limit``: every active speed above ``v_max`` [m/s] rescaled to ``v_max``
+    (direction kept); returns how many were rescaled. NaN speeds are left for the guards."""
+    limit2 = v_max * v_max
+    count = 0
+    for i in range(v.shape[0]):
+        u = row(i)
+        s2 = v[u, 0] * v[u, 0] + v[u, 1] * v[u, 1]
+        if active[u] and s2 > limit2:
+            scale = v_max / np.sqrt(s2)
+            v[u, 0] *= scale
+            v[u, 1] *= scale
+            count += 1
+    return count
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def limited_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, guards):
+    """Opening half kick, the cap (``guards.max_step / dt``), drift; returns ``(-1, moved)``."""
+    n = bodies.x.shape[0]
+    kick_rows(0, n, bodies.v, bodies.f, bodies.mass, bodies.active, 0.5 * dt, False, max_speed2)
+    guards.limited[0] += limit_speeds(bodies.v, bodies.active, guards.max_step / dt)
+    return kick_and_drift(bodies, 0.0, dt, False, max_speed2, x_old, keep_old, upkeep, None)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def limited_close(bodies, desire, routes, boundary, model, guards, lists, dt, max_speed2):
+    """Forces of the new positions (wall crossings checked), closing half kick, the cap, the speed
+    guard (only NaN or a cap above ``max_speed`` can trip it). Returns ``(code, pedestrian, wall,
+    first too fast)``."""
+    code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, dt)
+    n = bodies.x.shape[0]
+    kick_rows(0, n, bodies.v, bodies.f, bodies.mass, bodies.active, 0.5 * dt, False, max_speed2)
+    guards.limited[0] += limit_speeds(bodies.v, bodies.active, guards.max_step / dt)
+    first = first_too_fast(0, n, bodies.v, bodies.active, max_speed2) if code == STABLE else -1
+    return code, culprit, wall, first
 
 
 # ---------------------------------------------------------------------------- semi-implicit Euler
@@ -178,7 +227,7 @@ def split_close(implicit, bodies, desire, routes, boundary, model, guards, lists
 def integrator_code(name: str) -> int:
     """The kernel code of an integrator name (see :data:`sfm_env.simulator.INTEGRATORS`)."""
     return {"velocity_verlet": VELOCITY_VERLET, "semi_implicit_euler": SEMI_IMPLICIT_EULER, "split": SPLIT,
-            "split_implicit": SPLIT_IMPLICIT}[name]
+            "split_implicit": SPLIT_IMPLICIT, "velocity_verlet_limited": VELOCITY_VERLET_LIMITED}[name]
 
 
-__all__ = ["VELOCITY_VERLET", "SEMI_IMPLICIT_EULER", "SPLIT", "SPLIT_IMPLICIT", "np"]
+__all__ = ["VELOCITY_VERLET", "SEMI_IMPLICIT_EULER", "SPLIT", "SPLIT_IMPLICIT", "VELOCITY_VERLET_LIMITED", "np"]

@@ -16,7 +16,8 @@ Exits           segments (E, 2, 2) [m], removal_distance [m] (<0: never), evacua
 Model           the scalar model parameters (every :class:`~sfm_env.SFMParams` field that is not
                 per pedestrian): tau [s], A [N], B [m], k_n [kg/s^2], k_t [kg/(m s)], cutoff [m],
                 k_n2 [kg/(m s^2)]
-Guards          max_speed [m/s], min_distance_fraction [-]
+Guards          max_speed [m/s], min_distance_fraction [-], max_step [m] (the displacement cap of
+                "velocity_verlet_limited"; 0: none), limited (1,) int64: how many velocities it rescaled
 Upkeep          x_ref (N, 2) [m] positions at the last neighbour-list build, skin [m]
 NeighborLists   ptr, index, shift [m]: the half pair list (CSR); wall_ptr, wall_index: walls per
                 pedestrian
@@ -42,7 +43,7 @@ Routes = namedtuple("Routes", ("ptr", "kind", "a", "b", "stage", "stage_side"))
 Boundary = namedtuple("Boundary", ("walls", "props", "projection", "period"))
 Exits = namedtuple("Exits", ("segments", "removal_distance", "evacuated", "exit_time", "exit_id", "exit_side"))
 Model = namedtuple("Model", MODEL_FIELDS)
-Guards = namedtuple("Guards", ("max_speed", "min_distance_fraction"))
+Guards = namedtuple("Guards", ("max_speed", "min_distance_fraction", "max_step", "limited"))
 Upkeep = namedtuple("Upkeep", ("x_ref", "skin"))
 NeighborLists = namedtuple("NeighborLists", ("ptr", "index", "shift", "wall_ptr", "wall_index"))
 

@@ -19,8 +19,9 @@ from .force_pass import compute_forces
 from .forces import STABLE, UNSTABLE_SPEED
 from .friction_split import collect_contacts, no_contacts
 from .geometry import FASTMATH
-from .integrators import (SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET, desire_targets, euler_close,
-                          euler_open, split_close, split_open, verlet_close, verlet_open)
+from .integrators import (SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET, VELOCITY_VERLET_LIMITED,
+                          desire_targets, euler_close, euler_open, limited_close, limited_open, split_close, split_open,
+                          verlet_close, verlet_open)
 
 EVENT_NONE = 0
 EVENT_EXIT = 1
@@ -59,7 +60,8 @@ def advance(n_steps, dt, t, integrator, stop_on_exit, bodies, desire, routes, bo
     unit_mass = np.ones(n if split else 0)
     if split:
         desire_targets(bodies, desire, routes, target_velocity, relaxing, at_rest, unit_mass)
-    if integrator != VELOCITY_VERLET:  # split: F_c; Euler: F(x, v) (again every call: the desire may have changed)
+    if integrator != VELOCITY_VERLET and integrator != VELOCITY_VERLET_LIMITED:
+        # split: F_c; Euler: F(x, v) (again every call: the desire may have changed)
         code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, partial,
                                              not split, 0.0)
         if code != STABLE:
@@ -78,6 +80,8 @@ def advance(n_steps, dt, t, integrator, stop_on_exit, bodies, desire, routes, bo
             opened = False
         elif integrator == SEMI_IMPLICIT_EULER:
             first_too_fast, moved = euler_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, partial)
+        elif integrator == VELOCITY_VERLET_LIMITED:
+            first_too_fast, moved = limited_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, guards)
         else:
             first_too_fast, moved = split_open(implicit, bodies, dt, max_speed2, x_old, bookkeeping, upkeep,
                                                partial, inv_mass, target_velocity, relaxing, model.tau, contacts)
@@ -97,6 +101,13 @@ def advance(n_steps, dt, t, integrator, stop_on_exit, bodies, desire, routes, bo
             code, culprit, wall, kick_too_fast, opened, moved_in_pass = verlet_close(
                 bodies, desire, routes, boundary, model, guards, lists, partial, dt, max_speed2, open_next, x_old,
                 bookkeeping, upkeep)
+            if code == STABLE and kick_too_fast >= 0:
+                code = UNSTABLE_SPEED
+                culprit = kick_too_fast
+                wall = -1
+        elif integrator == VELOCITY_VERLET_LIMITED:
+            code, culprit, wall, kick_too_fast = limited_close(bodies, desire, routes, boundary, model, guards, lists,
+                                                               dt, max_speed2)
             if code == STABLE and kick_too_fast >= 0:
                 code = UNSTABLE_SPEED
                 culprit = kick_too_fast
