@@ -22,6 +22,7 @@ import numpy as np
 
 import sfm_env
 from sfm_env.envs.observations import LOCAL_DENSITY, PREFERRED_SPEED, TARGET_DISTANCE, TARGET_VECTOR
+from sfm_env.envs.task import RESIDUAL_HEADING
 from sfm_env.policies import DensityAwarePolicy, DesireForcePolicy
 
 import rl_tasks
@@ -44,7 +45,7 @@ def decisions(policy, task: str, seeds, action_mode: str, fraction: float = 0.8)
             act = np.clip(act, env.action_space(names[0]).low, env.action_space(names[0]).high)
             v_d = o[:, PREFERRED_SPEED]
             if action_mode == "residual":
-                speed, heading = 1.0 + act[:, 0], 0.5 * np.pi * act[:, 1]
+                speed, heading = 1.0 + act[:, 0], RESIDUAL_HEADING * act[:, 1]  # the task's residual decoding
             else:
                 speed, heading = act[:, 0] / v_d, act[:, 1]
             # the door is along +x; target vector y > 0: the door's axis is above, so turning
@@ -84,13 +85,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
     seeds = rl_tasks.EVAL_SEEDS[:args.seeds]
     if args.ppo:
-        from stable_baselines3 import PPO
+        from policy_benchmark import ppo_policy
 
-        from policy_benchmark import _load_normalizer
-        from train_ppo import SB3Policy
-
-        policy = SB3Policy(PPO.load(args.ppo / "model.zip", device="cpu"), _load_normalizer(args.ppo / "vecnormalize.pkl"))
-        mode = "residual"
+        policy, mode = ppo_policy(args.ppo), "residual"
     elif args.cem:
         from policy_benchmark import cem_policy
 

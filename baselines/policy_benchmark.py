@@ -75,27 +75,26 @@ def cem_row(task: str, folder: Path, **overrides) -> dict:
             "train_wall_s": round(result["wall_s"], 1)}
 
 
-def ppo_row(task: str, folder: Path, **overrides) -> dict:
+def ppo_policy(folder: Path):
+    """The final model of a ``train_ppo.py`` run (``model.zip``, not the curve's best: no selection
+    on the test seeds) with its observation normalisation, as an sfm_env policy (residual actions)."""
+    import pickle
+
     from stable_baselines3 import PPO
 
     from train_ppo import SB3Policy
 
-    model = PPO.load(folder / "model.zip", device="cpu")  # the final model: no selection on the test seeds
-    normalizer = _load_normalizer(folder / "vecnormalize.pkl")
+    with open(folder / "vecnormalize.pkl", "rb") as f:
+        normalizer = pickle.load(f)  # only normalize_obs is used: no env needed
+    normalizer.training = False
+    return SB3Policy(PPO.load(folder / "model.zip", device="cpu"), normalizer)
+
+
+def ppo_row(task: str, folder: Path, **overrides) -> dict:
     result = json.loads((folder / "result.json").read_text())
-    row = timed_score(SB3Policy(model, normalizer), task, action_mode="residual", **overrides)
+    row = timed_score(ppo_policy(folder), task, action_mode="residual", **overrides)
     return {**row, "train_wall_s": result["wall_s"], "train_decisions": result["decisions"],
             "best_at_decisions": result["best"]["decisions"]}
-
-
-def _load_normalizer(path: Path):
-    """The VecNormalize statistics of a training run, without an env (only ``normalize_obs`` is used)."""
-    import pickle
-
-    with open(path, "rb") as f:
-        normalizer = pickle.load(f)
-    normalizer.training = False
-    return normalizer
 
 
 def plot_curves(curves: dict, reference: dict, path: Path) -> None:
