@@ -7,6 +7,12 @@ Scenes (``--scene``):
   and mean contact degree [-], sampled 10 times over the second half of ``--duration``.
 * ``corridor_stiff``: the same at k_t = 2.4e6 (K = 1371), where explicit methods need < 125 us.
 * ``bottleneck``: 225 pedestrians, v_d = 4 m/s, k_n = 1.2e5: time to evacuate 80 % [s].
+* ``bottleneck_k0_v10``, ``bottleneck_k2.62e4_v4``, ``bottleneck_k1.2e6_v6``: the same at
+  (k_n, v_d) = (0, 10) (with ``door_wall="exit"``: that crowd pushes someone through the door wall
+  at any step), (2.62e4, 4) and (1.2e6, 6) - the local-time-stepping cases (docs/accuracy.md).
+
+``--integrator local``: local time stepping (``dt="local"``), ``--dts`` then lists its
+``LocalSteps.safety`` values (the table's dt column says "safety").
 
 One run = one (scene, integrator, dt, seed); runs are appended as JSON lines to ``--runs``
 and skipped when already there, so the benchmark can be run in slices (``--integrator``,
@@ -32,6 +38,7 @@ import time
 import numpy as np
 
 from sfm_env import SFMParams, SimulationUnstable, Simulator
+from sfm_env.stability import LocalSteps
 from sfm_env.analysis.contacts import contact_pairs
 from sfm_env.scenarios import bottleneck, corridor
 
@@ -40,6 +47,12 @@ SCENES = {
     "corridor": dict(params=SFMParams(), duration=1.0),
     "corridor_stiff": dict(params=SFMParams(k_t=2.4e6), duration=1.0),
     "bottleneck": dict(params=SFMParams(desired_speed=4.0, k_n=1.2e5), duration=None),
+    # the other bottleneck cases of the local-time-stepping targets (docs/accuracy.md)
+    # soft crowds at v_d = 10 push someone through the door wall at any step: counted out, as the authors did
+    "bottleneck_k0_v10": dict(params=SFMParams(desired_speed=10.0, k_n=0.0), duration=None,
+                              scene_options={"door_wall": "exit"}),
+    "bottleneck_k2.62e4_v4": dict(params=SFMParams(desired_speed=4.0, k_n=2.62e4), duration=None),
+    "bottleneck_k1.2e6_v6": dict(params=SFMParams(desired_speed=6.0, k_n=1.2e6), duration=None),
 }
 PAPER = ("velocity_verlet", 1e-4)  # the setup the speed-up is measured against
 
@@ -73,24 +86,29 @@ def observe_bottleneck(sim: Simulator, duration: float):
 
 
 def make_simulator(scene_name: str, seed: int, dt, integrator: str, skin) -> Simulator:
+    """The run's simulator; ``integrator="local"``: local time stepping (``dt="local"``, velocity
+    Verlet) with ``dt`` read as its ``LocalSteps.safety``."""
     spec = SCENES[scene_name]
-    if scene_name == "bottleneck":
-        scene = bottleneck(params=spec["params"], seed=seed)
+    if scene_name.startswith("bottleneck"):
+        scene = bottleneck(params=spec["params"], seed=seed, **spec.get("scene_options", {}))
     else:
         scene = corridor(params=spec["params"], density=7.0, length=28.0, width=8.0, seed=seed)
+    if integrator == "local":
+        return Simulator(scene, dt="local", skin=skin, local_steps=LocalSteps(safety=dt))
     return Simulator(scene, dt=dt, integrator=integrator, skin=skin, parallel=False)
 
 
 def run_one(scene_name: str, integrator: str, dt, seed: int, skin) -> dict:
     sim = make_simulator(scene_name, seed, dt, integrator, skin)
-    observe = observe_bottleneck if scene_name == "bottleneck" else observe_corridor
+    observe = observe_bottleneck if scene_name.startswith("bottleneck") else observe_corridor
     row = dict(scene=scene_name, integrator=integrator, dt=dt, seed=seed, skin=skin)
     try:
         values, wall, simulated = observe(sim, SCENES[scene_name]["duration"])
     except SimulationUnstable as failure:
         return {**row, "unstable": True, "time": failure.time}
+    physics_steps = sim.physics_steps if sim.local_dt else None
     return {**row, "unstable": False, "values": values, "wall": wall, "simulated": simulated,
-            "steps": sim.steps, "rebuilds": sim.rebuilds}
+            "steps": sim.steps, "rebuilds": sim.rebuilds, "physics_steps": physics_steps}
 
 
 def read_runs(path: str) -> list[dict]:
@@ -162,7 +180,8 @@ def report(runs: list[dict], scene_name: str, figure_dir: str, reference_dt: flo
             print(f"| {r['integrator']} | {r['dt']:g} | {r['skin']} | unstable |" + " |" * (len(keys) + 3))
             continue
         speedup = paper["wall_per_sim_s"] / r["wall_per_sim_s"] if paper else float("nan")
-        print(f"| {r['integrator']} | {r['dt']:g} | {r['skin']} | {r['wall_per_sim_s']:.3g} | {speedup:.1f}x | "
+        step = f"safety {r['dt']:g}" if r["integrator"] == "local" else f"{r['dt']:g}"
+        print(f"| {r['integrator']} | {step} | {r['skin']} | {r['wall_per_sim_s']:.3g} | {speedup:.1f}x | "
               f"{r['steps_per_rebuild']:.1f} | " + " | ".join(f"{r[k + '_error']:+.4f}" for k in keys)
               + f" | {'yes' if r['inside_noise'] else 'no'} |")
     plot(reference, rows, keys, scene_name, figure_dir)
@@ -188,7 +207,7 @@ def plot(reference, rows, keys, scene_name, figure_dir):
                 y = [max(abs(r[k + "_error"]), 1e-3 * floor) for r in ok]
                 line, = ax.loglog(x, y, "o-", label=label, color=f"C{c}")
                 for r, xi, yi in zip(ok, x, y):
-                    ax.annotate(f"{r['dt'] * 1e3:g}", (xi, yi), textcoords="offset points", xytext=(3, 3), fontsize=7)
+                    ax.annotate(f"s={r['dt']:g}" if integ == "local" else f"{r['dt'] * 1e3:g}", (xi, yi), textcoords="offset points", xytext=(3, 3), fontsize=7)
             for r in pts:
                 if r["unstable"]:
                     ax.plot([], [], "x", color=f"C{c}", label=f"{label} unstable at {r['dt'] * 1e3:g} ms")
@@ -200,7 +219,7 @@ def plot(reference, rows, keys, scene_name, figure_dir):
         ax.set_ylabel(f"|error| of mean {k}")
         ax.set_title(f"{scene_name}: {k} (ref VV {reference['dt']:g} s, {len(reference['seeds'])} seeds)", fontsize=9)
         ax.legend(fontsize=7)
-    fig.text(0.01, 0.01, "labels: dt [ms]", fontsize=7)
+    fig.text(0.01, 0.01, "labels: dt [ms]; local: its safety factor s", fontsize=7)
     fig.tight_layout()
     path = os.path.join(figure_dir, f"speed_accuracy_{scene_name}.png")
     fig.savefig(path, dpi=110)

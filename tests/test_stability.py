@@ -91,12 +91,12 @@ def test_run_auto_lands_on_duration():
     assert len(sim.dt_history) >= sim.steps / stability.AUTO_INTERVAL
 
 
-def _auto_survives(scene, integrator, duration, *, fine_dt=None):
-    """dt="auto" runs ``duration`` with finite velocities. With ``fine_dt``, a wall crossing is
+def _auto_survives(scene, integrator, duration, *, fine_dt=None, dt="auto"):
+    """dt="auto" (or ``dt``: "local") runs ``duration`` with finite velocities. With ``fine_dt``, a wall crossing is
     accepted when it is physical: the same pedestrian crosses the same wall at a fixed step 10x
     below the state's stability estimate (the crowd pushed it through; docs/model.md "Nobody
     leaves through a wall unnoticed") — a step-size artefact of "auto" would vanish there."""
-    sim = Simulator(scene, dt="auto", integrator=integrator)
+    sim = Simulator(scene, dt=dt, integrator=integrator)
     try:
         sim.run(duration)
     except SimulationUnstable as error:
@@ -115,6 +115,23 @@ def _auto_survives(scene, integrator, duration, *, fine_dt=None):
 @pytest.mark.parametrize("k_n, k_t", [(1.2e6, 2.4e6), (0.0, 2.4e5)])
 def test_auto_stable_fast_subset(integrator, k_n, k_t):
     _auto_survives(_stiff_corridor(k_n=k_n, k_t=k_t), integrator, 0.05)
+
+
+@pytest.mark.parametrize("k_n, k_t", [(1.2e6, 2.4e6), (0.0, 2.4e5)])
+def test_local_stable_fast_subset(k_n, k_t):
+    _auto_survives(_stiff_corridor(k_n=k_n, k_t=k_t), "velocity_verlet", 0.05, dt="local")
+    _auto_survives(bottleneck(params=SFMParams(k_n=k_n, k_t=k_t, desired_speed=6.0), seed=0), "velocity_verlet", 1.0,
+                   dt="local")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k_n, k_t", list(itertools.product(K_N, K_T)))
+def test_local_stable_full_grid(k_n, k_t):
+    """The stability grid with local time stepping (same scenes and the same physical wall-crossing rule)."""
+    _auto_survives(corridor(params=SFMParams(k_n=k_n, k_t=k_t), density=7.0, length=28.0, width=8.0, seed=0),
+                   "velocity_verlet", 1.0, dt="local")
+    _auto_survives(bottleneck(params=SFMParams(k_n=k_n, k_t=k_t, desired_speed=6.0), seed=0), "velocity_verlet", 3.0,
+                   fine_dt=1e-5, dt="local")
 
 
 @pytest.mark.slow

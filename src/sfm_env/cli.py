@@ -57,7 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
                          formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     run.add_argument("scene", choices=scene_names(), help="registered scene (sfm_env.scenarios.registry)")
     run.add_argument("--seed", type=int, default=0, help="random seed (initial velocities, re-injection)")
-    run.add_argument("--dt", type=float, default=1e-4, help="time step [s]")
+    run.add_argument("--dt", type=_dt_value, default=1e-4,
+                     help="time step [s], 'auto' (the stability estimate's step) or 'local' (local time stepping: "
+                          "each pedestrian in a step class of its own; velocity Verlet)")
     run.add_argument("--integrator", default="velocity_verlet", choices=sorted(INTEGRATORS),
                      help="time integrator (velocity_verlet_limited: the authors' capped method, never a default; "
                           "the JSON then reports limited_velocities)")
@@ -111,6 +113,16 @@ def _option_flag(name: str) -> str:
 
 def _parse_optional_float(text: str):
     return None if text.strip().lower() == "none" else float(text)
+
+
+def _dt_value(text: str):
+    """``--dt``: a step [s], ``auto`` or ``local``."""
+    if text in ("auto", "local"):
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a step in s, 'auto' or 'local', got {text!r}") from None
 
 
 def _add_scene_arguments(parser: argparse.ArgumentParser) -> None:
@@ -188,13 +200,17 @@ def run_command(args) -> dict:
         "reduced": params.reduced() if params.desired_speed > 0 else None,
         "seed": args.seed,
         "dt": sim.dt,
+        "dt_mode": "local" if sim.local_dt else "auto" if sim.auto_dt else "fixed",
         "integrator": sim.integrator,
         "simulated_time": round(sim.time, 6),
         "steps": sim.steps,
         "wall_time": round(wall, 3),
         "compile_time": round(compile_time, 3),
         "wall_seconds_per_simulated_second": round(wall / sim.time, 4) if sim.time else None,
-        "ns_per_pedestrian_step": round(wall / max(sim.steps, 1) / scene.n_pedestrians * 1e9, 1),
+        # one physics step = one pedestrian advanced by one step (with dt="local": by one step of its class)
+        "physics_steps": sim.physics_steps if sim.local_dt else sim.steps * scene.n_pedestrians,
+        "ns_per_physics_step": round(wall / max(sim.physics_steps if sim.local_dt else sim.steps * scene.n_pedestrians,
+                                                1) * 1e9, 1),
         "mean_speed": float(np.hypot(*v.T).mean()) if len(v) else 0.0,
         "mean_vx": float(v[:, 0].mean()) if len(v) else 0.0,
         "n_evacuated": sim.n_evacuated,

@@ -235,6 +235,38 @@ def encode_wall_sides(wall_sides, n_walls: int) -> np.ndarray:
     return np.asarray(sides, float).reshape(n_walls)
 
 
+def encode_exit_walls(exit_walls, walls: np.ndarray, wall_sides: np.ndarray, exits: np.ndarray,
+                      tolerance: float = 1e-9) -> np.ndarray:
+    """(W,) float array, 1.0 for the walls of ``exit_walls`` (indices into ``walls``): two-sided walls
+    lying on an exit segment (collinear with it and within its extent, to ``tolerance`` [m]), so
+    that a centre pushed through one crosses that exit in the same drift and is booked out by it."""
+    flags = np.zeros(len(walls))
+    if isinstance(exit_walls, (str, bytes)) or not hasattr(exit_walls, "__iter__"):
+        raise InvalidParameter(f"exit_walls must be a list of wall indices, got {exit_walls!r}")
+    for k in exit_walls:
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(walls):
+            raise InvalidParameter(f"exit_walls entries must be wall indices in [0, {len(walls)}), got {k!r}")
+        if wall_sides[k] != 0.0:
+            raise InvalidParameter(f"exit_walls[{k}]: wall {k} is one-sided (a centre beyond it is pushed back, "
+                                   f"it never crosses); only two-sided walls can be exit walls")
+        a, b = walls[k]
+        on_exit = False
+        for e0, e1 in exits:
+            d = e1 - e0
+            length2 = float(d @ d)
+            if length2 == 0.0:
+                continue
+            cross = [abs(d[0] * (p[1] - e0[1]) - d[1] * (p[0] - e0[0])) / math.sqrt(length2) for p in (a, b)]
+            along = [float((p - e0) @ d) / length2 for p in (a, b)]
+            if max(cross) <= tolerance and min(along) >= -tolerance and max(along) <= 1.0 + tolerance:
+                on_exit = True
+        if not on_exit:
+            raise InvalidParameter(f"exit_walls: wall {k} {walls[k].tolist()} does not lie on an exit segment; a "
+                                   f"crossing of it would not be booked as an evacuation")
+        flags[k] = 1.0
+    return flags
+
+
 def free_wall_ends(walls: np.ndarray, period: float | None = None) -> np.ndarray:
     """(W, 2) bool: whether each wall's end a / b is free, i.e. touches no other wall (neither its
     end nor its interior; with ``period`` the periodic images of the walls count).

@@ -80,7 +80,7 @@ def _finish_recording(recorder: TrajectoryRecorder | None, trajectory_path) -> N
 
 def evacuation_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float = 2.4e5, seed: int = 0,
                    n_pedestrians: int = 225, fraction: float = 0.8, t_max: float = 600.0, dt: float = 1e-4,
-                   skin: float | str = 0.06, wall_model: str = "projection", trajectory_path=None,
+                   skin: float | str | None = None, wall_model: str = "projection", trajectory_path=None,
                    frame_interval: float = 0.1, scene: str = "bottleneck", **scene_options) -> dict:
     """Evacuation (paper Fig. vd_vs_te): by default the paper's bottleneck, 225 pedestrians, 0.92 m door;
     ``scene`` any registered scene with exits (e.g. ``"bottleneck_column"``) and ``scene_options`` its options.
@@ -88,7 +88,8 @@ def evacuation_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float
     Returns ``evacuation_time`` [s] (time until ceil(fraction N) have crossed the exit; ``inf``
     when not reached by ``t_max``), ``n_evacuated`` and ``simulated_time`` [s]. With
     ``trajectory_path`` the run is recorded every ``frame_interval`` [s] (PedPy text format).
-    ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` ("auto" for large dt).
+    ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` (None: its default; "auto" for
+    large dt). ``dt`` may be ``"local"`` (local time stepping).
     """
     scene = build_scene(scene, params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
                         seed=seed, n_pedestrians=n_pedestrians, wall_model=wall_model, **scene_options)
@@ -108,7 +109,7 @@ def evacuation_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float
 def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float = 2.4e5,
                               seed: int = 0, duration: float = 1000.0, t_stationary: float = 20.0,
                               sample_interval: float = 5.0, n_pedestrians: int = 225, dt: float = 1e-4,
-                              skin: float | str = 0.06, wall_model: str = "projection", trajectory_path=None,
+                              skin: float | str | None = None, wall_model: str = "projection", trajectory_path=None,
                               frame_interval: float = 0.1, scene: str = "bottleneck", **scene_options) -> dict:
     """Bottleneck (or another registered scene with a door feature, ``scene``) in re-injection mode (paper Figs. kn_vs_vx_bottleneck, degree_vd, overlap_vd, pbc_vs_vd).
 
@@ -164,7 +165,7 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
 def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float = 1.2e5, k_t: float = 2.4e5,
                  seed: int = 0, duration: float = 50.0, t_stationary: float = 30.0, sample_interval: float = 1.0,
                  length: float = 28.0, width: float = 22.0, measuring_radius: float = 1.0, dt: float = 1e-4,
-                 skin: float | str = 0.06, trajectory_path=None, frame_interval: float = 0.1,
+                 skin: float | str | None = None, trajectory_path=None, frame_interval: float = 0.1,
                  one_sided_walls: bool = True, integrator: str = "velocity_verlet", scene: str = "corridor",
                  **scene_options) -> dict:
     """Periodic corridor (paper Figs. degree_dens, overlap_dens, kn_vs_vx_corridor, vx_profile,
@@ -177,7 +178,8 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
     gamma_dot = (<v_x>(y_c) - <v_x>(0.5)) / |y_c - 0.5| [1/s] with y_c the bin centre just below
     width/2 (10.5 m for the paper's 22 m), and ``local_density`` [p/m^2] and ``flow``
     J = rho_local <v_x> [p/(m s)] in a circle of ``measuring_radius`` at the corridor centre.
-    ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` ("auto" for large dt);
+    ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` (None: its default; "auto" for
+    large dt). ``dt`` may be ``"local"`` (local time stepping).
     ``integrator`` its integrator. With ``"velocity_verlet_limited"`` (the authors' capped method)
     the result also holds ``limited_velocities``: how many velocities the cap rescaled in the run.
     """

@@ -11,9 +11,9 @@ import numpy as np
 
 from .errors import (InvalidParameter, UnknownOption, require_at_most, require_choice, require_finite, require_non_negative,
                      require_positive, require_seed)
-from .geometry import (encode_obstacles, encode_targets, encode_wall_sides, encode_walls, free_wall_ends,
-                       is_single_target, point_segment_distance, wrap_x,
-                       projection_distance, side_of_line)
+from .geometry import (encode_exit_walls, encode_obstacles, encode_targets, encode_wall_sides, encode_walls,
+                       free_wall_ends, is_single_target, point_segment_distance, wrap_x, projection_distance,
+                       side_of_line)
 from .kernels.neighbors import overlapping_pairs
 from .params import MAX_DESIRED_SPEED, SFMParams
 from .errors import reject_unknown_options
@@ -120,6 +120,10 @@ class Scene:
         out); a one-sided wall acts through the signed distance, so a centre pushed beyond its line
         is pushed back, ever harder (docs/model.md, "Walls"). Use it for walls with nothing walkable
         behind them (the corridor's).
+    exit_walls : indices of two-sided walls lying on an exit segment whose crossing is an evacuation,
+        not an error: a centre the crowd pushes through one crosses the exit in the same drift, is
+        booked out there and walks on outside (the authors' runs counted such pedestrians: their exit
+        is the line of the door wall). Default none: every crossing raises.
     obstacles : list of round obstacles ``((x, y), radius)`` [m] (columns): they repel from every
         side through the same force law as a wall, with contact distance ``R_i + radius`` (round,
         so nothing can clip them); a pedestrian starting inside one is an error.
@@ -146,7 +150,8 @@ class Scene:
     """
 
     @reject_unknown_options
-    def __init__(self, *, params: SFMParams, positions, velocities=None, walls=(), wall_sides=None, obstacles=(),
+    def __init__(self, *, params: SFMParams, positions, velocities=None, walls=(), wall_sides=None, exit_walls=(),
+                 obstacles=(),
                  targets=None, periodic_x: float | None = None, radii=None, masses=None, desired_speeds=None,
                  exits=(), removal_distance: float | None = None, reinjection: Reinjection | None = None,
                  wall_model: str = "projection", max_initial_overlap: float | None = 0.01,
@@ -189,12 +194,17 @@ class Scene:
         #: (W + K, 2, 2) every static body the kernels see: the walls, then each obstacle as a
         #: segment of zero length at its centre
         self.boundary_segments = np.concatenate([self.walls, np.repeat(self.obstacles[:, None, :2], 2, axis=1)])
-        #: (W + K, 4) what the kernels know of each of them: its side (see ``wall_sides``; 0 for
+        #: (W,) 1.0 for the walls whose crossing is an evacuation (``exit_walls``)
+        self.exit_walls = encode_exit_walls(exit_walls, self.walls, self.wall_sides, self.exits)
+        #: (W + K, 5) what the kernels know of each of them: its side (see ``wall_sides``; 0 for
         #: obstacles), whether its ends a and b are free (1.0: a jamb's tip, touching no other wall;
-        #: :func:`free_wall_ends`) and its thickness [m] (0 for walls, an obstacle's radius)
+        #: :func:`free_wall_ends`), its thickness [m] (0 for walls, an obstacle's radius) and whether
+        #: it is an exit wall (1.0: a crossing is booked by the exit it lies on, not raised)
         self.wall_properties = np.concatenate([
-            np.column_stack([self.wall_sides, free_wall_ends(self.walls, periodic_x), np.zeros(len(self.walls))]),
-            np.column_stack([np.zeros((len(self.obstacles), 3)), self.obstacles[:, 2]])]).astype(float)
+            np.column_stack([self.wall_sides, free_wall_ends(self.walls, periodic_x), np.zeros(len(self.walls)),
+                             self.exit_walls]),
+            np.column_stack([np.zeros((len(self.obstacles), 3)), self.obstacles[:, 2],
+                             np.zeros(len(self.obstacles))])]).astype(float)
         if features is not None and not isinstance(features, dict):
             raise InvalidParameter(f"features must be a dict of named geometry, got {features!r}")
         self.features = dict(features or {})

@@ -12,6 +12,7 @@ from .errors import (InvalidParameter, InvalidType, SimulationUnstable, require_
 from .geometry import TARGET_SEGMENT, wrap_x
 from .params import MAX_DESIRED_SPEED
 from . import stability
+from .stability import LocalSteps
 from .kernels.bookkeeping import rebuild
 from .kernels.force_pass import compute_forces
 from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, WALL_CROSSING,
@@ -20,6 +21,7 @@ from .kernels.geometry import ON_LINE
 from .kernels.integrators import SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET, VELOCITY_VERLET_LIMITED
 from .kernels.parallel import force_scratch
 from .kernels.state import Bodies, Boundary, Desire, Exits, Guards, Routes, Upkeep, model_record
+from .kernels.local_steps import EVENT_EXIT as LOCAL_EXIT, EVENT_UNSTABLE as LOCAL_UNSTABLE, advance_local
 from .kernels.time_loop import EVENT_EXIT, EVENT_UNSTABLE, advance
 from .progress import ProgressBar
 from .scene import Scene
@@ -49,6 +51,8 @@ EngineState = namedtuple("EngineState", ("bodies", "desire", "routes", "boundary
 HEADING_MODES = {"target": HEADING_TARGET, "relative": HEADING_RELATIVE, "absolute": HEADING_ABSOLUTE}
 #: longest time step accepted [s]: no step longer than a second resolves pedestrian dynamics
 MAX_DT = 1.0
+#: coarse steps per call of the local time-stepping kernel (its records are allocated per call)
+LOCAL_CHUNK = 4096
 
 
 def _float_array(name: str, value) -> np.ndarray:
@@ -64,11 +68,19 @@ class Simulator:
     Parameters
     ----------
     scene : Scene
-    dt : float or "auto"
+    dt : float, "auto" or "local"
         Time step [s] (paper: 1e-4 with velocity Verlet). ``"auto"``: ``stability.SAFETY`` x the
         stability limit of the current state for the chosen integrator (see
         :mod:`sfm_env.stability`), re-evaluated every ``stability.AUTO_INTERVAL`` steps; the
         step in use is ``sim.dt`` and ``sim.dt_history`` lists ``(time, dt)`` of every choice.
+        ``"local"``: local time stepping (velocity Verlet only, serial): every pedestrian in a step
+        class of its own, ``H / 2^c``, from its own stability limit, re-assigned at every coarse
+        step H (:mod:`sfm_env.kernels.local_steps`; options in ``local_steps``). A "step" is then
+        one coarse step (``sim.dt`` the last one), :attr:`physics_steps` counts the pedestrians'
+        own steps and :attr:`step_classes` the class occupancy per coarse step.
+    local_steps : LocalSteps or None
+        Options of ``dt="local"`` (default ``LocalSteps()``): the largest coarse step, the fraction
+        of each pedestrian's stability limit it may use, the number of classes.
     integrator : str
         ``"velocity_verlet"`` (LAMMPS ``fix nve``: half kick, drift, forces, half kick) or
         ``"semi_implicit_euler"``, or ``"split"`` (exact desire + friction flows around velocity
@@ -79,10 +91,11 @@ class Simulator:
         each half kick - the authors' corridor method, offered to reproduce it: **a cap hides an
         unstable step**; never a default, serial and fixed-step only, and every rescaling is
         counted in :attr:`limited_velocities`).
-    skin : float or "auto"
+    skin : float, "auto" or None
         Verlet-list skin [m]: pairs within cutoff + skin are listed; the list is rebuilt when
         someone has moved skin/2. ``"auto"``: :func:`sfm_env.stability.auto_skin` of the step
         (grows with dt so that a list lasts ~25 steps at large steps; 0.06 m at the paper's 1e-4 s).
+        None (default): ``DEFAULT_SKIN`` (0.06 m), or ``"auto"`` with ``dt="local"``.
     max_speed : float or None
         A speed [m/s] no stable step produces; exceeding it raises :class:`SimulationUnstable`
         (default ``max(50, 10 max v_d)``: the paper's projection walls can kick a pedestrian
@@ -103,17 +116,34 @@ class Simulator:
     """
 
     def __init__(self, scene: Scene, dt: float | str = 1e-4, integrator: str = "velocity_verlet", *,
-                 skin: float | str = DEFAULT_SKIN, max_speed: float | None = None, min_distance_fraction: float = 0.1,
+                 skin: float | str | None = None, max_speed: float | None = None, min_distance_fraction: float = 0.1,
                  seed: int | None = None, parallel: bool | str = False,
-                 displacement_limit: float = DEFAULT_DISPLACEMENT_LIMIT):
+                 displacement_limit: float = DEFAULT_DISPLACEMENT_LIMIT, local_steps: LocalSteps | None = None):
         if not isinstance(scene, Scene):
             raise InvalidParameter(f"scene must be a Scene, got {type(scene).__name__}")
         require_choice("integrator", integrator, INTEGRATORS)
         self.scene = scene
-        self.auto_dt = isinstance(dt, str)
-        if self.auto_dt and dt != "auto":
-            raise InvalidParameter(f"dt must be a positive number of seconds or 'auto', got {dt!r}")
-        self.dt = stability.DT_MAX if self.auto_dt else require_at_most(
+        if isinstance(dt, str) and dt not in ("auto", "local"):
+            raise InvalidParameter(f"dt must be a positive number of seconds, 'auto' or 'local', got {dt!r}")
+        self.local_dt = dt == "local"
+        self.auto_dt = dt == "auto"
+        if local_steps is not None and not isinstance(local_steps, LocalSteps):
+            raise InvalidType(f"local_steps must be a LocalSteps or None, got {type(local_steps).__name__}")
+        if local_steps is not None and not self.local_dt:
+            raise InvalidParameter(f"local_steps is an option of dt='local', got dt={dt!r}")
+        self.local_steps = (local_steps or LocalSteps()) if self.local_dt else None
+        if self.local_dt and integrator != "velocity_verlet":
+            raise InvalidParameter(f"dt='local' integrates with velocity Verlet only (its multiple-time-step form), "
+                                   f"got integrator={integrator!r}")
+        if self.local_dt and parallel is True:
+            raise InvalidParameter("dt='local' runs serially only, got parallel=True")
+        if self.local_dt:
+            parallel = False
+        self.physics_steps = 0
+        self._class_records: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        if skin is None:
+            skin = "auto" if self.local_dt else DEFAULT_SKIN
+        self.dt = (self.local_steps.dt_max if self.local_dt else stability.DT_MAX) if isinstance(dt, str) else require_at_most(
             "dt", require_positive("dt", dt, "s"), MAX_DT, "s", "sfm_env.simulator.MAX_DT: no step resolves "
             "pedestrian dynamics beyond it (tau = 0.5 s)")
         self.dt_history: list[tuple[float, float]] = []
@@ -127,7 +157,7 @@ class Simulator:
         if capped and parallel is not False:
             raise InvalidParameter(f"integrator 'velocity_verlet_limited' runs serially only, got parallel={parallel!r}")
         if skin == "auto":
-            skin = stability.auto_skin(dt=stability.DT_MAX if self.auto_dt else self.dt,
+            skin = stability.auto_skin(dt=self.dt,
                                        desired_speed=float(scene.desired_speeds.max(initial=0.0)))
         elif isinstance(skin, str):
             raise InvalidParameter(f"skin must be a positive length in m or 'auto', got {skin!r}")
@@ -357,15 +387,24 @@ class Simulator:
 
     # ------------------------------------------------------------------ stepping
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` steps of ``dt``."""
+        """Advance ``n`` steps of ``dt`` (with ``dt="local"``: ``n`` coarse steps)."""
         self._advance(require_integer("n", n, minimum=0))
 
     def run(self, duration: float, *, progress: bool = False) -> None:
-        """Advance ``duration`` [s] of simulated time (rounded to whole steps)."""
+        """Advance ``duration`` [s] of simulated time (rounded to whole steps; exactly with
+        ``dt="auto"`` and ``dt="local"``)."""
         duration = require_non_negative("duration", duration, "s")
         progress = require_bool("progress", progress)
         if self.auto_dt:
             self._run_auto(duration)
+            return
+        if self.local_dt:
+            end = self.time + duration
+            bar = ProgressBar(total=end, start=self.time, enabled=progress, unit="s")
+            while self.time < end - 1e-12 * max(1.0, end):
+                self._advance_local(LOCAL_CHUNK, end)
+                bar.update(self.time)
+            bar.close()
             return
         n = int(round(duration / self.dt))
         bar = ProgressBar(total=self.time + n * self.dt, start=self.time, enabled=progress, unit="s")
@@ -431,6 +470,13 @@ class Simulator:
                 self.dt = chosen
 
     def _advance(self, n_steps: int, stop_on_exit: bool = False) -> None:
+        if self.local_dt:
+            while n_steps > 0:
+                done, stopped = self._advance_local(min(n_steps, LOCAL_CHUNK), math.inf, stop_on_exit)
+                n_steps -= done
+                if stopped:
+                    return
+            return
         if not self.auto_dt:
             self._advance_fixed(n_steps, stop_on_exit)
             return
@@ -465,10 +511,58 @@ class Simulator:
                     return True
         return False
 
-    def _handle_exits(self) -> None:
-        new = np.flatnonzero(self.exits.evacuated & (self.exits.exit_time == self.time))
+    def _advance_local(self, max_steps: int, t_end: float, stop_on_exit: bool = False) -> tuple[int, bool]:
+        """Up to ``max_steps`` coarse steps of local time stepping, landing on ``t_end`` [s]; returns
+        ``(steps done, stopped on an exit)``."""
+        options = self.local_steps
+        want_exit_events = stop_on_exit or self.scene.reinjection is not None or len(self.scene.exits) > 0
+        levels = options.max_level + 1
+        record_t, record_h = np.empty(max_steps), np.empty(max_steps)
+        record_counts = np.empty((max_steps, levels), np.int64)
+        start = self.time
+        done, t, event, culprit, code, wall, self.neighbor_lists, rebuilds, physics_steps = advance_local(
+            max_steps, t_end, self.time, want_exit_events, self.bodies, self.desire, self.routes, self.boundary,
+            self.exits, self.model, self.guards, self.upkeep, self.neighbor_lists, options.dt_max, options.safety,
+            options.max_level, options.reclassify, float(self.desire.speed.max(initial=0.0)), record_t, record_h,
+            record_counts)
+        self.time = t
+        self.steps += done
+        self.rebuilds += rebuilds
+        self.physics_steps += physics_steps
+        self._forces_valid = False
+        if done:
+            self._class_records.append((record_t[:done].copy(), record_h[:done].copy(), record_counts[:done].copy()))
+            self.dt = float(record_h[done - 1])
+            self.dt_history.append((float(record_t[done - 1]), self.dt))
+        if event == LOCAL_UNSTABLE:
+            self.report_instability(culprit, code, wall)
+        if event == LOCAL_EXIT:
+            self._handle_exits(since=start)
+            return done, stop_on_exit
+        return done, False
+
+    @property
+    def step_classes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``dt="local"``: ``(start [s], coarse step H [s], counts)`` per coarse step so far, counts
+        (steps, max_level + 1) the active pedestrians of each class c (step ``H / 2^c``)."""
+        if not self.local_dt:
+            raise InvalidParameter("step_classes is recorded with dt='local' only")
+        levels = self.local_steps.max_level + 1
+        if not self._class_records:
+            return np.empty(0), np.empty(0), np.empty((0, levels), np.int64)
+        return tuple(np.concatenate(part) for part in zip(*self._class_records))
+
+    def _handle_exits(self, since: float | None = None) -> None:
+        """Book the exits of the last call (those at ``self.time``, or after ``since`` [s] with local
+        steps, where a pedestrian exits at its own sub-step) and re-inject them."""
+        exit_time = self.exits.exit_time
+        if since is None:
+            new = np.flatnonzero(self.exits.evacuated & (exit_time == self.time))
+        else:
+            new = np.flatnonzero(self.exits.evacuated & (exit_time > since) & (exit_time <= self.time))
+            new = new[np.argsort(exit_time[new], kind="stable")]
         for i in new:
-            self.exit_events.append((self.time, int(i)))
+            self.exit_events.append((float(exit_time[i]), int(i)))
         if self.scene.reinjection is not None and len(new):
             for i in new:
                 self._reinject(int(i))

@@ -28,13 +28,15 @@ move more than a quarter skin in one step).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from .kernels.force_law import friction_coefficient, normal_magnitude
-from .kernels.geometry import FASTMATH, wall_offset, wrap
+from .errors import InvalidParameter, require_integer, require_positive
+from .kernels.force_law import friction_coefficient
+from .kernels.local_steps import MAX_LEVEL
 from .kernels.state import model_record
+from .kernels.stiffness import contact_rates, normal_stiffness
 
 #: fraction of the estimated stability limit used by ``dt="auto"`` (measured margin: docs/accuracy.md)
 SAFETY = 0.5
@@ -48,75 +50,45 @@ AUTO_INTERVAL = 10
 AUTO_SKIN_STEPS = 25
 #: bounds of ``skin="auto"`` [m] (below: the paper's skin; above: the list grows faster than rebuilds shrink)
 AUTO_SKIN_RANGE = (0.06, 0.2)
+#: fraction of each pedestrian's own stability limit its class may use with ``dt="local"``
+LOCAL_SAFETY = 0.5
+#: most classes ``dt="local"`` accepts (its force buffers hold one layer per class)
+LOCAL_MAX_LEVELS = 16
 #: integrators whose friction and desire terms are unconditionally stable
 EXACT_DAMPING = ("split", "split_implicit")  # friction and desire unconditionally stable
 
-_FD = 1e-7  # finite-difference step of the normal stiffness [m]
+@dataclass(frozen=True)
+class LocalSteps:
+    """Options of local time stepping, ``Simulator(scene, dt="local", local_steps=LocalSteps(...))``
+    (:mod:`sfm_env.kernels.local_steps`).
 
+    dt_max : the largest coarse step H [s] (default ``DT_MAX``; also at most a quarter skin at the
+        top speed, as ``dt="auto"``).
+    safety : pedestrian i's step ``H / 2^c_i`` is at most ``safety`` x its own stability limit
+        (:func:`state_dt_limit`'s per-pedestrian term, overlaps deepened by the relative approach
+        over two coarse steps); default ``LOCAL_SAFETY``. Lower is more accurate where contacts
+        are deep (soft crowds at high v_d), and costs only there.
+    max_level : the finest class: H / 2^max_level (0: one class for everyone - velocity Verlet with
+        the automatic step of the stiffest pedestrian; at most ``LOCAL_MAX_LEVELS``).
+    reclassify : coarse steps between two classifications (the look-ahead covers them; a landing
+        step, a removal or a faster crowd classifies at once); default 1.
+    """
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def _normal_stiffness(d, contact_distance, model):
-    """-d f_n / d r [N/m] at centre distance d: the local stiffness of the force law's
-    position-dependent part (:func:`~sfm_env.kernels.force_law.normal_magnitude`), by a finite
-    difference, so that any term added there is counted here."""
-    f_near = normal_magnitude(contact_distance - (d - _FD), model)
-    f_far = normal_magnitude(contact_distance - d, model)
-    return (f_near - f_far) / _FD
+    dt_max: float = DT_MAX
+    safety: float = LOCAL_SAFETY
+    max_level: int = MAX_LEVEL
+    reclassify: int = 1
 
-
-@njit(cache=True, fastmath=FASTMATH)
-def contact_rates(bodies, lists, boundary, model, lookahead):
-    """Per-pedestrian ``(omega^2 [1/s^2], lambda [1/s])`` of the current state (see the module)."""
-    x = bodies.x
-    radius = bodies.radius
-    mass = bodies.mass
-    active = bodies.active
-    ptr = lists.ptr
-    index = lists.index
-    shift = lists.shift
-    wall_ptr = lists.wall_ptr
-    wall_index = lists.wall_index
-    walls = boundary.walls
-    cutoff = model.cutoff
-    n = x.shape[0]
-    omega2 = np.zeros(n)
-    rate = np.zeros(n)
-    for i in range(n):
-        if not active[i]:
-            continue
-        rate[i] += 1.0 / model.tau
-        for k in range(ptr[i], ptr[i + 1]):
-            j = index[k]
-            rx = x[i, 0] - x[j, 0] + shift[k]
-            ry = x[i, 1] - x[j, 1]
-            d = math.sqrt(rx * rx + ry * ry)
-            if d >= cutoff or d == 0.0:
-                continue
-            de = max(d - lookahead, 1e-6)
-            cd = radius[i] + radius[j]
-            w = 1.0 / mass[i] + 1.0 / mass[j]
-            stiffness = _normal_stiffness(de, cd, model)
-            gamma = friction_coefficient(max(cd - de, 0.0), model)
-            omega2[i] += stiffness * w
-            omega2[j] += stiffness * w
-            rate[i] += gamma * w
-            rate[j] += gamma * w
-        px = wrap(x[i, 0], boundary.period)
-        for k in range(wall_ptr[i], wall_ptr[i + 1]):
-            wl = wall_index[k]
-            thickness = boundary.props[wl, 3]
-            _, _, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0], walls[wl, 1, 1],
-                                  boundary.projection and thickness == 0.0, boundary.props[wl, 0])
-            if d >= cutoff + thickness or d == 0.0:
-                continue
-            if d > 0.0:
-                de = max(d - lookahead, 1e-6)
-            else:  # beyond a one-sided wall's line (signed distance): deeper, and stiffer
-                de = d - lookahead
-            omega2[i] += _normal_stiffness(de, radius[i] + thickness, model) / mass[i]
-            gamma = friction_coefficient(max(radius[i] + thickness - de, 0.0), model)
-            rate[i] += gamma / mass[i]
-    return omega2, rate
+    def __post_init__(self):
+        require_positive("LocalSteps.dt_max", self.dt_max, "s")
+        if self.dt_max > 1.0:
+            raise InvalidParameter(f"LocalSteps.dt_max must be at most 1 s (tau = 0.5 s), got {self.dt_max!r}")
+        require_positive("LocalSteps.safety", self.safety)
+        if self.safety > 2.0:
+            raise InvalidParameter(f"LocalSteps.safety is a fraction of the stability limit, at most 2 "
+                                   f"(beyond it the explicit step is unstable by construction), got {self.safety!r}")
+        require_integer("LocalSteps.max_level", self.max_level, minimum=0, maximum=LOCAL_MAX_LEVELS)
+        require_integer("LocalSteps.reclassify", self.reclassify, minimum=1)
 
 
 def stable_dt_limit(*, omega2, damping) -> float:
@@ -206,7 +178,7 @@ def theoretical_dt_limit(*, params, integrator: str, overlap: float, contacts: i
     d = 2.0 * params.radius - overlap
     w = 2.0 / params.mass
     model = model_record(params)
-    stiffness = _normal_stiffness(d, 2.0 * params.radius, model)
+    stiffness = normal_stiffness(d, 2.0 * params.radius, model)
     gamma = friction_coefficient(max(overlap, 0.0), model)
     damping = 0.0 if integrator in EXACT_DAMPING else 1.0 / params.tau + contacts * gamma * w
     return stable_dt_limit(omega2=contacts * stiffness * w, damping=damping)

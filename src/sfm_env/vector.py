@@ -137,7 +137,7 @@ class BatchedSimulator:
     def _adopt(self, sims) -> None:
         first = sims[0]
         for sim in sims:
-            if sim.auto_dt or sim.dt != first.dt or sim.integrator != first.integrator or sim.skin != first.skin:
+            if sim.auto_dt or sim.local_dt or sim.dt != first.dt or sim.integrator != first.integrator or sim.skin != first.skin:
                 raise InvalidParameter("a batch's simulators must share one fixed dt, integrator and skin")
             if sim.force_scratch is not None:
                 raise InvalidParameter("a batch steps every scene with the serial kernel (parallel=False "

@@ -85,7 +85,9 @@ DOCSTRING_TEMPLATE = """
     Any :class:`~sfm_env.SFMParams` field (``desired_speed=2.0``, ``k_n=0``...), the scene's own
     options ({scene_options}), and ``control_interval`` (s of physics per step, default 0.1),
     ``dt`` (physics step; default None: the largest step validated inside the accuracy noise for the
-    scene and its parameters, :func:`sfm_env.stability.validated_dt`; ``"paper"``: 1e-4),
+    scene and its parameters, :func:`sfm_env.stability.validated_dt`; ``"paper"``: 1e-4; ``"local"``:
+    local time stepping, each pedestrian in a step class of its own, every control interval run
+    exactly - :class:`~sfm_env.Simulator`'s ``dt="local"``),
     ``integrator``, ``skin`` (neighbour-list skin; default: ``"auto"`` above dt = 1e-4 s, as the
     validated steps were run, else 0.06 m), ``parallel`` (the two-core kernel), ``max_cycles`` (default {max_cycles}),
     ``render_mode`` (``"rgb_array"``, ``"human"``), ``action_mode``, ``exit_mode``, ``reward``
@@ -140,10 +142,12 @@ class SFMParallelEnv(ParallelEnv):
         self._next_seed = require_seed("seed", seed)
         scene = self._scene(self._next_seed)  # validates the options, fixes the agents and spaces
         self.dt, self.dt_source = self._physics_step(dt, scene)
-        self.substeps = control_steps(control_interval=self.control_interval, dt=self.dt)
+        self.local_dt = self.dt == "local"
+        # local time stepping runs each control interval exactly (its coarse steps land on it)
+        self.substeps = None if self.local_dt else control_steps(control_interval=self.control_interval, dt=self.dt)
         # the validated steps above 1e-4 s were validated with the step's own skin ("auto"); the
         # paper's step with the simulator's default
-        self.skin = ("auto" if self.dt > PAPER_DT else DEFAULT_SKIN) if skin is None else skin
+        self.skin = ("auto" if self.local_dt or self.dt > PAPER_DT else DEFAULT_SKIN) if skin is None else skin
         n = scene.n_pedestrians
         self.possible_agents = [f"ped_{i}" for i in range(n)]
         self.agent_index = {a: i for i, a in enumerate(self.possible_agents)}
@@ -190,9 +194,11 @@ class SFMParallelEnv(ParallelEnv):
         if dt is None:
             return validated_dt(scene_name=self.scene_name, params=self.params, scene=scene)
         if isinstance(dt, str):
+            if dt == "local":
+                return "local", "local time stepping (each pedestrian in a step class of its own)"
             if dt != "paper":
-                raise InvalidParameter(f"dt must be a step in s, None (the validated step) or 'paper' (1e-4), "
-                                       f"got {dt!r}")
+                raise InvalidParameter(f"dt must be a step in s, None (the validated step), 'paper' (1e-4) or "
+                                       f"'local' (local time stepping), got {dt!r}")
             return 1e-4, "the paper's step"
         return require_positive("dt", dt, "s"), "given"
 
@@ -247,7 +253,10 @@ class SFMParallelEnv(ParallelEnv):
                                 directions=sim.target_directions()[None] if task.reward == "progress" else None)
         unstable = None
         try:
-            sim.step(self.substeps)
+            if self.local_dt:
+                sim.run(self.control_interval)
+            else:
+                sim.step(self.substeps)
         except SimulationUnstable as error:
             if self.on_unstable == "raise":
                 raise

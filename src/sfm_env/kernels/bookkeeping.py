@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .geometry import BORROWING, segment_parameter, side_of_line
+from .geometry import BORROWING, FASTMATH, segment_parameter, side_of_line
 from .neighbors import build_neighbor_list, wrap_periodic
 from .parallel import build_neighbor_list_parallel
 
@@ -36,6 +36,17 @@ def route_and_exit_bookkeeping(x, x_old, active, t_new, routes, exits):
 
     One call per step, looping inside: calling a function with array arguments once per
     pedestrian costs reference counting that dominated the step (~150 ns/pedestrian)."""
+    exited = 0
+    for i in range(x.shape[0]):
+        if active[i]:
+            exited += bookkeep_one(i, x[i, 0], x[i, 1], x_old[i, 0], x_old[i, 1], t_new, routes, exits)
+    return exited
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def bookkeep_one(i, px, py, old_x, old_y, t_new, routes, exits):
+    """:func:`route_and_exit_bookkeeping` of one active pedestrian ``i`` that drifted from
+    ``(old_x, old_y)`` to ``(px, py)`` [m]; returns 1 if it exited in this drift, else 0."""
     route_ptr = routes.ptr
     route_kind = routes.kind
     route_a = routes.a
@@ -44,41 +55,34 @@ def route_and_exit_bookkeeping(x, x_old, active, t_new, routes, exits):
     stage_side = routes.stage_side
     segments = exits.segments
     evacuated = exits.evacuated
-    exited = 0
-    for i in range(x.shape[0]):
-        if not active[i]:
-            continue
-        px = x[i, 0]
-        py = x[i, 1]
-        last = route_ptr[i + 1] - route_ptr[i] - 1
-        if stage[i] < last:
-            t = route_ptr[i] + stage[i]
-            s = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
-            if s * stage_side[i] < 0.0:
-                stage[i] += 1
-                t += 1
-                if route_kind[t] == 2:
-                    s2 = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
-                    stage_side[i] = 1.0 if s2 >= 0.0 else -1.0
-        if evacuated[i]:
-            continue
-        for e in range(segments.shape[0]):
-            ax = segments[e, 0, 0]
-            ay = segments[e, 0, 1]
-            bx = segments[e, 1, 0]
-            by = segments[e, 1, 1]
-            s_new = side_of_line(px, py, ax, ay, bx, by)
-            s_old = side_of_line(x_old[i, 0], x_old[i, 1], ax, ay, bx, by)
-            if (s_old < 0.0 <= s_new) or (s_new < 0.0 <= s_old):
-                u = segment_parameter(px, py, ax, ay, bx, by)
-                if 0.0 <= u <= 1.0:
-                    evacuated[i] = True
-                    exits.exit_time[i] = t_new
-                    exits.exit_id[i] = e
-                    exits.exit_side[i] = 1.0 if s_new >= 0.0 else -1.0
-                    exited += 1
-                    break
-    return exited
+    last = route_ptr[i + 1] - route_ptr[i] - 1
+    if stage[i] < last:
+        t = route_ptr[i] + stage[i]
+        s = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
+        if s * stage_side[i] < 0.0:
+            stage[i] += 1
+            t += 1
+            if route_kind[t] == 2:
+                s2 = side_of_line(px, py, route_a[t, 0], route_a[t, 1], route_b[t, 0], route_b[t, 1])
+                stage_side[i] = 1.0 if s2 >= 0.0 else -1.0
+    if evacuated[i]:
+        return 0
+    for e in range(segments.shape[0]):
+        ax = segments[e, 0, 0]
+        ay = segments[e, 0, 1]
+        bx = segments[e, 1, 0]
+        by = segments[e, 1, 1]
+        s_new = side_of_line(px, py, ax, ay, bx, by)
+        s_old = side_of_line(old_x, old_y, ax, ay, bx, by)
+        if (s_old < 0.0 <= s_new) or (s_new < 0.0 <= s_old):
+            u = segment_parameter(px, py, ax, ay, bx, by)
+            if 0.0 <= u <= 1.0:
+                evacuated[i] = True
+                exits.exit_time[i] = t_new
+                exits.exit_id[i] = e
+                exits.exit_side[i] = 1.0 if s_new >= 0.0 else -1.0
+                return 1
+    return 0
 
 
 @njit(**BORROWING)

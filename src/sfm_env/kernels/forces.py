@@ -42,41 +42,31 @@ def desire_forces(bodies, out, desire, routes, tau):
 @njit(**BORROWING)
 def desire_force_rows(start, stop, bodies, out, desire, routes, tau):
     """:func:`desire_forces` for the pedestrians ``start <= i < stop`` only."""
-    x = bodies.x
-    v = bodies.v
-    mass = bodies.mass
-    active = bodies.active
-    speed = desire.speed
-    mode = desire.mode
-    heading_cos = desire.cos
-    heading_sin = desire.sin
-    route_ptr = routes.ptr
-    route_kind = routes.kind
-    route_a = routes.a
-    route_b = routes.b
-    stage = routes.stage
     for i in range(start, stop):
         u = row(i)
-        if not active[u]:
-            out[u, 0] = 0.0
-            out[u, 1] = 0.0
-            continue
-        t = route_ptr[u] + stage[u]
-        kind = route_kind[t]
-        if kind == 0:
-            out[u, 0] = 0.0
-            out[u, 1] = 0.0
-            continue
-        ex, ey = desire_direction(x[u, 0], x[u, 1], kind, route_a[t, 0], route_a[t, 1],
-                                  route_b[t, 0], route_b[t, 1])
-        if mode == HEADING_RELATIVE:
-            c = heading_cos[u]
-            s = heading_sin[u]
-            ex, ey = c * ex - s * ey, s * ex + c * ey
-        elif mode == HEADING_ABSOLUTE:
-            ex = heading_cos[u]
-            ey = heading_sin[u]
-        out[u, 0], out[u, 1] = desire_force(mass[u], tau, speed[u], ex, ey, v[u, 0], v[u, 1])
+        out[u, 0], out[u, 1] = desire_force_of(u, bodies, desire, routes, tau)
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def desire_force_of(u, bodies, desire, routes, tau):
+    """The desire force ``m (v_d e - v)/tau`` (fx, fy) [N] of pedestrian ``u`` (zero when inactive or
+    when its target is None), its direction ``e`` from the heading mode."""
+    if not bodies.active[u]:
+        return 0.0, 0.0
+    t = routes.ptr[u] + routes.stage[u]
+    kind = routes.kind[t]
+    if kind == 0:
+        return 0.0, 0.0
+    ex, ey = desire_direction(bodies.x[u, 0], bodies.x[u, 1], kind, routes.a[t, 0], routes.a[t, 1],
+                              routes.b[t, 0], routes.b[t, 1])
+    if desire.mode == HEADING_RELATIVE:
+        c = desire.cos[u]
+        s = desire.sin[u]
+        ex, ey = c * ex - s * ey, s * ex + c * ey
+    elif desire.mode == HEADING_ABSOLUTE:
+        ex = desire.cos[u]
+        ey = desire.sin[u]
+    return desire_force(bodies.mass[u], tau, desire.speed[u], ex, ey, bodies.v[u, 0], bodies.v[u, 1])
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -210,10 +200,10 @@ def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipat
 def add_wall_forces(bodies, out, lists, boundary, model, crossing_dt, dissipative):
     """Add the force of every listed wall within the cut-off to ``out`` (walls are at rest).
 
-    ``boundary.props`` (W, 4): per wall its side (0 two-sided, the paper's; +-1 one-sided, acting
-    through the signed distance, :func:`~.geometry.wall_offset`), whether its ends are free, and
-    its thickness [m] (:attr:`sfm_env.Scene.wall_properties`). A wall with a thickness is a
-    capsule (a disc obstacle: zero length): it acts through the distance to the closed segment
+    ``boundary.props`` (W, 5): per wall its side (0 two-sided, the paper's; +-1 one-sided, acting
+    through the signed distance, :func:`~.geometry.wall_offset`), whether its ends are free, its
+    thickness [m] and whether it is an exit wall (:attr:`sfm_env.Scene.wall_properties`: its
+    crossings are evacuations, booked by the exit it lies on). A wall with a thickness is a capsule (a disc obstacle: zero length): it acts through the distance to the closed segment
     with contact distance ``R_i + thickness`` (round, never clipped) and the cut-off counted from
     its surface.
 
@@ -240,11 +230,7 @@ def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossi
     radius = bodies.radius
     wall_ptr = lists.wall_ptr
     wall_index = lists.wall_index
-    walls = boundary.walls
-    wall_props = boundary.props
-    projection = boundary.projection
     period = boundary.period
-    cutoff = model.cutoff
     has_contact = has_contact_terms(model, dissipative)
     code = STABLE
     culprit = -1
@@ -255,33 +241,58 @@ def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossi
         py = x[u, 1]
         for k in range(wall_ptr[u], wall_ptr[i + 1]):
             w = wall_index[k]
-            ax = walls[w, 0, 0]
-            ay = walls[w, 0, 1]
-            bx = walls[w, 1, 0]
-            by = walls[w, 1, 1]
-            side = wall_props[w, 0]
-            thickness = wall_props[w, 3]
-            if crossing_dt > 0.0 and side == 0.0 and thickness == 0.0 and code != WALL_CROSSING:
-                at = crossing_point(px, py, crossing_dt * v[u, 0], crossing_dt * v[u, 1], ax, ay, bx, by, period)
-                if at >= 0.0 and not rounds_free_end(at, math.sqrt((bx - ax) ** 2 + (by - ay) ** 2), radius[u],
-                                                     wall_props[w, 1], wall_props[w, 2]):
-                    code = WALL_CROSSING
-                    culprit = i
-                    culprit_wall = w
-            rx, ry, d = wall_offset(px, py, ax, ay, bx, by, projection and thickness == 0.0, side)
-            if d >= cutoff + thickness:
-                continue
-            if abs(d) < ON_LINE or d < thickness - radius[u]:  # on the line (no normal), or a radius deep
+            if crossing_dt > 0.0 and code != WALL_CROSSING and crosses_wall(
+                    px, py, crossing_dt * v[u, 0], crossing_dt * v[u, 1], w, radius[u], boundary):
+                code = WALL_CROSSING
+                culprit = i
+                culprit_wall = w
+            gx, gy, deep = wall_force_of(px, py, v[u, 0], v[u, 1], radius[u], w, boundary, model, has_contact,
+                                         dissipative)
+            if deep:
                 if code == STABLE:
                     code = UNSTABLE_OVERLAP
                     culprit = i
                     culprit_wall = w
                 continue
-            gx, gy = interaction_force(rx, ry, d, radius[u] + thickness, -v[u, 0], -v[u, 1], model, has_contact,
-                                       dissipative)
             f[u, 0] += gx
             f[u, 1] += gy
     return code, culprit, culprit_wall
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def crosses_wall(px, py, dx, dy, w, radius, boundary):
+    """Whether the drift ``(dx, dy)`` [m] that ended at ``(px, py)`` (x wrapped) took a centre of
+    ``radius`` [m] across wall ``w``: only two-sided segments (side 0, no thickness) that are not
+    exit walls (``props[w, 4]``: the exit they lie on books the crossing) count, and not a crossing
+    within the radius of a free end (:func:`~.geometry.rounds_free_end`)."""
+    props = boundary.props
+    if props[w, 0] != 0.0 or props[w, 3] != 0.0 or props[w, 4] != 0.0:
+        return False
+    walls = boundary.walls
+    ax = walls[w, 0, 0]
+    ay = walls[w, 0, 1]
+    bx = walls[w, 1, 0]
+    by = walls[w, 1, 1]
+    at = crossing_point(px, py, dx, dy, ax, ay, bx, by, boundary.period)
+    return at >= 0.0 and not rounds_free_end(at, math.sqrt((bx - ax) ** 2 + (by - ay) ** 2), radius, props[w, 1],
+                                             props[w, 2])
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def wall_force_of(px, py, vx, vy, radius, w, boundary, model, has_contact, dissipative):
+    """``(fx, fy, deep)``: the force [N] of wall ``w`` on a pedestrian at ``(px, py)`` (x wrapped)
+    [m] moving at ``(vx, vy)`` [m/s] (zero beyond the cut-off); ``deep`` True (and no force) when the
+    centre is on the wall's line or a radius deep behind it (see :func:`add_wall_forces`)."""
+    walls = boundary.walls
+    thickness = boundary.props[w, 3]
+    rx, ry, d = wall_offset(px, py, walls[w, 0, 0], walls[w, 0, 1], walls[w, 1, 0], walls[w, 1, 1],
+                            boundary.projection and thickness == 0.0, boundary.props[w, 0])
+    if d >= model.cutoff + thickness:
+        return 0.0, 0.0, False
+    if abs(d) < ON_LINE or d < thickness - radius:  # on the line (no normal), or a radius deep
+        return 0.0, 0.0, True
+    gx, gy = interaction_force(rx, ry, d, radius + thickness, -vx, -vy, model, has_contact, dissipative)
+    return gx, gy, False
 
 
 @njit(cache=True, fastmath=FASTMATH)

@@ -9,8 +9,8 @@ Bodies          x (N, 2) [m], v (N, 2) [m/s], f (N, 2) [N], radius (N,) [m], mas
 Desire          speed (N,) v_d [m/s], mode (heading mode, int), cos/sin (N,) of the heading angle
 Routes          ptr (N+1,), kind (M,), a/b (M, 2) [m]: per-pedestrian target stages (CSR);
                 stage (N,) current stage, stage_side (N,) side of the current stage's line
-Boundary        walls (W, 2, 2) [m], props (W, 3) (side, a free, b free), projection (bool),
-                period (x period [m], 0: none)
+Boundary        walls (W, 2, 2) [m], props (W, 5) (side, a free, b free, thickness [m], exit wall),
+                projection (bool), period (x period [m], 0: none)
 Exits           segments (E, 2, 2) [m], removal_distance [m] (<0: never), evacuated (N,) bool,
                 exit_time (N,) [s], exit_id (N,), exit_side (N,)
 Model           the scalar model parameters (every :class:`~sfm_env.SFMParams` field that is not

@@ -46,6 +46,11 @@ def random_positions(*, n: int, radius: float, rng: np.random.Generator, size: f
                            f"use fewer pedestrians (or start='lattice')")
 
 
+#: ``door_wall`` choices, and the door wall's two segments in :func:`bottleneck_walls`
+DOOR_WALLS = ("solid", "exit")
+DOOR_WALL_INDICES = (3, 4)
+
+
 def bottleneck_walls(*, room_size: float = ROOM_SIZE, door_width: float = DOOR_WIDTH,
                      outside_end: float = OUTSIDE_END) -> list:
     """Wall segments of the bottleneck (room, door wall with its gap, outside region)."""
@@ -69,7 +74,7 @@ def bottleneck_walls(*, room_size: float = ROOM_SIZE, door_width: float = DOOR_W
 def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians: int = 225,
                reinject: bool = False, door_width: float = DOOR_WIDTH, wall_model: str = "projection",
                removal_distance: float | None = 3.0, initial_speed_sigma: float = 0.1,
-               start: str = "lattice") -> Scene:
+               start: str = "lattice", door_wall: str = "solid") -> Scene:
     """The bottleneck evacuation scene.
 
     Parameters
@@ -90,8 +95,13 @@ def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians:
         lattice point moved by a seeded uniform offset of up to half a lattice spacing less a
         radius, so no two overlap) or "random" (seeded random positions in the room, no overlap) -
         starts that differ from seed to seed, e.g. for RL copies.
+    door_wall : "solid" (a pedestrian the crowd pushes through the door wall raises
+        :class:`~sfm_env.SimulationUnstable`) or "exit" (it is evacuated: it crosses the exit line
+        x = 20 there, as in the authors' runs, which counted a pedestrian out by x; soft crowds at
+        v_d >= 6-8 push one through in the first seconds at any step; docs/model.md, "Walls").
     """
     params = require_params(params)
+    door_wall = require_choice("door_wall", door_wall, DOOR_WALLS)
     start = require_choice("start", start, START_MODES)
     seed = require_seed("seed", seed)
     n = require_integer("n_pedestrians", n_pedestrians, minimum=1)
@@ -123,6 +133,7 @@ def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians:
     return Scene(
         params=params, positions=positions, velocities=velocities,
         walls=bottleneck_walls(door_width=door_width), targets=target,
+        exit_walls=DOOR_WALL_INDICES if door_wall == "exit" else (),
         exits=[((ROOM_SIZE, 0.0), (ROOM_SIZE, ROOM_SIZE))],
         removal_distance=None if reinject else removal_distance,
         reinjection=Reinjection(x_range=(0.0, 4.0), y_range=(0.0, ROOM_SIZE)) if reinject else None,

@@ -1,0 +1,549 @@
+"""Local (multi-rate) time stepping: each pedestrian in a step class, the stiff contacts sub-cycled.
+
+The scheme is the multiple-time-stepping velocity Verlet of r-RESPA (Tuckerman, Berne & Martyna,
+J. Chem. Phys. 97, 1990 (1992)) with the force split *by pedestrian*: every pedestrian i has a
+class ``c_i`` (its step ``H / 2^c_i``, H the coarse step); every interaction has the level of its
+finest pedestrian - a pair ``max(c_i, c_j)``, a wall and the desire ``c_i`` - and the force of
+level l, ``F_l``, is integrated with the step ``h_l = H / 2^l``::
+
+    step(l):  v += h_l/2 F_l / m;  [drift h_l if l = L, else step(l+1) twice];  F_l(x, v);  v += h_l/2 F_l / m
+
+from ``step(0)``. Why this scheme: a pair force enters both bodies as equal and opposite kicks at
+its own level, so Newton's third law holds per pair and momentum is conserved to round-off in a
+closed system; a pedestrian's own terms are all evaluated at least as often as its class asks,
+so the stiff pedestrians (a jam at the door) are integrated as by a uniform small step while
+the free walkers take the coarse one (no slow force kicks a fast oscillator: the resonance
+that limits force-split r-RESPA does not arise); with every pedestrian in one class it *is*
+velocity Verlet, to the bit. Asynchronous variational integrators (Lew et al. 2003) would give each
+interaction a free step of its own, but need a priority queue per event and give up the
+vectorised passes; block steps of powers of two keep every level a plain loop.
+
+Work is spent only where it is needed: a pedestrian drifts once per step of its *member level*
+``m_i`` (the finest level of its interactions, >= c_i; between two of its kicks its velocity is
+constant, so one drift of ``h_m`` equals the many small ones of the recursion), and a level-l
+force pass visits only the level-l interactions. The coarse end evaluates every interaction at
+once with the serial force kernel (:func:`~.force_pass.compute_forces`); the fine levels are
+subtracted from that total, so level 0 costs nothing extra.
+
+Classes (:func:`assign_classes`) come from the per-pedestrian stability limits of the current
+state (:func:`~.stiffness.contact_rates`, overlaps deepened by what two bodies approaching at
+their present relative speed reach in two coarse steps), re-assigned at every coarse step; the
+stiffest pedestrian sets the finest step ``safety x`` its limit and the coarse step is that times
+a power of two (at most ``h_max``). Exits, route stages, wall crossings and the neighbour-list
+skin are checked at each pedestrian's own drifts; evacuees are removed at the coarse end.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .bookkeeping import bookkeep_one, rebuild, remove_evacuees
+from .force_law import has_contact_terms, interaction_force
+from .force_pass import compute_forces
+from .forces import STABLE, UNSTABLE_OVERLAP, UNSTABLE_SPEED, WALL_CROSSING, crosses_wall, desire_force_of, \
+    wall_force_of
+from .geometry import FASTMATH, wrap
+from .motion import drifted, kicked, too_fast
+from .stiffness import contact_rates
+
+#: finest class: the coarse step divided by 2^MAX_LEVEL at most
+MAX_LEVEL = 10
+#: smallest overlap look-ahead of the classification [m] (as ``stability.LOOKAHEAD``)
+LOOKAHEAD = 0.01
+#: the classification's look-ahead covers the relative approach over this many coarse steps (beyond
+#: the ones until the next classification)
+HORIZON = 2.0
+#: a class gets coarser only when the coarser step is below its limit / HYSTERESIS
+HYSTERESIS = 1.5
+EVENT_NONE = 0
+EVENT_EXIT = 1
+EVENT_UNSTABLE = 2
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def pedestrian_limits(omega2, rate, active):
+    """Per pedestrian the explicit (velocity Verlet) stability limit [s] of its own terms,
+    ``2 / (lambda/2 + sqrt(lambda^2/4 + omega^2))`` (:mod:`sfm_env.stability`); inf if inactive."""
+    n = omega2.shape[0]
+    out = np.full(n, np.inf)
+    for i in range(n):
+        if active[i]:
+            inverse = 0.5 * rate[i] + math.sqrt(0.25 * rate[i] * rate[i] + max(omega2[i], 0.0))
+            if inverse > 0.0:
+                out[i] = 2.0 / inverse
+            elif not inverse >= 0.0:  # NaN: a non-finite state, the guards report it
+                out[i] = np.nan
+    return out
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _finest_ladder_class(allowed, dt_max, first, last):
+    """The smallest k in [first, last] with ``dt_max / 2^k <= allowed`` [s] (``last`` if none)."""
+    k = first
+    while k < last and dt_max * 0.5 ** k > allowed:
+        k += 1
+    return k
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def assign_classes(limits, active, safety, dt_max, cap, remaining, max_level, held, cls):
+    """Classes ``cls`` (in place, 0 = the coarse step) and ``(H [s], L)``: the coarse step and the
+    finest class, from the per-pedestrian limits [s].
+
+    Steps are the ladder ``dt_max / 2^k``: pedestrian i takes the largest one not above
+    ``safety x limit_i`` and not above ``cap`` [s]; the coarse step H is the largest taken, the
+    classes count the halvings from it (at most ``max_level``: if the range is wider the coarse
+    step shrinks). A class becomes coarser only when the coarser step is below
+    ``limit / HYSTERESIS`` (``held[i]``: the step it had, 0 if none; updated here), so that the
+    classes - and the force split - change rarely. When even the finest active pedestrian's
+    ladder step would overshoot ``remaining`` [s] (the end of the call), the last step is ``remaining``
+    itself, classes counted by halvings from it (no ladder, no hysteresis)."""
+    n = limits.shape[0]
+    far = 60
+    k_cap = _finest_ladder_class(cap, dt_max, 0, far)
+    if dt_max * 0.5 ** k_cap >= remaining:  # the landing step
+        finest = np.inf
+        for i in range(n):
+            if active[i] and limits[i] == limits[i]:
+                finest = min(finest, safety * limits[i])
+        big = remaining
+        top = 0
+        while top < max_level and big * 0.5 ** top > finest:
+            top += 1
+        low = top
+        for i in range(n):
+            c = 0
+            if active[i]:
+                c = _finest_ladder_class(safety * limits[i], big, 0, top)
+                low = min(low, c)
+            cls[i] = c
+            held[i] = 0.0
+        for i in range(n):
+            if active[i]:
+                cls[i] -= low
+        return big * 0.5 ** low, top - low
+    k_low = far
+    k_high = 0
+    for i in range(n):
+        if not active[i]:
+            cls[i] = k_cap
+            continue
+        allowed = safety * limits[i]
+        if not allowed == allowed:
+            allowed = 0.0
+        k = _finest_ladder_class(allowed, dt_max, k_cap, far)
+        if held[i] > 0.0:  # hysteresis: keep a finer step unless the coarser one has a margin
+            k_held = _finest_ladder_class(held[i], dt_max, k_cap, far)
+            k = max(k, min(k_held, _finest_ladder_class(allowed / HYSTERESIS, dt_max, k_cap, far)))
+        cls[i] = k
+        k_low = min(k_low, k)
+        k_high = max(k_high, k)
+    if k_low > k_high:  # nobody active
+        return min(cap, remaining), 0
+    k_low = max(k_low, k_high - max_level)
+    for i in range(n):
+        k = max(cls[i], k_low)
+        if active[i]:
+            held[i] = dt_max * 0.5 ** k
+        cls[i] = k - k_low if active[i] else 0
+    return dt_max * 0.5 ** k_low, k_high - k_low
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def pair_level(i, j, k, cls, bodies, lists, horizon):
+    """The level of the listed pair (i, j) (``k``: its slot in ``lists``): the class of its finer
+    pedestrian when the two are in contact or can reach it within ``horizon`` [s] at their relative
+    speed (plus :data:`LOOKAHEAD`), else 0 - a pair that only feels the social force is soft
+    (stiffness ``A/B e^((R_ij - r_ij)/B)`` <= A/B) and goes with the coarse step."""
+    c = max(cls[i], cls[j])
+    if c == 0:
+        return 0
+    x = bodies.x
+    v = bodies.v
+    rx = x[i, 0] - x[j, 0] + lists.shift[k]
+    ry = x[i, 1] - x[j, 1]
+    ahead = max(LOOKAHEAD, horizon * math.sqrt((v[i, 0] - v[j, 0]) ** 2 + (v[i, 1] - v[j, 1]) ** 2))
+    reach = bodies.radius[i] + bodies.radius[j] + ahead
+    return c if rx * rx + ry * ry < reach * reach else 0
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def level_pairs(bodies, lists, cls, member, top, horizon, frozen):
+    """Levels of the listed pairs (:func:`pair_level`) and the pairs of level >= 1 grouped by level:
+    ``(ptr (top+2,), first, k)`` (``k`` indexes ``lists.index``/``lists.shift``). Not ``frozen``:
+    ``member[i]`` is set to the finest level of i's interactions (``c_i`` and its pairs). With
+    ``frozen`` (a rebuild in the middle of a coarse step) ``member`` is kept and a pair is never
+    finer than either body's member level (a pair new in the list is taken at the level both bodies
+    already drift at)."""
+    lp = lists.ptr
+    index = lists.index
+    n = cls.shape[0]
+    levels = np.empty(index.shape[0], np.int64)
+    if not frozen:
+        member[:] = cls
+    ptr = np.zeros(top + 2, np.int64)
+    for i in range(n):
+        for k in range(lp[i], lp[i + 1]):
+            j = index[k]
+            lv = pair_level(i, j, k, cls, bodies, lists, horizon)
+            if frozen:
+                lv = min(lv, member[i], member[j])
+            else:
+                member[i] = max(member[i], lv)
+                member[j] = max(member[j], lv)
+            levels[k] = lv
+            if lv >= 1:
+                ptr[lv + 1] += 1
+    for lv in range(top + 1):
+        ptr[lv + 1] += ptr[lv]
+    fill = ptr[:-1].copy()
+    first = np.empty(ptr[top + 1], np.int64)
+    slot = np.empty(ptr[top + 1], np.int64)
+    for i in range(n):
+        for k in range(lp[i], lp[i + 1]):
+            lv = levels[k]
+            if lv >= 1:
+                first[fill[lv]] = i
+                slot[fill[lv]] = k
+                fill[lv] += 1
+    return ptr, first, slot
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def grouped_by(level, top):
+    """Counting sort of the pedestrians by ``level`` (0..top): ``(ptr (top+2,), order)``; the
+    pedestrians of level l are ``order[ptr[l]:ptr[l + 1]]`` and those at level >= l the suffix
+    ``order[ptr[l]:]``."""
+    n = level.shape[0]
+    ptr = np.zeros(top + 2, np.int64)
+    for i in range(n):
+        ptr[level[i] + 1] += 1
+    for lv in range(top + 1):
+        ptr[lv + 1] += ptr[lv]
+    fill = ptr[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[fill[level[i]]] = i
+        fill[level[i]] += 1
+    return ptr, order
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def level_forces(level, out, bodies, desire, routes, boundary, model, guards, lists, pairs, members, classes):
+    """``out`` = the force [N] of the level-``level`` interactions (>= 1): the desire and walls of
+    the pedestrians of that class, the pairs of that level. Rows of pedestrians below the level
+    are not touched (they stay zero). Returns ``(code, pedestrian, wall)`` of the overlap guards."""
+    member_ptr, member_order = members
+    cls_ptr, cls_order = classes
+    pair_ptr, pair_first, pair_slot = pairs
+    x = bodies.x
+    v = bodies.v
+    radius = bodies.radius
+    n = member_order.shape[0]
+    for q in range(member_ptr[level], n):
+        u = member_order[q]
+        out[u, 0] = 0.0
+        out[u, 1] = 0.0
+    code = STABLE
+    culprit = -1
+    culprit_wall = -1
+    has_contact = has_contact_terms(model, True)
+    for q in range(cls_ptr[level], cls_ptr[level + 1]):
+        u = cls_order[q]
+        if not bodies.active[u]:
+            continue
+        fx, fy = desire_force_of(u, bodies, desire, routes, model.tau)
+        px = wrap(x[u, 0], boundary.period)
+        for k in range(lists.wall_ptr[u], lists.wall_ptr[u + 1]):
+            w = lists.wall_index[k]
+            gx, gy, deep = wall_force_of(px, x[u, 1], v[u, 0], v[u, 1], radius[u], w, boundary, model, has_contact,
+                                         True)
+            if deep and code == STABLE:
+                code = UNSTABLE_OVERLAP
+                culprit = u
+                culprit_wall = w
+            fx += gx
+            fy += gy
+        out[u, 0] += fx
+        out[u, 1] += fy
+    rc2 = model.cutoff * model.cutoff
+    for q in range(pair_ptr[level], pair_ptr[level + 1]):
+        i = pair_first[q]
+        k = pair_slot[q]
+        j = lists.index[k]
+        rx = x[i, 0] - x[j, 0] + lists.shift[k]
+        ry = x[i, 1] - x[j, 1]
+        d2 = rx * rx + ry * ry
+        if d2 >= rc2 or d2 == 0.0:
+            continue
+        d = math.sqrt(d2)
+        contact = radius[i] + radius[j]
+        if d < guards.min_distance_fraction * contact and code == STABLE:
+            code = UNSTABLE_OVERLAP
+            culprit = i
+        fx, fy = interaction_force(rx, ry, d, contact, v[j, 0] - v[i, 0], v[j, 1] - v[i, 1], model, has_contact,
+                                   True)
+        out[i, 0] += fx
+        out[i, 1] += fy
+        out[j, 0] -= fx
+        out[j, 1] -= fy
+    return code, culprit, culprit_wall
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def same_array(x, y):
+    """Whether two 1-d integer arrays are equal."""
+    if x.shape[0] != y.shape[0]:
+        return False
+    for k in range(x.shape[0]):
+        if x[k] != y[k]:
+            return False
+    return True
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def same_structure(pairs, members, classes, old_pairs, old_members, old_classes):
+    """Whether two classifications' groupings (:func:`level_pairs`, :func:`grouped_by`) are equal, so
+    that their force splits are too."""
+    return (same_array(pairs[0], old_pairs[0]) and same_array(pairs[1], old_pairs[1])
+            and same_array(pairs[2], old_pairs[2]) and same_array(members[0], old_members[0])
+            and same_array(members[1], old_members[1]) and same_array(classes[0], old_classes[0])
+            and same_array(classes[1], old_classes[1]))
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def kick_members(level, h, f, bodies, members, check_speed, max_speed2):
+    """``v += (h/m) f`` [m/s] for the pedestrians of member level >= ``level``; returns the first
+    active one faster than ``sqrt(max_speed2)`` (or NaN) after the kick when ``check_speed``, else -1."""
+    member_ptr, member_order = members
+    v = bodies.v
+    first = -1
+    for q in range(member_ptr[level], member_order.shape[0]):
+        u = member_order[q]
+        vx, vy = kicked(v[u, 0], v[u, 1], f[u, 0], f[u, 1], h / bodies.mass[u])
+        v[u, 0] = vx
+        v[u, 1] = vy
+        if check_speed and first < 0 and bodies.active[u] and too_fast(vx, vy, max_speed2):
+            first = u
+    return first
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def split_forces(total, split, top, uniform, bodies, desire, routes, boundary, model, guards, lists, pairs, members,
+                 classes):
+    """Partition the total force ``total`` [N] (all interactions, this state) into ``split[l]``,
+    l = 0..top: the fine levels by :func:`level_forces`, level 0 the rest (``total`` minus them);
+    with ``uniform`` (one class) ``split[0] = total``. Returns the guards' ``(code, pedestrian, wall)``."""
+    code = STABLE
+    culprit = -1
+    wall = -1
+    split[0, :, :] = total
+    if uniform:
+        return code, culprit, wall
+    n = total.shape[0]
+    for lv in range(1, top + 1):
+        split[lv, :, :] = 0.0
+        c, p, w = level_forces(lv, split[lv], bodies, desire, routes, boundary, model, guards, lists, pairs, members,
+                               classes)
+        if c != STABLE and code == STABLE:
+            code, culprit, wall = c, p, w
+        for i in range(n):
+            split[0, i, 0] -= split[lv, i, 0]
+            split[0, i, 1] -= split[lv, i, 1]
+    return code, culprit, wall
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def classify(bodies, boundary, model, lists, safety, dt_max, cap, remaining, max_level, horizon_steps, held, cls,
+             member):
+    """Classes, member levels and the level structures of the current state: ``(H, top, uniform,
+    pairs, members, classes)`` (:func:`assign_classes`, :func:`level_pairs`, :func:`grouped_by`);
+    overlaps and contacts looked ``horizon_steps`` coarse steps ahead at the relative speeds."""
+    omega2, rate = contact_rates(bodies, lists, boundary, model, LOOKAHEAD, horizon_steps * min(cap, remaining))
+    limits = pedestrian_limits(omega2, rate, bodies.active)
+    big, top = assign_classes(limits, bodies.active, safety, dt_max, cap, remaining, max_level, held, cls)
+    pairs = level_pairs(bodies, lists, cls, member, top, horizon_steps * big, False)
+    for i in range(cls.shape[0]):
+        if not bodies.active[i]:
+            member[i] = 0
+    return big, top, top == 0, pairs, grouped_by(member, top), grouped_by(cls, top)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def top_speed(bodies, floor):
+    """The largest active speed [m/s], at least ``floor``."""
+    top = floor
+    for i in range(bodies.x.shape[0]):
+        if bodies.active[i]:
+            s = math.sqrt(bodies.v[i, 0] ** 2 + bodies.v[i, 1] ** 2)
+            top = max(top, s)
+    return top
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def coarse_cap(dt_max, skin, bodies, speed_floor):
+    """The largest coarse step [s]: ``dt_max``, and a quarter ``skin`` [m] at the top speed (at
+    least ``speed_floor`` [m/s])."""
+    return min(dt_max, 0.25 * skin / top_speed(bodies, speed_floor))
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, boundary, exits, model, guards, upkeep,
+                  lists, dt_max, safety, max_level, reclassify, speed_floor, record_t, record_h, record_counts):
+    """Up to ``max_steps`` coarse steps from ``t`` [s], the last one landing on ``t_end`` [s].
+
+    ``dt_max`` [s]: the largest coarse step (also at most a quarter skin at the top speed, which is
+    at least ``speed_floor`` [m/s]); ``safety`` and ``max_level``: see :func:`assign_classes`;
+    ``reclassify``: coarse steps between two classifications (the look-ahead covers them).
+    Per coarse step q, ``record_t[q]``, ``record_h[q]`` get its start [s] and coarse step [s] and
+    ``record_counts[q, c]`` the active pedestrians of class c. ``bodies.f`` is recomputed here.
+    Returns ``(steps, t, event, pedestrian, code, wall, lists, rebuilds, pedestrian_steps)``:
+    ``pedestrian_steps`` counts the physics steps (one pedestrian advanced by one drift).
+    """
+    n = bodies.x.shape[0]
+    max_speed2 = guards.max_speed * guards.max_speed
+    has_exits = exits.segments.shape[0] > 0
+    bookkeeping = has_exits or routes.kind.shape[0] > routes.ptr.shape[0] - 1
+    remove = exits.removal_distance >= 0.0
+    has_walls = boundary.walls.shape[0] > 0
+    half_skin2 = 0.25 * upkeep.skin * upkeep.skin
+    horizon_steps = HORIZON + reclassify - 1
+    rebuilds = 0
+    physics_steps = 0
+    cls = np.zeros(n, np.int64)
+    member = np.zeros(n, np.int64)
+    held = np.zeros(n)
+    split = np.zeros((max_level + 1, n, 2))
+    next_split = np.zeros((max_level + 1, n, 2))
+    code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
+    if code != STABLE:
+        return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
+    cap = coarse_cap(dt_max, upkeep.skin, bodies, speed_floor)
+    big, top, uniform, pairs, members, classes = classify(bodies, boundary, model, lists, safety, dt_max, cap,
+                                                          t_end - t, max_level, horizon_steps, held, cls, member)
+    code, culprit, wall = split_forces(bodies.f, split, top, uniform, bodies, desire, routes, boundary, model, guards,
+                                       lists, pairs, members, classes)
+    if code != STABLE:
+        return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
+    age = 0  # coarse steps since the classification
+    for step in range(max_steps):
+        if not t < t_end:
+            return step, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps
+        record_t[step] = t
+        record_h[step] = big
+        record_counts[step, :] = 0
+        for i in range(n):
+            if bodies.active[i]:
+                record_counts[step, cls[i]] += 1
+        n_fine = 1 << top
+        h_fine = big / n_fine
+        member_ptr, member_order = members
+        exited = 0
+        for s in range(n_fine):
+            # the openings: every level whose sub-step starts here (kicks commute; coarse first)
+            for lv in range(top + 1):
+                if s % (n_fine >> lv) == 0:
+                    kick_members(lv, 0.5 * big * 0.5 ** lv, split[lv], bodies, members, False, max_speed2)
+            # the drifts: each pedestrian by its member level's step, at the start of its sub-step
+            need_rebuild = False
+            for m in range(top + 1):
+                span = n_fine >> m
+                if s % span != 0:
+                    continue
+                h = big * 0.5 ** m
+                t_new = t + (s + span) * h_fine
+                for q in range(member_ptr[m], member_ptr[m + 1]):
+                    u = member_order[q]
+                    if not bodies.active[u]:
+                        continue
+                    old_x = bodies.x[u, 0]
+                    old_y = bodies.x[u, 1]
+                    px, py, strayed = drifted(old_x, old_y, bodies.v[u, 0], bodies.v[u, 1], h, True,
+                                              upkeep.x_ref[u, 0], upkeep.x_ref[u, 1], half_skin2)
+                    bodies.x[u, 0] = px
+                    bodies.x[u, 1] = py
+                    need_rebuild = need_rebuild or strayed
+                    physics_steps += 1
+                    if has_walls:
+                        wx = wrap(px, boundary.period)
+                        for k in range(lists.wall_ptr[u], lists.wall_ptr[u + 1]):
+                            w = lists.wall_index[k]
+                            if crosses_wall(wx, py, h * bodies.v[u, 0], h * bodies.v[u, 1], w, bodies.radius[u],
+                                            boundary):
+                                return (step, t + (s + 1) * h_fine, EVENT_UNSTABLE, u, WALL_CROSSING, w, lists,
+                                        rebuilds, physics_steps)
+                    if bookkeeping:
+                        exited += bookkeep_one(u, px, py, old_x, old_y, t_new, routes, exits)
+            if need_rebuild:
+                lists = rebuild(bodies, boundary, model, upkeep, 0)
+                rebuilds += 1
+                if not uniform:
+                    pairs = level_pairs(bodies, lists, cls, member, top, horizon_steps * big, True)
+            if s == n_fine - 1:
+                break
+            # the closings of the fine levels whose sub-step ends here (fine first)
+            for lv in range(top, 0, -1):
+                if (s + 1) % (n_fine >> lv) != 0:
+                    continue
+                code, culprit, wall = level_forces(lv, split[lv], bodies, desire, routes, boundary, model, guards,
+                                                   lists, pairs, members, classes)
+                fast = kick_members(lv, 0.5 * big * 0.5 ** lv, split[lv], bodies, members, True, max_speed2)
+                if code == STABLE and fast >= 0:
+                    code, culprit, wall = UNSTABLE_SPEED, fast, -1
+                if code != STABLE:
+                    return step, t + (s + 1) * h_fine, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, \
+                        physics_steps
+        # the coarse end: every level closes; evacuees leave first
+        removed = has_exits and remove and remove_evacuees(bodies, exits)
+        if removed:
+            lists = rebuild(bodies, boundary, model, upkeep, 0)
+            rebuilds += 1
+            if not uniform:
+                pairs = level_pairs(bodies, lists, cls, member, top, horizon_steps * big, True)
+        t_next = t + big
+        code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
+        if code == STABLE:
+            code, culprit, wall = split_forces(bodies.f, split, top, uniform, bodies, desire, routes, boundary, model,
+                                               guards, lists, pairs, members, classes)
+        if code != STABLE:
+            return step + 1, t_next, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
+        # the next step's classes and split, from the same forces (velocities before the closing kicks):
+        # a new classification every `reclassify` steps, before a landing step, and after a removal;
+        # in between the same classes, levels and split (the split just computed serves the opening)
+        old_top = top
+        old_members = members
+        age += 1
+        cap = coarse_cap(dt_max, upkeep.skin, bodies, speed_floor)
+        renew = age >= reclassify or removed or t_next + big > t_end or cap < big
+        if renew and t_next < t_end:
+            age = 0
+            old_pairs = pairs
+            old_classes = classes
+            big_next, top, uniform, pairs, members, classes = classify(
+                bodies, boundary, model, lists, safety, dt_max, cap, t_end - t_next, max_level, horizon_steps, held,
+                cls, member)
+            if top == old_top and same_structure(pairs, members, classes, old_pairs, old_members, old_classes):
+                renew = False  # the same split: the one just computed serves the opening
+            else:
+                code, culprit, wall = split_forces(bodies.f, next_split, top, uniform, bodies, desire, routes,
+                                                   boundary, model, guards, lists, pairs, members, classes)
+        else:
+            big_next = big
+        fast = -1
+        for lv in range(old_top, -1, -1):
+            first = kick_members(lv, 0.5 * big * 0.5 ** lv, split[lv], bodies, old_members, True, max_speed2)
+            if fast < 0:
+                fast = first
+        if code == STABLE and fast >= 0:
+            code, culprit, wall = UNSTABLE_SPEED, fast, -1
+        t = t_next
+        big = big_next
+        if code != STABLE:
+            return step + 1, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
+        if renew:
+            split, next_split = next_split, split
+        if exited > 0 and stop_on_exit:
+            return step + 1, t, EVENT_EXIT, -1, STABLE, -1, lists, rebuilds, physics_steps
+    return max_steps, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps

@@ -1,0 +1,103 @@
+"""Per-pedestrian stiffness and damping rates of the current state: what the stability estimate
+(:mod:`sfm_env.stability`, ``dt="auto"``) and the step classes of local time stepping
+(:mod:`.local_steps`) are computed from.
+
+Per pedestrian i (Gershgorin bound of the linearised dynamics, masses m_i)::
+
+    omega_i^2  = sum_j K_ij (1/m_i + 1/m_j) + sum_W K_iW/m_i                   [1/s^2]
+    lambda_i   = 1/tau + sum_j gamma_ij (1/m_i + 1/m_j) + sum_W gamma_iW/m_i   [1/s]
+
+with the normal stiffness ``K = -d f_n/d r`` [N/m] (read off the force law's position-dependent
+part :func:`~.force_law.normal_magnitude` by a finite difference, so the force law lives in one
+place) and the friction rate ``gamma = k_t g(R_ij - r_ij)`` [kg/s]
+(:func:`~.force_law.friction_coefficient`), every overlap taken a look-ahead deeper than it is.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .force_law import friction_coefficient, normal_magnitude
+from .geometry import FASTMATH, wall_offset, wrap
+
+_FD = 1e-7  # finite-difference step of the normal stiffness [m]
+
+
+@njit(cache=True, fastmath=FASTMATH, inline="always")
+def normal_stiffness(d, contact_distance, model):
+    """-d f_n / d r [N/m] at centre distance d [m]: the local stiffness of the force law's
+    position-dependent part (:func:`~.force_law.normal_magnitude`), by a finite difference, so
+    that any term added there is counted here."""
+    f_near = normal_magnitude(contact_distance - (d - _FD), model)
+    f_far = normal_magnitude(contact_distance - d, model)
+    return (f_near - f_far) / _FD
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def contact_rates(bodies, lists, boundary, model, lookahead, horizon=0.0):
+    """Per-pedestrian ``(omega^2 [1/s^2], lambda [1/s])`` of the current state (see the module).
+
+    Each pair's overlap is taken ``max(lookahead, horizon |v_i - v_j|)`` [m] deeper than it is
+    (a wall's ``max(lookahead, horizon |v_i|)``): ``horizon`` [s] = 0 gives the one look-ahead of
+    ``dt="auto"``; local time stepping passes twice its coarse step (the depth two bodies approaching
+    at their present speeds reach before the next classification, with a factor 2 for the change of
+    speed in between)."""
+    x = bodies.x
+    v = bodies.v
+    radius = bodies.radius
+    mass = bodies.mass
+    active = bodies.active
+    ptr = lists.ptr
+    index = lists.index
+    shift = lists.shift
+    wall_ptr = lists.wall_ptr
+    wall_index = lists.wall_index
+    walls = boundary.walls
+    cutoff = model.cutoff
+    n = x.shape[0]
+    omega2 = np.zeros(n)
+    rate = np.zeros(n)
+    for i in range(n):
+        if not active[i]:
+            continue
+        rate[i] += 1.0 / model.tau
+        for k in range(ptr[i], ptr[i + 1]):
+            j = index[k]
+            rx = x[i, 0] - x[j, 0] + shift[k]
+            ry = x[i, 1] - x[j, 1]
+            d = math.sqrt(rx * rx + ry * ry)
+            ahead = lookahead
+            if horizon > 0.0:
+                ahead = max(lookahead, horizon * math.sqrt((v[i, 0] - v[j, 0]) ** 2 + (v[i, 1] - v[j, 1]) ** 2))
+            if d >= cutoff or d == 0.0:
+                continue
+            de = max(d - ahead, 1e-6)
+            cd = radius[i] + radius[j]
+            w = 1.0 / mass[i] + 1.0 / mass[j]
+            stiffness = normal_stiffness(de, cd, model)
+            gamma = friction_coefficient(max(cd - de, 0.0), model)
+            omega2[i] += stiffness * w
+            omega2[j] += stiffness * w
+            rate[i] += gamma * w
+            rate[j] += gamma * w
+        px = wrap(x[i, 0], boundary.period)
+        ahead = lookahead
+        if horizon > 0.0:
+            ahead = max(lookahead, horizon * math.sqrt(v[i, 0] ** 2 + v[i, 1] ** 2))
+        for k in range(wall_ptr[i], wall_ptr[i + 1]):
+            wl = wall_index[k]
+            thickness = boundary.props[wl, 3]
+            _, _, d = wall_offset(px, x[i, 1], walls[wl, 0, 0], walls[wl, 0, 1], walls[wl, 1, 0], walls[wl, 1, 1],
+                                  boundary.projection and thickness == 0.0, boundary.props[wl, 0])
+            if d >= cutoff + thickness or d == 0.0:
+                continue
+            if d > 0.0:
+                de = max(d - ahead, 1e-6)
+            else:  # beyond a one-sided wall's line (signed distance): deeper, and stiffer
+                de = d - ahead
+            omega2[i] += normal_stiffness(de, radius[i] + thickness, model) / mass[i]
+            gamma = friction_coefficient(max(radius[i] + thickness - de, 0.0), model)
+            rate[i] += gamma / mass[i]
+    return omega2, rate
