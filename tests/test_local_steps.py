@@ -32,14 +32,15 @@ def test_one_class_is_velocity_verlet_to_the_bit(scene, steps):
     assert np.all(coarse == 1e-4) and np.all(counts[:, 1:] == 0)
 
 
-def _closed_cluster(seed=0, n=40):
-    """A free cluster (no walls, no targets: no external force) of pedestrians pressed together
-    with random velocities, so that deep contacts (fine classes) and loose ones (coarse) coexist."""
+def _closed_cluster(seed=0, n=48):
+    """A free group (no walls, no targets: no external force): a loose lattice of pedestrians with
+    random velocities, and every sixth one pressed 3 cm into a neighbour - deep contacts (fine
+    classes) among free walkers (the coarse class)."""
     rng = np.random.default_rng(seed)
     side = int(np.ceil(np.sqrt(n)))
-    grid = np.array([(i % side, i // side) for i in range(n)], float) * 0.44  # 2 cm overlaps
-    positions = grid + rng.uniform(-0.004, 0.004, grid.shape)
-    velocities = rng.normal(0.0, 1.0, (n, 2))
+    positions = np.array([(i % side, i // side) for i in range(n)], float) * 1.2
+    positions[::6] += (0.76, 0.0)  # 1.2 - 0.76 = 0.44 m from the next one: 2 cm overlap
+    velocities = rng.normal(0.0, 0.5, (n, 2))
     masses = rng.uniform(50.0, 90.0, n)
     return Scene(params=SFMParams(k_n=1.2e6, k_t=2.4e5), positions=positions, velocities=velocities, masses=masses,
                  targets=None, max_initial_overlap=0.05)
@@ -49,9 +50,9 @@ def test_momentum_is_conserved_across_classes():
     scene = _closed_cluster()
     sim = Simulator(scene, dt="local")
     p0 = (scene.masses[:, None] * sim.velocities).sum(axis=0)
-    sim.run(0.1)  # the cluster flies apart (no external force): its contacts live ~0.05 s
+    sim.run(0.1)
     times, steps, counts = sim.step_classes
-    assert ((counts > 0).sum(axis=1)[:10] >= 2).all()  # several classes at once
+    assert ((counts > 0).sum(axis=1)[:4] >= 2).all()  # several classes at once (the contacts last ~40 ms)
     assert (counts > 0).sum(axis=1).max() >= 3
     p1 = (scene.masses[:, None] * sim.velocities).sum(axis=0)
     scale = (scene.masses[:, None] * np.abs(scene.velocities)).sum()
@@ -60,16 +61,18 @@ def test_momentum_is_conserved_across_classes():
 
 
 def test_each_pair_obeys_newtons_third_law_in_the_level_passes():
-    """A two-body system with one body pinned to the finest class by a deep contact: the total
-    momentum of the pair stays put to round-off although the bodies drift at different rates."""
-    scene = Scene(params=SFMParams(k_n=1.2e6), positions=[(0.0, 0.0), (0.42, 0.0), (1.5, 0.3)],
-                  velocities=[(0.3, 0.1), (-0.2, 0.0), (0.5, -0.4)], masses=[60.0, 80.0, 70.0], targets=None,
+    """One deep contact among loners (no walls, no targets): the pair is sub-cycled, the loners are
+    not, and the total momentum stays put to round-off although the bodies drift at different rates."""
+    loners = [(3.0 + 1.5 * (k % 5), 1.5 * (k // 5)) for k in range(20)]
+    rng = np.random.default_rng(1)
+    scene = Scene(params=SFMParams(k_n=1.2e6), positions=[(0.0, 0.0), (0.42, 0.0)] + loners,
+                  velocities=rng.normal(0.0, 0.4, (22, 2)), masses=rng.uniform(50.0, 90.0, 22), targets=None,
                   max_initial_overlap=0.05)
     sim = Simulator(scene, dt="local")
     p0 = (scene.masses[:, None] * scene.velocities).sum(axis=0)
     sim.run(0.2)
     _, _, counts = sim.step_classes
-    assert counts[0].tolist()[:2] != [3, 0]  # the contact pair is finer than the loner
+    assert counts[0, 0] == 20 and counts[0, 1:].sum() == 2  # the contact pair is finer than the loners
     p1 = (scene.masses[:, None] * sim.velocities).sum(axis=0)
     np.testing.assert_allclose(p1, p0, atol=1e-12)
 
@@ -86,7 +89,9 @@ def test_free_walkers_take_the_coarse_step_and_the_jam_fine_ones():
     late = (times > 6.0) & (times < 7.9)  # before the landing steps of the end of run()
     assert counts[late, 1:].sum(axis=1).min() > 0  # the jam at the door is sub-cycled
     assert counts[late, 0].mean() > 0.3 * sim.n_pedestrians  # ... and the room mostly is not
-    assert sim.physics_steps < sim.n_pedestrians * sim.time / steps.min()
+    top = np.array([np.flatnonzero(c)[-1] for c in counts])
+    finest = (steps * 0.5 ** top)[late].min()
+    assert sim.physics_steps < 0.5 * sim.n_pedestrians * sim.time / finest  # under half of a uniform finest step
 
 
 def test_evacuation_books_every_exit_at_its_own_substep():

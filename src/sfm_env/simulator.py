@@ -473,6 +473,8 @@ class Simulator:
         if self.local_dt:
             while n_steps > 0:
                 done, stopped = self._advance_local(min(n_steps, LOCAL_CHUNK), math.inf, stop_on_exit)
+                if done == 0:
+                    raise RuntimeError(f"local time stepping made no step at t = {self.time} s (an engine bug)")
                 n_steps -= done
                 if stopped:
                     return

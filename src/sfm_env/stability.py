@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidParameter, require_integer, require_positive
+from .errors import InvalidParameter, require_integer, require_non_negative, require_positive
 from .kernels.force_law import friction_coefficient
 from .kernels.local_steps import MAX_LEVEL
 from .kernels.state import model_record
@@ -52,6 +52,9 @@ AUTO_SKIN_STEPS = 25
 AUTO_SKIN_RANGE = (0.06, 0.2)
 #: fraction of each pedestrian's own stability limit its class may use with ``dt="local"``
 LOCAL_SAFETY = 0.5
+#: simulated time between two classifications of ``dt="local"`` [s] (every coarse step when they are
+#: longer: the bottleneck's 5-10 ms; every ~70 steps of the stiff-friction corridor's 30 us)
+LOCAL_RECLASSIFY = 2e-3
 #: most classes ``dt="local"`` accepts (its force buffers hold one layer per class)
 LOCAL_MAX_LEVELS = 16
 #: integrators whose friction and desire terms are unconditionally stable
@@ -70,14 +73,15 @@ class LocalSteps:
         are deep (soft crowds at high v_d), and costs only there.
     max_level : the finest class: H / 2^max_level (0: one class for everyone - velocity Verlet with
         the automatic step of the stiffest pedestrian; at most ``LOCAL_MAX_LEVELS``).
-    reclassify : coarse steps between two classifications (the look-ahead covers them; a landing
-        step, a removal or a faster crowd classifies at once); default 1.
+    reclassify : simulated time [s] between two classifications, at least one coarse step (the
+        look-ahead covers it; a landing step, a removal or a faster crowd classifies at once);
+        default ``LOCAL_RECLASSIFY``.
     """
 
     dt_max: float = DT_MAX
     safety: float = LOCAL_SAFETY
     max_level: int = MAX_LEVEL
-    reclassify: int = 1
+    reclassify: float = LOCAL_RECLASSIFY
 
     def __post_init__(self):
         require_positive("LocalSteps.dt_max", self.dt_max, "s")
@@ -88,7 +92,7 @@ class LocalSteps:
             raise InvalidParameter(f"LocalSteps.safety is a fraction of the stability limit, at most 2 "
                                    f"(beyond it the explicit step is unstable by construction), got {self.safety!r}")
         require_integer("LocalSteps.max_level", self.max_level, minimum=0, maximum=LOCAL_MAX_LEVELS)
-        require_integer("LocalSteps.reclassify", self.reclassify, minimum=1)
+        require_non_negative("LocalSteps.reclassify", self.reclassify, "s")
 
 
 def stable_dt_limit(*, omega2, damping) -> float:

@@ -57,6 +57,11 @@ LOOKAHEAD = 0.01
 HORIZON = 2.0
 #: a class gets coarser only when the coarser step is below its limit / HYSTERESIS
 HYSTERESIS = 1.5
+#: cost of one sub-cycled pair in a level pass, in listed pairs of the full (vectorised) pass:
+#: measured 30-50 ns per contact pair vs ~9 ns per listed pair (bottleneck, 1375 listed pairs)
+FINE_PAIR_COST = 3.0
+#: cost of one pedestrian's step (kicks, drift, desire, walls, bookkeeping), in listed pairs
+ROW_COST = 2.0
 EVENT_NONE = 0
 EVENT_EXIT = 1
 EVENT_UNSTABLE = 2
@@ -356,15 +361,39 @@ def split_forces(total, split, top, uniform, bodies, desire, routes, boundary, m
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def classify(bodies, boundary, model, lists, safety, dt_max, cap, remaining, max_level, horizon_steps, held, cls,
-             member):
+def classify(bodies, boundary, model, lists, safety, dt_max, cap, remaining, max_level, interval, held, cls, member):
     """Classes, member levels and the level structures of the current state: ``(H, top, uniform,
     pairs, members, classes)`` (:func:`assign_classes`, :func:`level_pairs`, :func:`grouped_by`);
-    overlaps and contacts looked ``horizon_steps`` coarse steps ahead at the relative speeds."""
-    omega2, rate = contact_rates(bodies, lists, boundary, model, LOOKAHEAD, horizon_steps * min(cap, remaining))
+    overlaps and contacts looked ahead over ``interval`` [s] (until the next classification) and
+    :data:`HORIZON` coarse steps at the relative speeds.
+
+    When the sub-cycled pairs would cost more than one uniform step of the finest class for
+    everyone (the work model: a fine pair costs :data:`FINE_PAIR_COST` listed pairs of the full
+    pass, ``2^l + 1`` times per coarse step at level l; a pedestrian's kicks, drift and own terms
+    :data:`ROW_COST` per step of its member level), everyone takes the finest step instead:
+    velocity Verlet at that step (a crowd in contact everywhere has nothing local to exploit)."""
+    omega2, rate = contact_rates(bodies, lists, boundary, model, LOOKAHEAD, interval + HORIZON * min(cap, remaining))
     limits = pedestrian_limits(omega2, rate, bodies.active)
     big, top = assign_classes(limits, bodies.active, safety, dt_max, cap, remaining, max_level, held, cls)
-    pairs = level_pairs(bodies, lists, cls, member, top, horizon_steps * big, False)
+    pairs = level_pairs(bodies, lists, cls, member, top, interval + HORIZON * big, False)
+    if top > 0:
+        listed = float(lists.index.shape[0])
+        multi = listed
+        for lv in range(1, top + 1):
+            multi += FINE_PAIR_COST * (2.0 ** lv + 1.0) * (pairs[0][lv + 1] - pairs[0][lv])
+        rows = 0.0
+        for i in range(cls.shape[0]):
+            if bodies.active[i]:
+                rows += 1.0
+                multi += ROW_COST * 2.0 ** member[i]
+        if multi > 2.0 ** top * (listed + ROW_COST * rows):
+            big *= 0.5 ** top
+            top = 0
+            for i in range(cls.shape[0]):
+                cls[i] = 0
+                if bodies.active[i]:
+                    held[i] = big
+            pairs = level_pairs(bodies, lists, cls, member, top, interval + HORIZON * big, False)
     for i in range(cls.shape[0]):
         if not bodies.active[i]:
             member[i] = 0
@@ -396,7 +425,8 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
 
     ``dt_max`` [s]: the largest coarse step (also at most a quarter skin at the top speed, which is
     at least ``speed_floor`` [m/s]); ``safety`` and ``max_level``: see :func:`assign_classes`;
-    ``reclassify``: coarse steps between two classifications (the look-ahead covers them).
+    ``reclassify`` [s]: simulated time between two classifications (at least one coarse step; the
+    look-ahead covers it).
     Per coarse step q, ``record_t[q]``, ``record_h[q]`` get its start [s] and coarse step [s] and
     ``record_counts[q, c]`` the active pedestrians of class c. ``bodies.f`` is recomputed here.
     Returns ``(steps, t, event, pedestrian, code, wall, lists, rebuilds, pedestrian_steps)``:
@@ -409,7 +439,6 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
     remove = exits.removal_distance >= 0.0
     has_walls = boundary.walls.shape[0] > 0
     half_skin2 = 0.25 * upkeep.skin * upkeep.skin
-    horizon_steps = HORIZON + reclassify - 1
     rebuilds = 0
     physics_steps = 0
     cls = np.zeros(n, np.int64)
@@ -422,12 +451,12 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
         return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
     cap = coarse_cap(dt_max, upkeep.skin, bodies, speed_floor)
     big, top, uniform, pairs, members, classes = classify(bodies, boundary, model, lists, safety, dt_max, cap,
-                                                          t_end - t, max_level, horizon_steps, held, cls, member)
+                                                          t_end - t, max_level, reclassify, held, cls, member)
     code, culprit, wall = split_forces(bodies.f, split, top, uniform, bodies, desire, routes, boundary, model, guards,
                                        lists, pairs, members, classes)
     if code != STABLE:
         return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
-    age = 0  # coarse steps since the classification
+    classified = t  # time of the last classification
     for step in range(max_steps):
         if not t < t_end:
             return step, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps
@@ -480,7 +509,7 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
                 lists = rebuild(bodies, boundary, model, upkeep, 0)
                 rebuilds += 1
                 if not uniform:
-                    pairs = level_pairs(bodies, lists, cls, member, top, horizon_steps * big, True)
+                    pairs = level_pairs(bodies, lists, cls, member, top, reclassify + HORIZON * big, True)
             if s == n_fine - 1:
                 break
             # the closings of the fine levels whose sub-step ends here (fine first)
@@ -501,8 +530,10 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
             lists = rebuild(bodies, boundary, model, upkeep, 0)
             rebuilds += 1
             if not uniform:
-                pairs = level_pairs(bodies, lists, cls, member, top, horizon_steps * big, True)
+                pairs = level_pairs(bodies, lists, cls, member, top, reclassify + HORIZON * big, True)
         t_next = t + big
+        if t_end < np.inf and abs(t_next - t_end) <= 1e-12 * max(1.0, abs(t_end)):
+            t_next = t_end  # landed: no round-off sliver of a step after it
         code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
         if code == STABLE:
             code, culprit, wall = split_forces(bodies.f, split, top, uniform, bodies, desire, routes, boundary, model,
@@ -510,19 +541,19 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
         if code != STABLE:
             return step + 1, t_next, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
         # the next step's classes and split, from the same forces (velocities before the closing kicks):
-        # a new classification every `reclassify` steps, before a landing step, and after a removal;
+        # a new classification every `reclassify` seconds, before a landing step, after a removal and
+        # when the crowd got faster (a smaller cap);
         # in between the same classes, levels and split (the split just computed serves the opening)
         old_top = top
         old_members = members
-        age += 1
         cap = coarse_cap(dt_max, upkeep.skin, bodies, speed_floor)
-        renew = age >= reclassify or removed or t_next + big > t_end or cap < big
+        renew = t_next - classified >= reclassify or removed or t_next + big > t_end or cap < big
         if renew and t_next < t_end:
-            age = 0
+            classified = t_next
             old_pairs = pairs
             old_classes = classes
             big_next, top, uniform, pairs, members, classes = classify(
-                bodies, boundary, model, lists, safety, dt_max, cap, t_end - t_next, max_level, horizon_steps, held,
+                bodies, boundary, model, lists, safety, dt_max, cap, t_end - t_next, max_level, reclassify, held,
                 cls, member)
             if top == old_top and same_structure(pairs, members, classes, old_pairs, old_members, old_classes):
                 renew = False  # the same split: the one just computed serves the opening
