@@ -8,7 +8,7 @@ One seed per case (seed 0), ``dt="local"`` with the default ``LocalSteps``. Writ
 ``docs/figures/local_classes.png`` and prints a per-case summary (mean pedestrian share per class,
 mean work share per class, mean coarse step).
 
-    python benchmarks/local_classes.py [--safety 0.5] [--out docs/figures/local_classes.png]
+    python benchmarks/local_classes.py [--safety 1.0] [--out docs/figures/local_classes.png]
 """
 from __future__ import annotations
 

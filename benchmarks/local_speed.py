@@ -7,7 +7,7 @@ interleaved (method order rotated per seed, so that a drift of the machine's spe
 alike) and the wall seconds per simulated second are summed over the seeds. Accuracy is not
 measured here: it comes from the 10-seed runs (``speed_accuracy.py --runs
 docs/figures/local_stepping_runs.jsonl``), which this script reads to say which settings are inside
-the noise. Writes ``docs/benchmark/local_speed.json`` and prints the table.
+the noise (or within 2 standard errors of velocity Verlet at 1e-4). Writes ``docs/benchmark/local_speed.json`` and prints the table.
 
     python benchmarks/local_speed.py [--seeds 0,1] [--safety 0.5,1.0] [--cases bottleneck,corridor]
 """
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import time
@@ -26,25 +27,35 @@ OUT = "docs/benchmark/local_speed.json"
 PAPER = ("velocity_verlet", 1e-4, 0.06)
 
 
-def inside_noise(runs: list[dict], scene: str) -> dict:
-    """``{(integrator, dt, skin): inside the noise}`` of the 10-seed runs of ``scene``."""
+def verdicts_of(runs: list[dict], scene: str) -> dict:
+    """``{(integrator, dt, skin): accurate}`` of the 10-seed runs of ``scene``: inside the noise of the
+    2.5e-5 reference (2 x its SEM), or within 2 standard errors of velocity Verlet at 1e-4 in every
+    observable (the paper's method as the yardstick where the reference's own noise dominates)."""
     if not any(r["scene"] == scene for r in runs):
-        return {}
-    _, rows = summarise(runs, scene, 2.5e-5)
-    return {(r["integrator"], r["dt"], r["skin"]): (not r["unstable"]) and r["inside_noise"] for r in rows}
+        return {}, []
+    reference, rows = summarise(runs, scene, 2.5e-5)
+    keys = [k for k in reference if k + "_sem" in reference]
+    paper = next((r for r in rows if (r["integrator"], r["dt"], r["skin"]) == ("velocity_verlet", 1e-4, "0.06")), None)
+    out = {}
+    for r in rows:
+        if r["unstable"]:
+            out[(r["integrator"], r["dt"], r["skin"])] = False
+            continue
+        close = paper is not None and not paper["unstable"] and all(
+            abs(r[k] - paper[k]) <= 2.0 * math.hypot(r[k + "_sem"], paper[k + "_sem"]) for k in keys)
+        out[(r["integrator"], r["dt"], r["skin"])] = bool(r["inside_noise"] or close)
+    return out, rows
 
 
-def best_uniform(runs: list[dict], scene: str):
-    """The uniform setting inside the noise with the least wall time per simulated second in the
-    10-seed runs (``None`` if there is none but the paper's)."""
-    _, rows = summarise(runs, scene, 2.5e-5)
-    good = [r for r in rows if r["integrator"] != "local" and not r["unstable"] and r["inside_noise"]
-            and r["dt"] > 2.5e-5]
+def best_uniform(verdicts: dict, rows: list[dict]):
+    """The uniform setting judged accurate (:func:`verdicts_of`) with the least wall time per
+    simulated second in the 10-seed runs (None if there is none but the references)."""
+    good = [r for r in rows if r["integrator"] != "local" and not r["unstable"] and r["dt"] > 2.5e-5
+            and verdicts.get((r["integrator"], r["dt"], r["skin"]))]
     if not good:
         return None
     r = min(good, key=lambda r: r["wall_per_sim_s"])
-    skin = r["skin"] if r["skin"] == "auto" else float(r["skin"])
-    return r["integrator"], r["dt"], skin
+    return r["integrator"], r["dt"], r["skin"] if r["skin"] == "auto" else float(r["skin"])
 
 
 def main() -> None:
@@ -60,9 +71,9 @@ def main() -> None:
     report = {"machine": platform.processor() or platform.machine(), "started": time.strftime("%Y-%m-%d %H:%M"),
               "seeds": seeds, "cases": {}}
     for scene in args.cases.split(","):
-        verdicts = inside_noise(runs, scene)
+        verdicts, rows = verdicts_of(runs, scene)
         methods = [PAPER]
-        best = best_uniform(runs, scene)
+        best = best_uniform(verdicts, rows)
         if best is not None and best != PAPER:
             methods.append(best)
         methods += [("local", float(s), "auto") for s in args.safety.split(",")]
@@ -90,7 +101,7 @@ def main() -> None:
                          "inside_noise": verdicts.get(key)})
         report["cases"][scene] = case
         print(f"### {scene}")
-        print("| method | dt / safety | skin | wall s / sim s | vs VV 1e-4 | vs best uniform | inside noise (10 seeds) |")
+        print("| method | dt / safety | skin | wall s / sim s | vs VV 1e-4 | vs best uniform | accurate (10 seeds) |")
         print("|---|---|---|---|---|---|---|")
         for c in case:
             m = c["method"]

@@ -173,8 +173,8 @@ def report(runs: list[dict], scene_name: str, figure_dir: str, reference_dt: flo
     print(", ".join(f"{k} = {reference[k]:.4f} (noise floor {reference[k + '_sem']:.4f})" for k in keys))
     print()
     print("| integrator | dt [s] | skin [m] | wall s / sim s | speed-up vs VV 1e-4 | steps/rebuild | "
-          + " | ".join(f"error {k}" for k in keys) + " | inside noise |")
-    print("|---" * (6 + len(keys) + 1) + "|")
+          + " | ".join(f"error {k}" for k in keys) + " | inside noise | z vs VV 1e-4 |")
+    print("|---" * (6 + len(keys) + 2) + "|")
     for r in rows:
         if r["unstable"]:
             print(f"| {r['integrator']} | {r['dt']:g} | {r['skin']} | unstable |" + " |" * (len(keys) + 3))
@@ -183,8 +183,20 @@ def report(runs: list[dict], scene_name: str, figure_dir: str, reference_dt: flo
         step = f"safety {r['dt']:g}" if r["integrator"] == "local" else f"{r['dt']:g}"
         print(f"| {r['integrator']} | {step} | {r['skin']} | {r['wall_per_sim_s']:.3g} | {speedup:.1f}x | "
               f"{r['steps_per_rebuild']:.1f} | " + " | ".join(f"{r[k + '_error']:+.4f}" for k in keys)
-              + f" | {'yes' if r['inside_noise'] else 'no'} |")
+              + f" | {'yes' if r['inside_noise'] else 'no'} | {_z_text(r, paper, keys)} |")
     plot(reference, rows, keys, scene_name, figure_dir)
+
+
+def _z_text(row: dict, paper: dict | None, keys) -> str:
+    """(row mean - VV 1e-4 mean) / the SE of that difference, per observable: the paper's method as
+    a second yardstick where the reference's own noise (or a dt effect below 1e-4) dominates."""
+    if paper is None or paper.get("unstable") or row is paper:
+        return "-"
+    parts = []
+    for k in keys:
+        se = np.hypot(row[k + "_sem"], paper[k + "_sem"])
+        parts.append(f"{(row[k] - paper[k]) / se:+.1f}" if se > 0 else "-")
+    return " / ".join(parts)
 
 
 def plot(reference, rows, keys, scene_name, figure_dir):

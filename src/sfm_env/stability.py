@@ -51,7 +51,9 @@ AUTO_SKIN_STEPS = 25
 #: bounds of ``skin="auto"`` [m] (below: the paper's skin; above: the list grows faster than rebuilds shrink)
 AUTO_SKIN_RANGE = (0.06, 0.2)
 #: fraction of each pedestrian's own stability limit its class may use with ``dt="local"``
-LOCAL_SAFETY = 0.5
+#: (measured, docs/accuracy.md: the stability grid passes at 1.0 and 1.5, and every benchmark case is
+#: inside the noise at 0.5, 1.0 and 1.5; the estimate is ~2x below the measured explicit limit)
+LOCAL_SAFETY = 1.0
 #: simulated time between two classifications of ``dt="local"`` [s] (every coarse step when they are
 #: longer: the bottleneck's 5-10 ms; every ~70 steps of the stiff-friction corridor's 30 us)
 LOCAL_RECLASSIFY = 2e-3

@@ -46,7 +46,9 @@ from .forces import STABLE, UNSTABLE_OVERLAP, UNSTABLE_SPEED, WALL_CROSSING, cro
     wall_force_of
 from .geometry import FASTMATH, wrap
 from .motion import drifted, kicked, too_fast
+from .integrators import VELOCITY_VERLET
 from .stiffness import contact_rates
+from .time_loop import EVENT_EXIT as TIME_LOOP_EXIT, EVENT_UNSTABLE as TIME_LOOP_UNSTABLE, advance
 
 #: finest class: the coarse step divided by 2^MAX_LEVEL at most
 MAX_LEVEL = 10
@@ -457,9 +459,36 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
     if code != STABLE:
         return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
     classified = t  # time of the last classification
-    for step in range(max_steps):
+    step = 0
+    while step < max_steps:
         if not t < t_end:
             return step, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps
+        if uniform:
+            # one class: the plain velocity-Verlet loop (time_loop.advance, bit for bit the same
+            # steps) up to the next classification; its last step comes back here (the coarse end)
+            stretch = min(int((min(classified + reclassify, t_end) - t) / big), max_steps - step) - 1
+            if stretch >= 1:
+                active = 0
+                for i in range(n):
+                    if bodies.active[i]:
+                        active += 1
+                for q in range(stretch):
+                    record_t[step + q] = t + q * big
+                    record_h[step + q] = big
+                    record_counts[step + q, :] = 0
+                    record_counts[step + q, 0] = active
+                done, t, event, culprit, code, wall, lists, more = advance(
+                    stretch, big, t, VELOCITY_VERLET, stop_on_exit, bodies, desire, routes, boundary, exits, model,
+                    guards, upkeep, lists, None)
+                step += done
+                rebuilds += more
+                physics_steps += done * active
+                if event == TIME_LOOP_UNSTABLE:
+                    return step, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
+                split[0, :, :] = bodies.f  # F of this state (velocity Verlet keeps it)
+                if event == TIME_LOOP_EXIT:
+                    return step, t, EVENT_EXIT, -1, STABLE, -1, lists, rebuilds, physics_steps
+                continue
         record_t[step] = t
         record_h[step] = big
         record_counts[step, :] = 0
@@ -575,6 +604,7 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
             return step + 1, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
         if renew:
             split, next_split = next_split, split
+        step += 1
         if exited > 0 and stop_on_exit:
-            return step + 1, t, EVENT_EXIT, -1, STABLE, -1, lists, rebuilds, physics_steps
-    return max_steps, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps
+            return step, t, EVENT_EXIT, -1, STABLE, -1, lists, rebuilds, physics_steps
+    return step, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps
