@@ -21,11 +21,14 @@ from sfm_env.scenarios import bottleneck, corridor
 from sfm_env.stability import LocalSteps
 
 CASES = (
-    ("bottleneck k_n = 1.2e5, v_d = 4", lambda: bottleneck(params=SFMParams(desired_speed=4.0, k_n=1.2e5), seed=0), 40.0),
+    ("bottleneck k_n = 1.2e5, v_d = 4", lambda: bottleneck(params=SFMParams(desired_speed=4.0, k_n=1.2e5), seed=0),
+     40.0),
     ("bottleneck k_n = 2.62e4, v_d = 4", lambda: bottleneck(params=SFMParams(desired_speed=4.0, k_n=2.62e4), seed=0),
      60.0),
-    ("bottleneck k_n = 1.2e6, v_d = 6", lambda: bottleneck(params=SFMParams(desired_speed=6.0, k_n=1.2e6), seed=0), 20.0),
-    ("bottleneck k_n = 0, v_d = 10", lambda: bottleneck(params=SFMParams(desired_speed=10.0, k_n=0.0), seed=0), 20.0),
+    ("bottleneck k_n = 1.2e6, v_d = 6", lambda: bottleneck(params=SFMParams(desired_speed=6.0, k_n=1.2e6), seed=0),
+     20.0),
+    ("bottleneck k_n = 0, v_d = 10", lambda: bottleneck(params=SFMParams(desired_speed=10.0, k_n=0.0), seed=0,
+                                                        door_wall="exit"), 20.0),
     ("corridor rho = 7, 28 x 8 m", lambda: corridor(params=SFMParams(), density=7.0, length=28.0, width=8.0, seed=0),
      1.0),
 )

@@ -7,7 +7,8 @@ interleaved (method order rotated per seed, so that a drift of the machine's spe
 alike) and the wall seconds per simulated second are summed over the seeds. Accuracy is not
 measured here: it comes from the 10-seed runs (``speed_accuracy.py --runs
 docs/figures/local_stepping_runs.jsonl``), which this script reads to say which settings are inside
-the noise (or within 2 standard errors of velocity Verlet at 1e-4). Writes ``docs/benchmark/local_speed.json`` and prints the table.
+the noise (or within 2 standard errors of velocity Verlet at 1e-4). Writes
+``docs/benchmark/local_speed.json`` and prints the table.
 
     python benchmarks/local_speed.py [--seeds 0,1] [--safety 0.5,1.0] [--cases bottleneck,corridor]
 """

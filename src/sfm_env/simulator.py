@@ -143,9 +143,11 @@ class Simulator:
         self._class_records: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         if skin is None:
             skin = "auto" if self.local_dt else DEFAULT_SKIN
-        self.dt = (self.local_steps.dt_max if self.local_dt else stability.DT_MAX) if isinstance(dt, str) else require_at_most(
-            "dt", require_positive("dt", dt, "s"), MAX_DT, "s", "sfm_env.simulator.MAX_DT: no step resolves "
-            "pedestrian dynamics beyond it (tau = 0.5 s)")
+        if isinstance(dt, str):  # the first step of "auto", the first coarse step of "local"
+            self.dt = self.local_steps.dt_max if self.local_dt else stability.DT_MAX
+        else:
+            self.dt = require_at_most("dt", require_positive("dt", dt, "s"), MAX_DT, "s", "sfm_env.simulator.MAX_DT: "
+                                      "no step resolves pedestrian dynamics beyond it (tau = 0.5 s)")
         self.dt_history: list[tuple[float, float]] = []
         self.integrator = integrator
         self._integrator_code = INTEGRATORS[integrator]

@@ -137,8 +137,10 @@ class BatchedSimulator:
     def _adopt(self, sims) -> None:
         first = sims[0]
         for sim in sims:
-            if sim.auto_dt or sim.local_dt or sim.dt != first.dt or sim.integrator != first.integrator or sim.skin != first.skin:
-                raise InvalidParameter("a batch's simulators must share one fixed dt, integrator and skin")
+            if (sim.auto_dt or sim.local_dt or sim.dt != first.dt or sim.integrator != first.integrator
+                    or sim.skin != first.skin):
+                raise InvalidParameter("a batch's simulators must share one fixed dt, integrator and skin (dt='auto' "
+                                       "and dt='local' choose their steps per scene: use the PettingZoo env)")
             if sim.force_scratch is not None:
                 raise InvalidParameter("a batch steps every scene with the serial kernel (parallel=False "
                                        "simulators); spread the scenes instead with BatchedSimulator(parallel=True)")
