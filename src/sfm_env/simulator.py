@@ -74,13 +74,16 @@ class Simulator:
         :mod:`sfm_env.stability`), re-evaluated every ``stability.AUTO_INTERVAL`` steps; the
         step in use is ``sim.dt`` and ``sim.dt_history`` lists ``(time, dt)`` of every choice.
         ``"local"``: local time stepping (velocity Verlet only, serial): every pedestrian in a step
-        class of its own, ``H / 2^c``, from its own stability limit, re-assigned at every coarse
-        step H (:mod:`sfm_env.kernels.local_steps`; options in ``local_steps``). A "step" is then
-        one coarse step (``sim.dt`` the last one), :attr:`physics_steps` counts the pedestrians'
-        own steps and :attr:`step_classes` the class occupancy per coarse step.
+        class of its own, ``H / 2^c``, from its own stability limit, re-assigned every
+        ``LocalSteps.reclassify`` seconds (:mod:`sfm_env.kernels.local_steps`; options in
+        ``local_steps``; docs/accuracy.md "Local time stepping" for when it pays). A "step" is then
+        one coarse step (``sim.dt`` the last one), ``sim.physics_steps`` counts the pedestrians'
+        own steps (one pedestrian advanced by one drift; in a one-class stretch the pedestrians
+        active at its start) and :attr:`step_classes` the class occupancy per coarse step.
     local_steps : LocalSteps or None
         Options of ``dt="local"`` (default ``LocalSteps()``): the largest coarse step, the fraction
-        of each pedestrian's stability limit it may use, the number of classes.
+        of each pedestrian's stability limit it may use, the number of classes, the classification
+        interval.
     integrator : str
         ``"velocity_verlet"`` (LAMMPS ``fix nve``: half kick, drift, forces, half kick) or
         ``"semi_implicit_euler"``, or ``"split"`` (exact desire + friction flows around velocity
@@ -671,6 +674,10 @@ class Simulator:
             reason = "non-finite position or velocity (NaN/inf)"
         else:
             reason = f"speed {speed:.4g} m/s exceeds the physical limit {self.max_speed:.4g} m/s ({where})"
+        if self.local_dt:
+            hint = (hint + "; " if hint else "") + (
+                f"with dt='local' dt is the last coarse step ({self.dt:.3g} s; each pedestrian stepped H/2^c of "
+                f"its class): lower LocalSteps.safety (now {self.local_steps.safety:g}) or dt_max, or use a fixed dt")
         raise SimulationUnstable(time=self.time, pedestrian=culprit, reason=reason, dt=self.dt,
                                  suggested_dt=suggested, wall=None if wall < 0 else wall,
                                  position=tuple(float(c) for c in x), hint=hint)
