@@ -27,10 +27,15 @@ subtracted from that total, so level 0 costs nothing extra.
 
 Classes (:func:`assign_classes`) come from the per-pedestrian stability limits of the current
 state (:func:`~.stiffness.contact_rates`, overlaps deepened by what two bodies approaching at
-their present relative speed reach in two coarse steps), re-assigned at every coarse step; the
-stiffest pedestrian sets the finest step ``safety x`` its limit and the coarse step is that times
-a power of two (at most ``h_max``). Exits, route stages, wall crossings and the neighbour-list
-skin are checked at each pedestrian's own drifts; evacuees are removed at the coarse end.
+their present relative speed reach before the next classification and two coarse steps more):
+each pedestrian takes the largest step of the ladder ``dt_max / 2^k`` not above ``safety x`` its
+limit (with hysteresis), the coarse step is the largest taken; re-assigned every ``reclassify``
+seconds (:func:`classify`; the split is reused when nothing changed). When sub-cycling would cost
+more than one uniform step of the finest class, everyone takes that step, and such one-class
+stretches run on the ordinary velocity-Verlet loop (:func:`~.time_loop.advance`). Exits, route
+stages, wall crossings and the neighbour-list skin are checked at each pedestrian's own drifts;
+evacuees are removed at the coarse end. Measured speed and accuracy: docs/accuracy.md, "Local time
+stepping".
 """
 from __future__ import annotations
 
