@@ -36,7 +36,7 @@ from .errors import InvalidParameter, require_integer, require_non_negative, req
 from .kernels.force_law import friction_coefficient
 from .kernels.local_steps import MAX_LEVEL
 from .kernels.state import model_record
-from .kernels.stiffness import contact_rates, normal_stiffness
+from .kernels.stiffness import contact_rates, normal_stiffness, pedestrian_limits
 
 #: fraction of the estimated stability limit used by ``dt="auto"`` (measured margin: docs/accuracy.md)
 SAFETY = 0.5
@@ -103,11 +103,12 @@ def stable_dt_limit(*, omega2, damping) -> float:
     ``omega2`` [1/s^2] and ``damping`` [1/s] are arrays (or scalars); pass ``damping=0`` for
     the split integrator. Returns ``inf`` when nothing acts.
     """
-    omega2 = np.atleast_1d(np.asarray(omega2, float))
-    damping = np.broadcast_to(np.asarray(damping, float), omega2.shape)
-    inverse = damping / 2.0 + np.sqrt(damping * damping / 4.0 + np.maximum(omega2, 0.0))
-    peak = float(inverse.max(initial=0.0)) if np.isfinite(inverse).all() else math.inf
-    return 2.0 / peak if peak > 0.0 else math.inf
+    omega2 = np.ascontiguousarray(np.atleast_1d(np.asarray(omega2, float)))
+    damping = np.ascontiguousarray(np.broadcast_to(np.asarray(damping, float), omega2.shape))
+    limits = pedestrian_limits(omega2, damping, np.ones(omega2.shape[0], dtype=np.bool_))
+    if np.isnan(limits).any():  # a non-finite state: no step is stable
+        return 0.0
+    return float(limits.min(initial=math.inf))
 
 
 def state_dt_limit(sim, *, integrator: str | None = None, lookahead: float = LOOKAHEAD) -> float:

@@ -52,7 +52,7 @@ from .forces import STABLE, UNSTABLE_OVERLAP, UNSTABLE_SPEED, WALL_CROSSING, cro
 from .geometry import FASTMATH, wrap
 from .motion import drifted, kicked, too_fast
 from .integrators import VELOCITY_VERLET
-from .stiffness import contact_rates
+from .stiffness import contact_rates, pedestrian_limits
 from .time_loop import EVENT_EXIT as TIME_LOOP_EXIT, EVENT_UNSTABLE as TIME_LOOP_UNSTABLE, advance
 
 #: finest class: the coarse step divided by 2^MAX_LEVEL at most
@@ -72,22 +72,6 @@ ROW_COST = 2.0
 EVENT_NONE = 0
 EVENT_EXIT = 1
 EVENT_UNSTABLE = 2
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def pedestrian_limits(omega2, rate, active):
-    """Per pedestrian the explicit (velocity Verlet) stability limit [s] of its own terms,
-    ``2 / (lambda/2 + sqrt(lambda^2/4 + omega^2))`` (:mod:`sfm_env.stability`); inf if inactive."""
-    n = omega2.shape[0]
-    out = np.full(n, np.inf)
-    for i in range(n):
-        if active[i]:
-            inverse = 0.5 * rate[i] + math.sqrt(0.25 * rate[i] * rate[i] + max(omega2[i], 0.0))
-            if inverse > 0.0:
-                out[i] = 2.0 / inverse
-            elif not inverse >= 0.0:  # NaN: a non-finite state, the guards report it
-                out[i] = np.nan
-    return out
 
 
 @njit(cache=True, fastmath=FASTMATH)

@@ -101,3 +101,21 @@ def contact_rates(bodies, lists, boundary, model, lookahead, horizon=0.0):
             gamma = friction_coefficient(max(radius[i] + thickness - de, 0.0), model)
             rate[i] += gamma / mass[i]
     return omega2, rate
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def pedestrian_limits(omega2, rate, active):
+    """Per pedestrian the explicit (velocity Verlet) stability limit [s] of the damped oscillator
+    ``x'' = -omega^2 x - lambda x'`` (stable for ``omega^2 dt^2 + 2 lambda dt < 4``):
+    ``2 / (lambda/2 + sqrt(lambda^2/4 + omega^2))`` from ``omega2`` [1/s^2] and ``rate`` (lambda)
+    [1/s]; inf if inactive or if nothing acts, NaN for a non-finite state."""
+    n = omega2.shape[0]
+    out = np.full(n, np.inf)
+    for i in range(n):
+        if active[i]:
+            inverse = 0.5 * rate[i] + math.sqrt(0.25 * rate[i] * rate[i] + max(omega2[i], 0.0))
+            if inverse > 0.0:
+                out[i] = 2.0 / inverse
+            elif not inverse >= 0.0:  # NaN: a non-finite state, the guards report it
+                out[i] = np.nan
+    return out
