@@ -282,10 +282,8 @@ class Simulator:
         self.neighbor_lists = lists
         self._forces_valid = forces_valid
         if exits_since is not None:
-            exit_time = self.exits.exit_time
-            new = np.flatnonzero(self.exits.evacuated & (exit_time > exits_since))
-            for i in new[np.argsort(exit_time[new], kind="stable")]:
-                self.exit_events.append((float(exit_time[i]), int(i)))
+            for i in self._exits_after(exits_since):
+                self.exit_events.append((float(self.exits.exit_time[i]), int(i)))
 
     # ------------------------------------------------------------------ state access
     @property
@@ -559,6 +557,12 @@ class Simulator:
             return np.empty(0), np.empty(0), np.empty((0, levels), np.int64)
         return tuple(np.concatenate(part) for part in zip(*self._class_records))
 
+    def _exits_after(self, since: float) -> np.ndarray:
+        """The evacuees whose exit time is after ``since`` [s], in order of their exit times."""
+        exit_time = self.exits.exit_time
+        new = np.flatnonzero(self.exits.evacuated & (exit_time > since))
+        return new[np.argsort(exit_time[new], kind="stable")]
+
     def _handle_exits(self, since: float | None = None) -> None:
         """Book the exits of the last call (those at ``self.time``, or after ``since`` [s] with local
         steps, where a pedestrian exits at its own sub-step) and re-inject them."""
@@ -566,8 +570,7 @@ class Simulator:
         if since is None:
             new = np.flatnonzero(self.exits.evacuated & (exit_time == self.time))
         else:
-            new = np.flatnonzero(self.exits.evacuated & (exit_time > since) & (exit_time <= self.time))
-            new = new[np.argsort(exit_time[new], kind="stable")]
+            new = self._exits_after(since)
         for i in new:
             self.exit_events.append((float(exit_time[i]), int(i)))
         if self.scene.reinjection is not None and len(new):
