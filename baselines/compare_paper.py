@@ -4,6 +4,8 @@
     python baselines/compare_paper.py docs/sweeps/evacuation-full --markdown docs/sweeps/evacuation-full/vs_paper.md \
         --figure docs/figures/evacuation_time_vs_paper.png
     python baselines/compare_paper.py runs/evacuation --where removal_distance=0   # only the runs with a setting
+    python baselines/compare_paper.py --paper-statistics --markdown docs/sweeps/evacuation-paper-statistics.md \
+        --figure docs/figures/evacuation_time_vs_paper.png          # the merged 10-seed tables (PAPER_STATISTICS)
 
 The published numbers (mean, standard deviation and number of runs per k_n and v_d) are
 ``data/paper/evacuation_time.csv`` (its source line at the top). For every (k_n, v_d) that both
@@ -11,6 +13,10 @@ have: ours (mean, sample std, n over the sweep's finished runs), the paper's, th
 difference ``(ours - paper) / paper`` and ``z = (ours - paper) / sqrt(s_o^2 / n_o + s_p^2 / n_p)``
 (difference in units of the two means' combined standard error). Summary: the median |relative
 difference|, how many points are within 10 %, how many have |z| < 2, and chi^2 = sum z^2 per point.
+
+Several sweep folders are merged point by point: a later folder's runs *replace* an earlier one's at
+every (k_n, v_d) it holds (runs of different set-ups are never pooled). ``--paper-statistics`` merges
+PAPER_STATISTICS, the sweeps that give every point the paper's 10 seeds.
 """
 from __future__ import annotations
 
@@ -26,7 +32,15 @@ from _common import key_value
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER_CSV = REPO / "data" / "paper" / "evacuation_time.csv"
-DEFAULT_SWEEP = REPO / "docs" / "sweeps" / "evacuation-full"
+SWEEPS = REPO / "docs" / "sweeps"
+DEFAULT_SWEEP = SWEEPS / "evacuation-full"
+# The paper's full statistics, 10 seeds at every k_n and v_d (docs/reproduction.md §1), in merge order:
+# the full pass (stiff crowds k_n >= 1.2e5 at 1 ms, 10 seeds; its 5-seed soft points are all replaced),
+# then the soft crowds (k_n <= 6e4) at the paper's 1e-4, 10 seeds: v_d 0.5-2, 3-5, 6-7 (authors' door
+# wall), 7-10 for k_n = 0 and 8-10 for the others (authors' door wall; at k_n = 0, v_d = 7 the same runs
+# as in vd6-7).
+PAPER_STATISTICS = ["evacuation-full", "evacuation-soft-low-speed", "evacuation-soft-mid-speed",
+                    "evacuation-soft-exit-wall-vd6-7", "evacuation-soft-exit-wall", "evacuation-soft-exit-wall-kn"]
 
 
 def load_paper(path: Path = PAPER_CSV) -> dict:
@@ -50,20 +64,39 @@ def _matches(row: dict, where: dict) -> bool:
     return True
 
 
-def load_ours(folder: Path, where: dict | None = None) -> tuple[dict, int]:
-    """``({(k_n, v_d): array of evacuation times [s]}, runs left out)`` from a sweep's ``results.csv``
-    (finished runs only: an error or an infinite time is left out and counted)."""
-    ours, left_out = {}, 0
+def _load_points(folder: Path, where: dict | None = None) -> dict:
+    """``{(k_n, v_d): (list of finished evacuation times [s], runs left out)}`` of a sweep's ``results.csv``."""
+    points = {}
     with open(Path(folder) / "results.csv", newline="") as f:
         for row in csv.DictReader(f):
             if where and not _matches(row, where):
                 continue
+            times, left_out = points.setdefault((float(row["k_n"]), float(row["desired_speed"])), ([], [0]))
             t_e = float(row["evacuation_time"]) if row["evacuation_time"] not in ("", None) else math.inf
             if row.get("error") or not math.isfinite(t_e):
-                left_out += 1
-                continue
-            ours.setdefault((float(row["k_n"]), float(row["desired_speed"])), []).append(t_e)
-    return {k: np.asarray(v) for k, v in ours.items()}, left_out
+                left_out[0] += 1
+            else:
+                times.append(t_e)
+    return {key: (times, left_out[0]) for key, (times, left_out) in points.items()}
+
+
+def load_ours(folder: Path, where: dict | None = None) -> tuple[dict, int]:
+    """``({(k_n, v_d): array of evacuation times [s]}, runs left out)`` from a sweep's ``results.csv``
+    (finished runs only: an error or an infinite time is left out and counted)."""
+    ours, sources, left_out = load_merged([folder], where)
+    return ours, left_out
+
+
+def load_merged(folders, where: dict | None = None) -> tuple[dict, dict, int]:
+    """``(ours, source, left_out)`` over several sweeps: ``ours`` as :func:`load_ours`, ``source[(k_n, v_d)]``
+    the folder whose runs it holds. A later folder replaces an earlier one at every point it has runs
+    for (finished or not); ``left_out`` counts the left-out runs of the points kept."""
+    points, source = {}, {}
+    for folder in folders:
+        for key, value in _load_points(folder, where).items():
+            points[key], source[key] = value, Path(folder)
+    ours = {key: np.asarray(times) for key, (times, _) in points.items() if times}
+    return ours, {key: source[key] for key in ours}, sum(n for _, n in points.values())
 
 
 def compare(ours: dict, paper: dict) -> list[dict]:
@@ -90,18 +123,20 @@ def summary(rows: list[dict]) -> dict:
             "chi2_per_point": float((z ** 2).mean()) if z.size else float("nan")}
 
 
-def markdown(rows: list[dict], stats: dict, *, source: str) -> str:
+def markdown(rows: list[dict], stats: dict, *, source: str, sources: dict | None = None) -> str:
+    """The per-point table; ``sources`` (``{(k_n, v_d): folder name}``, merged sweeps) adds a column."""
     lines = [f"Ours: `{source}`; paper: `data/paper/evacuation_time.csv`. Relative difference (ours - paper) / paper; "
              "z = difference / sqrt(s_o^2/n_o + s_p^2/n_p).", "",
              f"**{stats['points']} points: median |relative difference| {100 * stats['median_abs_relative']:.1f} %, "
              f"{stats['within_10_percent']} within 10 %, {stats['abs_z_below_2']} with |z| < 2, "
              f"chi^2 per point {stats['chi2_per_point']:.2f}.**", "",
-             "| k_n | v_d | ours (s), mean ± sd (n) | paper (s), mean ± sd (n) | relative | z |", "|---|---|---|---|---|---|"]
+             "| k_n | v_d | ours (s), mean ± sd (n) | paper (s), mean ± sd (n) | relative | z |"
+             + (" sweep |" if sources else ""), "|---|---|---|---|---|---|" + ("---|" if sources else "")]
     for r in rows:
         flag = "**" if abs(r["relative"]) > 0.10 else ""
         lines.append(f"| {r['k_n']:g} | {r['desired_speed']:g} | {r['ours_mean']:.1f} ± {r['ours_sd']:.1f} ({r['ours_n']}) "
                      f"| {r['paper_mean']:.1f} ± {r['paper_sd']:.1f} ({r['paper_n']}) | {flag}{100 * r['relative']:+.1f} %{flag} "
-                     f"| {r['z']:+.1f} |")
+                     f"| {r['z']:+.1f} |" + (f" {sources[(r['k_n'], r['desired_speed'])]} |" if sources else ""))
     return "\n".join(lines) + "\n"
 
 
@@ -145,33 +180,45 @@ def figure(ours: dict, paper: dict, path: Path, *, title: str) -> None:
     plt.close(fig)
 
 
+def _relative(folder: Path) -> str:
+    try:
+        return str(Path(folder).resolve().relative_to(REPO))
+    except ValueError:
+        return str(folder)
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("sweep", nargs="?", type=Path, default=DEFAULT_SWEEP, help="a sweep folder with results.csv")
+    ap.add_argument("sweeps", nargs="*", type=Path, metavar="sweep",
+                    help="sweep folders with results.csv, merged in order (default: docs/sweeps/evacuation-full)")
+    ap.add_argument("--paper-statistics", action="store_true",
+                    help="merge PAPER_STATISTICS (docs/sweeps/...): 10 seeds at every point")
     ap.add_argument("--where", action="append", default=[], metavar="KEY=VALUE", type=key_value,
                     help="only the runs whose results.csv column KEY equals VALUE (repeatable)")
     ap.add_argument("--markdown", type=Path, default=None, help="write the per-point table here")
     ap.add_argument("--figure", type=Path, default=None, help="ours with the published points overlaid, per k_n")
     args = ap.parse_args(argv)
+    if args.paper_statistics and args.sweeps:
+        ap.error("--paper-statistics names its own sweeps: give no sweep folder with it")
+    folders = [SWEEPS / name for name in PAPER_STATISTICS] if args.paper_statistics else (args.sweeps or [DEFAULT_SWEEP])
     paper = load_paper()
-    ours, left_out = load_ours(args.sweep, dict(args.where))
+    ours, sources, left_out = load_merged(folders, dict(args.where))
     if not ours:
-        raise SystemExit(f"no finished evacuation runs in {args.sweep / 'results.csv'}")
+        raise SystemExit(f"no finished evacuation runs in {', '.join(str(f / 'results.csv') for f in folders)}")
     rows = compare(ours, paper)
     stats = summary(rows)
-    try:
-        source = str(args.sweep.resolve().relative_to(REPO))
-    except ValueError:
-        source = str(args.sweep)
-    text = markdown(rows, stats, source=source + "".join(f", {k}={v}" for k, v in args.where))
+    source = " + ".join(_relative(f) for f in folders)
+    text = markdown(rows, stats, source=source + "".join(f", {k}={v}" for k, v in args.where),
+                    sources={key: Path(f).name for key, f in sources.items()} if len(folders) > 1 else None)
     print(text)
     if left_out:
         print(f"({left_out} runs left out: an error or no evacuation time)", file=sys.stderr)
     if args.markdown:
         args.markdown.write_text(text)
     if args.figure:
-        figure(ours, paper, args.figure, title=f"evacuation time: ours ({source}) and the paper's published points")
-    return {"rows": rows, "summary": stats, "left_out": left_out}
+        shown = "the merged 10-seed tables" if args.paper_statistics else source
+        figure(ours, paper, args.figure, title=f"evacuation time: ours ({shown}) and the paper's published points")
+    return {"rows": rows, "summary": stats, "left_out": left_out, "sources": sources}
 
 
 if __name__ == "__main__":

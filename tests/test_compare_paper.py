@@ -76,3 +76,33 @@ def test_the_script_writes_the_table_and_the_overlay_figure(compare_paper, tmp_p
     text = (tmp_path / "t.md").read_text()
     assert "| 1.2e+06 | 2 |" in text and "median |relative difference|" in text
     assert (tmp_path / "f.png").stat().st_size > 10_000
+
+
+def test_merged_sweeps_replace_whole_points_in_order_and_never_pool(compare_paper, tmp_path):
+    old = [dict(k_n=0.0, desired_speed=v, seed=s, evacuation_time=100.0 + s, error="", removal_distance=3.0)
+           for v in (7.0, 8.0) for s in range(5)]
+    new = [dict(k_n=0.0, desired_speed=8.0, seed=s, evacuation_time=90.0, error="", removal_distance=3.0)
+           for s in range(9)]
+    new.append(dict(k_n=0.0, desired_speed=8.0, seed=9, evacuation_time="", error="SimulationUnstable: x",
+                    removal_distance=3.0))
+    _write_sweep(tmp_path / "old", old)
+    _write_sweep(tmp_path / "new", new)
+    ours, sources, left_out = compare_paper.load_merged([tmp_path / "old", tmp_path / "new"])
+    assert sorted(ours) == [(0.0, 7.0), (0.0, 8.0)]
+    assert ours[(0.0, 7.0)].tolist() == [100.0, 101.0, 102.0, 103.0, 104.0]  # only the old sweep has it
+    assert ours[(0.0, 8.0)].tolist() == [90.0] * 9  # replaced, not pooled with the old five
+    assert sources[(0.0, 7.0)].name == "old" and sources[(0.0, 8.0)].name == "new"
+    assert left_out == 1  # the new sweep's error; the replaced point's runs are not counted
+    result = compare_paper.main([str(tmp_path / "old"), str(tmp_path / "new"), "--markdown", str(tmp_path / "m.md")])
+    assert result["summary"]["points"] == 2
+    assert "| 0 | 8 | 90.0 ± 0.0 (9) |" in (tmp_path / "m.md").read_text()
+    assert "| new |" in (tmp_path / "m.md").read_text()  # a merged table names each point's sweep
+
+
+def test_the_committed_tables_give_every_published_grid_point_ten_seeds(compare_paper):
+    ours, sources, left_out = compare_paper.load_merged([compare_paper.SWEEPS / n for n in compare_paper.PAPER_STATISTICS])
+    grid = {(k, v) for k in (0.0, 1.2e4, 2.62e4, 6e4, 1.2e5, 6e5, 1.2e6)
+            for v in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0)}
+    assert grid <= set(ours)
+    assert {ours[key].size for key in grid} == {10}
+    assert left_out == 0

@@ -31,6 +31,20 @@ def test_small_crowd_is_not_faster_than_its_farthest_member():
     assert free - 0.05 <= result["evacuation_time"] < free + 2.0
 
 
+def test_evacuation_with_the_capped_integrator_reports_how_often_the_cap_bit():
+    """The authors' capped method (1 mm per 1e-4 s step = 10 m/s): walking at 2 m/s it never bites, so the
+    evacuation equals plain Verlet's to the step; a desired speed above 10 m/s makes it bite."""
+    plain = evacuation_run(desired_speed=2.0, n_pedestrians=9, fraction=1.0, t_max=30.0)
+    capped = evacuation_run(desired_speed=2.0, n_pedestrians=9, fraction=1.0, t_max=30.0,
+                            integrator="velocity_verlet_limited")
+    assert "limited_velocities" not in plain and capped["limited_velocities"] == 0
+    assert capped["evacuation_time"] == plain["evacuation_time"]
+    fast = evacuation_run(desired_speed=12.0, n_pedestrians=1, fraction=1.0, t_max=30.0,
+                          integrator="velocity_verlet_limited")
+    assert fast["limited_velocities"] > 1000
+    assert fast["evacuation_time"] > 10.0 / 10.0  # never faster than the cap's 10 m/s
+
+
 def test_unfinished_evacuation_returns_inf():
     result = evacuation_run(desired_speed=1.0, n_pedestrians=9, t_max=3.0)
     assert result["evacuation_time"] == math.inf and result["n_evacuated"] < 8

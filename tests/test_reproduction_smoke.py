@@ -32,6 +32,20 @@ def test_evacuation_figure_script_smoke(tmp_path):
     assert "CPU hours" in stdout  # the full-mode cost estimate is printed
 
 
+def test_evacuation_figure_from_the_committed_tables_runs_nothing(tmp_path):
+    done = subprocess.run([sys.executable, str(BASELINES / "fig_evacuation_time.py"), "--from-tables", "--out",
+                           str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert (tmp_path / "figures" / "evacuation_time_vs_vd.png").stat().st_size > 10_000
+    assert not (tmp_path / "sweeps").exists()  # nothing was run
+    # every curve has the paper's 10 seeds at each of the 12 v_d (printed "(10)" per point)
+    curves = [line for line in done.stdout.splitlines() if "evacuation_time vs desired_speed" in line]
+    assert len(curves) == 7 and all(line.count("(10)") == 12 for line in curves)
+    refused = subprocess.run([sys.executable, str(BASELINES / "fig_evacuation_time.py"), "--from-tables", "--quick",
+                              "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert refused.returncode != 0 and "--from-tables" in refused.stderr
+
+
 @pytest.mark.parametrize("script, figure", [("fig_velocity_profiles.py", "corridor_velocity_profile_strain_rate"),
                                             ("fig_blocking.py", "blocking_probability_vs_vd")])
 def test_stationary_figure_scripts_smoke(tmp_path, script, figure):

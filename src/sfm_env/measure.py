@@ -69,6 +69,11 @@ def _network_means(graphs_stats: list[dict]) -> dict[str, float]:
     return {key: float(np.mean([s[key] for s in graphs_stats])) for key in NETWORK_METRICS}
 
 
+def _limited(sim: Simulator, integrator: str) -> dict:
+    """``{"limited_velocities": n}`` for the capped integrator (how often its cap bit), else ``{}``."""
+    return {"limited_velocities": sim.limited_velocities} if integrator == "velocity_verlet_limited" else {}
+
+
 def _recorder(trajectory_path, frame_interval: float) -> TrajectoryRecorder | None:
     return None if trajectory_path is None else TrajectoryRecorder(frame_interval=frame_interval)
 
@@ -81,7 +86,8 @@ def _finish_recording(recorder: TrajectoryRecorder | None, trajectory_path) -> N
 def evacuation_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float = 2.4e5, seed: int = 0,
                    n_pedestrians: int = 225, fraction: float = 0.8, t_max: float = 600.0, dt: float = 1e-4,
                    skin: float | str | None = None, wall_model: str = "projection", trajectory_path=None,
-                   frame_interval: float = 0.1, scene: str = "bottleneck", **scene_options) -> dict:
+                   frame_interval: float = 0.1, integrator: str = "velocity_verlet", scene: str = "bottleneck",
+                   **scene_options) -> dict:
     """Evacuation (paper Fig. vd_vs_te): by default the paper's bottleneck, 225 pedestrians, 0.92 m door;
     ``scene`` any registered scene with exits (e.g. ``"bottleneck_column"``) and ``scene_options`` its options.
 
@@ -89,11 +95,13 @@ def evacuation_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float
     when not reached by ``t_max``), ``n_evacuated`` and ``simulated_time`` [s]. With
     ``trajectory_path`` the run is recorded every ``frame_interval`` [s] (PedPy text format).
     ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` (None: its default; "auto" for
-    large dt). ``dt`` may be ``"local"`` (local time stepping).
+    large dt). ``dt`` may be ``"local"`` (local time stepping). ``integrator`` is the
+    :class:`~sfm_env.Simulator`'s; with ``"velocity_verlet_limited"`` (the authors' capped method, LAMMPS
+    ``fix nve/limit``) the result also holds ``limited_velocities`` (how many velocities the cap rescaled).
     """
     scene = build_scene(scene, params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
                         seed=seed, n_pedestrians=n_pedestrians, wall_model=wall_model, **scene_options)
-    sim = Simulator(scene, dt=dt, skin=skin)
+    sim = Simulator(scene, dt=dt, skin=skin, integrator=integrator)
     recorder = _recorder(trajectory_path, frame_interval)
     if recorder is None:
         t_e = sim.run_until_evacuated(fraction=fraction, t_max=t_max)
@@ -103,7 +111,8 @@ def evacuation_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float
             run_recorded(sim, duration=frame_interval, recorder=recorder)
         t_e = evacuation_time(exit_times=sim.exit_times, n_pedestrians=sim.n_pedestrians, fraction=fraction)
         _finish_recording(recorder, trajectory_path)
-    return {"evacuation_time": t_e, "n_evacuated": sim.n_evacuated, "simulated_time": sim.time}
+    return {"evacuation_time": t_e, "n_evacuated": sim.n_evacuated, "simulated_time": sim.time,
+            **_limited(sim, integrator)}
 
 
 def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5, k_t: float = 2.4e5,
@@ -209,7 +218,7 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
         **{f"vx_profile_y{c:g}": float(value) for c, value in zip(centres, profile)},
         "n_samples": len(times),
         "n_pedestrians": sim.n_pedestrians,
-        **({"limited_velocities": sim.limited_velocities} if integrator == "velocity_verlet_limited" else {}),
+        **_limited(sim, integrator),
     }
 
 
