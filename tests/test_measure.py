@@ -80,6 +80,31 @@ def test_stationary_bottleneck_samples_and_outflow():
     assert result["mean_degree"] >= 0.0 and result["mean_overlap"] >= 0.0
 
 
+def test_near_door_mean_vx_averages_only_the_crowd_at_the_door():
+    """The near-door reading (docs/reproduction.md §2): a radius holding the whole room gives mean_vx to the
+    last bit; a small one averages fewer pedestrians; the other read-outs do not change; bad radii raise."""
+    common = dict(desired_speed=4.0, n_pedestrians=49, duration=10.0, t_stationary=4.0, sample_interval=2.0)
+    plain = stationary_bottleneck_run(**common)
+    whole = stationary_bottleneck_run(**common, near_door_radius=100.0)
+    assert "mean_vx_near_door" not in plain
+    assert whole["mean_vx_near_door"] == whole["mean_vx"] == plain["mean_vx"] and whole["n_near_door"] == 49
+    assert {k: v for k, v in whole.items() if "near_door" not in k} == plain
+    near = stationary_bottleneck_run(**common, near_door_radius=3.0)
+    assert 0 < near["n_near_door"] < 49 and math.isfinite(near["mean_vx_near_door"])
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(InvalidParameter, match="near_door_radius"):
+            stationary_bottleneck_run(**common, near_door_radius=bad)
+
+
+def test_within_radius_selects_centres_strictly_inside():
+    from sfm_env.analysis import within_radius
+
+    mask = within_radius(positions=[[0.0, 0.0], [3.0, 4.0], [2.9, 4.0], [10.0, 0.0]], centre=(0.0, 0.0), radius=5.0)
+    assert mask.tolist() == [True, False, True, False]
+    with pytest.raises(InvalidParameter, match="radius"):
+        within_radius(positions=[[0.0, 0.0]], centre=(0.0, 0.0), radius=0.0)
+
+
 def test_sample_times_must_fit_the_duration():
     with pytest.raises(InvalidParameter):
         stationary_bottleneck_run(duration=5.0, t_stationary=10.0, n_pedestrians=4)

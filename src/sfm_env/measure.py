@@ -28,8 +28,10 @@ from .analysis import (
     contact_statistics,
     evacuation_time,
     local_density_and_flow,
+    mean_velocity_x,
     strain_rate,
     velocity_profile,
+    within_radius,
 )
 from .analysis.contacts import GIANT_COMPONENT_FRACTION, MEAN_DEGREE, MEAN_OVERLAP, TRIANGLES_PER_NODE
 from .analysis.evacuation import evacuated_needed
@@ -119,13 +121,19 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
                               seed: int = 0, duration: float = 1000.0, t_stationary: float = 20.0,
                               sample_interval: float = 5.0, n_pedestrians: int = 225, dt: float = 1e-4,
                               skin: float | str | None = None, wall_model: str = "projection", trajectory_path=None,
-                              frame_interval: float = 0.1, scene: str = "bottleneck", **scene_options) -> dict:
+                              frame_interval: float = 0.1, near_door_radius: float | None = None,
+                              scene: str = "bottleneck", **scene_options) -> dict:
     """Bottleneck (or another registered scene with a door feature, ``scene``) in re-injection mode (paper Figs. kn_vs_vx_bottleneck, degree_vd, overlap_vd, pbc_vs_vd).
 
     Snapshots at t = t_stationary, t_stationary + sample_interval, ... <= duration (paper: 20 s,
     every 5 s, to 1000 s). Returns, averaged over snapshots:
 
     - ``mean_vx`` = <(1/N) sum_i v_x,i> [m/s] of the whole crowd;
+    - with ``near_door_radius`` r [m]: ``mean_vx_near_door`` = <(1/N_r) sum_(i near) v_x,i> [m/s] over the
+      pedestrians within r of the door's centre (the crowd gathered at the door, without the re-injected
+      walkers crossing the empty rear of the room) and ``n_near_door`` = <N_r>; r = 7 m gives ~1/2.7 of
+      ``mean_vx`` at every (k_n, v_d), the factor between ours and the paper's figure (docs/reproduction.md
+      §2: a reading consistent with the paper's numbers, not a definition the paper states);
     - the contact-network read-outs of :func:`~sfm_env.analysis.contact_statistics`
       (mean degree, triangles per node, giant-component fraction, mean overlap [m]);
     - ``blocking_probability`` = fraction of snapshots holding a blocking cluster
@@ -144,15 +152,23 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
     if door is None:
         raise InvalidParameter(f"scene {scene.name!r} declares no door feature (scene.features['door']): the "
                                f"blocking measurements need one")
+    if near_door_radius is not None:
+        require_positive("near_door_radius", near_door_radius, "m")
+    door_centre = np.mean(np.asarray(door.gap, dtype=float), axis=0)
     sim = Simulator(scene, dt=dt, skin=skin)
     recorder = _recorder(trajectory_path, frame_interval)
     vx, stats, blocked, blocked_whole_wall, crossings_at_start = [], [], [], [], None
+    vx_near, n_near = [], []
     for positions, velocities in _sampled_snapshots(sim, times=times, recorder=recorder):
         if crossings_at_start is None:
             crossings_at_start = sim.n_evacuated
         radii = sim.radii[sim.active]
         graph = contact_graph(positions=positions, radii=radii)
-        vx.append(float(velocities[:, 0].mean()))
+        vx.append(mean_velocity_x(velocities=velocities))
+        if near_door_radius is not None:
+            near = within_radius(positions=positions, centre=door_centre, radius=near_door_radius)
+            vx_near.append(mean_velocity_x(velocities=velocities, mask=near))
+            n_near.append(int(near.sum()))
         stats.append(contact_statistics(graph=graph))
         blocked.append(blocking_cluster(positions=positions, radii=radii, graph=graph, door=door.gap,
                                         room_normal=door.into_room) is not None)
@@ -163,6 +179,8 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
     span = times[-1] - times[0]
     return {
         "mean_vx": float(np.mean(vx)),
+        **({"mean_vx_near_door": float(np.nanmean(vx_near)), "n_near_door": float(np.mean(n_near))}
+           if near_door_radius is not None else {}),
         **_network_means(stats),
         "blocking_probability": float(np.mean(blocked)),
         "blocking_probability_whole_wall": float(np.mean(blocked_whole_wall)),

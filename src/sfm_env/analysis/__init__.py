@@ -40,6 +40,7 @@ from .flow import (
     mean_velocity_x,
     strain_rate,
     velocity_profile,
+    within_radius,
 )
 
 __all__ = [
@@ -72,4 +73,5 @@ __all__ = [
     "mean_velocity_x",
     "strain_rate",
     "velocity_profile",
+    "within_radius",
 ]

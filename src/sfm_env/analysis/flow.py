@@ -61,6 +61,15 @@ def mean_velocity_x(*, velocities: np.ndarray, mask: np.ndarray | None = None) -
     return float(vx.mean()) if vx.size else float("nan")
 
 
+def within_radius(*, positions: np.ndarray, centre, radius: float) -> np.ndarray:
+    """(N,) mask of the pedestrians whose centre is closer than ``radius`` [m] to ``centre`` (x, y) [m]:
+    |x_i - centre| < radius. E.g. the crowd gathered at a door, for :func:`mean_velocity_x`."""
+    positions = as_positions(positions, name="positions")
+    if not radius > 0.0:
+        raise InvalidParameter(f"radius must be > 0 m; got {radius!r}")
+    return np.hypot(positions[:, 0] - centre[0], positions[:, 1] - centre[1]) < radius
+
+
 def velocity_profile(
     *,
     positions: Snapshots,
