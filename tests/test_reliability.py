@@ -29,6 +29,23 @@ def test_auto_dt_in_chunks_takes_the_steps_of_one_run():
     assert chunked.dt == pytest.approx(whole.dt, rel=0.2)
 
 
+def test_fixed_dt_in_chunks_is_the_same_run_bit_for_bit():
+    """A run is a function of its inputs, not of how it is chunked (docs/architecture.md, "Determinism"):
+    200 x run(0.01) equals one run(2.0) in every position, velocity and exit time, with exits and the
+    authors' door wall (soft crowd at v_d = 10: pedestrians pushed through it in the first 2 s)."""
+    scene = sfm_env.scenarios.bottleneck(params=SFMParams(desired_speed=10.0, k_n=0.0), seed=1, door_wall="exit")
+    whole = Simulator(scene, dt=1e-4)
+    whole.run(2.0)
+    chunked = Simulator(scene, dt=1e-4)
+    for _ in range(200):
+        chunked.run(0.01)
+    assert chunked.steps == whole.steps and chunked.time == whole.time
+    assert whole.n_evacuated > 5
+    np.testing.assert_array_equal(chunked.positions, whole.positions)
+    np.testing.assert_array_equal(chunked.velocities, whole.velocities)
+    np.testing.assert_array_equal(chunked.exit_times, whole.exit_times)
+
+
 def test_auto_dt_landing_step_is_restored_after_an_error():
     scene = sfm_env.scenarios.bottleneck(params=SFMParams(desired_speed=4.0), seed=0, n_pedestrians=9)
     sim = Simulator(scene, dt="auto")
