@@ -66,24 +66,26 @@ def _matches(row: dict, where: dict) -> bool:
 
 def _load_points(folder: Path, where: dict | None = None) -> dict:
     """``{(k_n, v_d): (list of finished evacuation times [s], runs left out)}`` of a sweep's ``results.csv``."""
-    points = {}
+    times, left_out = {}, {}
     with open(Path(folder) / "results.csv", newline="") as f:
         for row in csv.DictReader(f):
             if where and not _matches(row, where):
                 continue
-            times, left_out = points.setdefault((float(row["k_n"]), float(row["desired_speed"])), ([], [0]))
+            key = (float(row["k_n"]), float(row["desired_speed"]))
+            times.setdefault(key, [])
+            left_out.setdefault(key, 0)
             t_e = float(row["evacuation_time"]) if row["evacuation_time"] not in ("", None) else math.inf
             if row.get("error") or not math.isfinite(t_e):
-                left_out[0] += 1
+                left_out[key] += 1
             else:
-                times.append(t_e)
-    return {key: (times, left_out[0]) for key, (times, left_out) in points.items()}
+                times[key].append(t_e)
+    return {key: (times[key], left_out[key]) for key in times}
 
 
 def load_ours(folder: Path, where: dict | None = None) -> tuple[dict, int]:
     """``({(k_n, v_d): array of evacuation times [s]}, runs left out)`` from a sweep's ``results.csv``
     (finished runs only: an error or an infinite time is left out and counted)."""
-    ours, sources, left_out = load_merged([folder], where)
+    ours, _, left_out = load_merged([folder], where)
     return ours, left_out
 
 

@@ -47,7 +47,7 @@ def settings(mode: str):
 
 def table_rows() -> list[dict]:
     """The runs of the merged 10-seed tables as rows (k_n, desired_speed, evacuation_time, error)."""
-    ours, sources, _ = load_merged([SWEEPS / name for name in PAPER_STATISTICS])
+    ours, _, _ = load_merged([SWEEPS / name for name in PAPER_STATISTICS])
     return [{"k_n": k_n, "desired_speed": v_d, "evacuation_time": float(t), "error": ""}
             for (k_n, v_d), times in sorted(ours.items()) for t in times]
 

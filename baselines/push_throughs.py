@@ -27,12 +27,12 @@ from _common import ensure_importable
 ensure_importable()
 
 from sfm_env import SFMParams, Simulator  # noqa: E402
+from sfm_env.analysis.evacuation import evacuated_needed  # noqa: E402
 from sfm_env.scenarios import bottleneck  # noqa: E402
-from sfm_env.scenarios.bottleneck import DOOR_WIDTH, ROOM_SIZE  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 OUT = REPO / "docs" / "sweeps" / "push-throughs" / "results.csv"
-NEEDED = 180  # 80 % of 225
+NEEDED = evacuated_needed(n_pedestrians=225, fraction=0.8)  # 180: the evacuation time's count
 BOOKING_INTERVAL = 0.01  # [s] exits are booked by the centre's y at the end of each such interval
 
 
@@ -40,15 +40,16 @@ def exits_by_route(*, desired_speed: float, k_n: float, seed: int, dt: float = 1
     """(exit times [s], through the gap? bool) of the first exits of one evacuation, in order of exit."""
     params = SFMParams(desired_speed=desired_speed, k_n=k_n)
     sim = Simulator(bottleneck(params=params, seed=seed, door_wall="exit"), dt=dt)
+    door = sim.scene.features["door"]
     booked = np.zeros(sim.n_pedestrians, bool)
     times, through_gap = [], []
-    half_gap = DOOR_WIDTH / 2.0 + params.radius
+    half_gap = door.width / 2.0 + params.radius
     while sim.n_evacuated < sim.n_pedestrians and sim.time < t_max and through_gap.count(True) < NEEDED:
         sim.run(BOOKING_INTERVAL)
         new = np.flatnonzero(np.isfinite(sim.exit_times) & ~booked)
         for i in new[np.argsort(sim.exit_times[new])]:
             times.append(float(sim.exit_times[i]))
-            through_gap.append(bool(abs(sim.positions[i, 1] - ROOM_SIZE / 2.0) <= half_gap))
+            through_gap.append(bool(abs(sim.positions[i, 1] - door.centre[1]) <= half_gap))  # the door wall is x = 20
         booked[new] = True
     return np.asarray(times), np.asarray(through_gap)
 

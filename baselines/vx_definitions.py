@@ -44,15 +44,15 @@ ensure_importable()
 import networkx as nx  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sfm_env.analysis import contact_graph, within_radius  # noqa: E402
-from sfm_env.measure import model_parameters  # noqa: E402
+from _common import STIFF_K_N  # noqa: E402
+from sfm_env.analysis import contact_graph, mean_velocity_x, within_radius  # noqa: E402
+from sfm_env.measure import _sample_times, model_parameters  # noqa: E402
 from sfm_env.scenarios.registry import build_scene  # noqa: E402
 from sfm_env.simulator import Simulator  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 OUT = REPO / "docs" / "sweeps" / "vx-definitions" / "results.csv"
 BULK_RADII = (3.0, 5.0, 7.0)  # [m] half-discs around the door centre
-STIFF_K_N = 1.2e5  # from here on the re-injection sweep ran at 1 ms (docs/reproduction.md)
 DEFINITIONS = ["room", "median", "in_contact", "giant", *[f"bulk_{r:g}" for r in BULK_RADII], "not_fresh",
                "wrapped_5s"]
 
@@ -67,7 +67,7 @@ def snapshot_averages(*, positions, velocities, radii, door_centre, fresh, previ
             "giant": np.isin(np.arange(len(vx)), list(giant)) if len(giant) > 1 else np.zeros(len(vx), bool),
             **{f"bulk_{r:g}": within_radius(positions=positions, centre=door_centre, radius=r) for r in BULK_RADII},
             "not_fresh": ~fresh}
-    out = {name: float(vx[chosen].mean()) if chosen.any() else float("nan") for name, chosen in sets.items()}
+    out = {name: mean_velocity_x(velocities=velocities, mask=chosen) for name, chosen in sets.items()}
     out.update({f"n_{name}": int(chosen.sum()) for name, chosen in sets.items()})
     out["median"] = float(np.median(vx))
     out["wrapped_5s"] = float(((positions[:, 0] - previous_x) / interval).mean()) if previous_x is not None else float("nan")
@@ -76,13 +76,12 @@ def snapshot_averages(*, positions, velocities, radii, door_centre, fresh, previ
 
 def run(*, k_n: float, desired_speed: float, seed: int, duration: float, t_stationary: float = 20.0,
         sample_interval: float = 5.0) -> dict:
-    dt, skin = (1e-4, None) if k_n < STIFF_K_N else (1e-3, "auto")
+    dt, skin = (1e-4, None) if k_n < STIFF_K_N else (1e-3, "auto")  # as the full-mode re-injection sweep
     scene = build_scene("bottleneck", params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=2.4e5),
                         seed=seed, reinject=True, door_wall="exit")
-    door = scene.features["door"]
-    door_centre = np.mean(np.asarray(door.gap, float), axis=0)
+    door_centre = scene.features["door"].centre
     sim = Simulator(scene, dt=dt, skin=skin)
-    times = t_stationary + sample_interval * np.arange(int((duration - t_stationary) / sample_interval + 1e-9) + 1)
+    times = _sample_times(t_stationary=t_stationary, duration=duration, sample_interval=sample_interval)
     samples, previous_x, crossings_at_start = [], None, None
     for t in times:
         sim.run(max(t - sim.time, 0.0))

@@ -229,3 +229,9 @@ def test_sorted_spatially_puts_neighbours_next_to_each_other():
     assert np.median(step) < 0.4  # numbered across the 5.5 m side, strip by strip along the 30 m one
     with pytest.raises(sfm_env.errors.InvalidParameter, match="strip"):
         shuffled.sorted_spatially(strip=0.0)
+
+
+def test_bottleneck_door_feature_knows_its_centre_and_width():
+    door = sfm_env.scenarios.bottleneck().features["door"]
+    assert door.centre == pytest.approx((20.0, 10.0))
+    assert door.width == pytest.approx(0.92)

@@ -154,7 +154,6 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
                                f"blocking measurements need one")
     if near_door_radius is not None:
         require_positive("near_door_radius", near_door_radius, "m")
-    door_centre = np.mean(np.asarray(door.gap, dtype=float), axis=0)
     sim = Simulator(scene, dt=dt, skin=skin)
     recorder = _recorder(trajectory_path, frame_interval)
     vx, stats, blocked, blocked_whole_wall, crossings_at_start = [], [], [], [], None
@@ -166,7 +165,7 @@ def stationary_bottleneck_run(*, desired_speed: float = 2.0, k_n: float = 1.2e5,
         graph = contact_graph(positions=positions, radii=radii)
         vx.append(mean_velocity_x(velocities=velocities))
         if near_door_radius is not None:
-            near = within_radius(positions=positions, centre=door_centre, radius=near_door_radius)
+            near = within_radius(positions=positions, centre=door.centre, radius=near_door_radius)
             vx_near.append(mean_velocity_x(velocities=velocities, mask=near))
             n_near.append(int(near.sum()))
         stats.append(contact_statistics(graph=graph))

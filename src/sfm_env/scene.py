@@ -65,6 +65,18 @@ class Door:
     into_room: tuple
     wall_length: float
 
+    @property
+    def centre(self) -> tuple[float, float]:
+        """The middle of the gap (x, y) [m]."""
+        (x1, y1), (x2, y2) = self.gap
+        return (0.5 * (x1 + x2), 0.5 * (y1 + y2))
+
+    @property
+    def width(self) -> float:
+        """The gap's width [m]."""
+        (x1, y1), (x2, y2) = self.gap
+        return float(np.hypot(x2 - x1, y2 - y1))
+
 
 def _array(name: str, value, shape: tuple, limit: float | None = None) -> np.ndarray:
     """``value`` as a finite float array of ``shape`` (None: any length), every entry within
