@@ -25,16 +25,16 @@ def random_cluster(*, n: int, box: float, seed: int, min_gap: float = 0.25):
 
 
 def all_pairs_list(n: int, active: np.ndarray, positions: np.ndarray, period: float):
-    """Oracle for tests: every active pair (j > i) listed, with the minimum-image shift. O(N^2)."""
+    """Oracle for tests: every active pair (j > i) listed, rows in increasing j, with the
+    minimum-image shift ``-L rint((x_i - x_j)/L)``. O(N^2)."""
     ptr = np.zeros(n + 1, np.int64)
     idx, sh = [], []
     for i in range(n):
         for j in range(i + 1, n):
             if active[i] and active[j]:
                 raw = positions[i, 0] - positions[j, 0]
-                rx = raw - period * np.rint(raw / period) if period > 0 else raw
                 idx.append(j)
-                sh.append(rx - raw)
+                sh.append(-(period * np.rint(raw / period)) if period > 0 else 0.0)
         ptr[i + 1] = len(idx)
     return ptr, np.asarray(idx, np.int64), np.asarray(sh, np.float64)
 

@@ -57,7 +57,7 @@ def test_momentum_is_conserved_across_classes():
     p1 = (scene.masses[:, None] * sim.velocities).sum(axis=0)
     scale = (scene.masses[:, None] * np.abs(scene.velocities)).sum()
     np.testing.assert_allclose(p1, p0, atol=1e-12 * scale)
-    assert sim.time == pytest.approx(0.1, abs=1e-12)
+    assert 0.1 - 1e-9 <= sim.time < 0.1 + sim.dt
 
 
 def test_each_pair_obeys_newtons_third_law_in_the_level_passes():
@@ -144,11 +144,37 @@ def test_bad_local_steps_name_the_value(field, value):
     assert field in str(failure.value)
 
 
-def test_run_lands_on_the_duration_in_chunks():
-    sim = Simulator(bottleneck(params=SFMParams(desired_speed=4.0), seed=0), dt="local")
+def test_a_run_in_chunks_is_the_run_of_one_call_bit_for_bit():
+    """The classes, their hysteresis, the classification times and the split carry over from call
+    to call and no step is shortened to land: 7 x run(0.3) (and steps of 100 coarse steps, across
+    the kernel's 4096-step calls) take the steps of one run(2.1)."""
+    scene = bottleneck(params=SFMParams(desired_speed=4.0), seed=0)
+    whole = Simulator(scene, dt="local")
+    whole.run(2.1)
+    assert 2.1 - 1e-9 <= whole.time < 2.1 + whole.dt
+    chunked = Simulator(scene, dt="local")
     for _ in range(7):
-        sim.run(0.3)
-    assert sim.time == pytest.approx(2.1, abs=1e-9)
+        chunked.run(0.3)
+    stepped = Simulator(scene, dt="local")
+    while stepped.steps < whole.steps:
+        stepped.step(min(100, whole.steps - stepped.steps))
+    for sim in (chunked, stepped):
+        assert sim.steps == whole.steps and sim.time == whole.time
+        np.testing.assert_array_equal(sim.positions, whole.positions)
+        np.testing.assert_array_equal(sim.velocities, whole.velocities)
+        np.testing.assert_array_equal(sim.step_classes[2], whole.step_classes[2])
+
+
+def test_one_class_is_velocity_verlet_past_the_kernels_call_length():
+    """5000 steps of 25 pedestrians (the kernel runs 4096 coarse steps per call): once 8e-10 m apart."""
+    from sfm_env.simulator import LOCAL_CHUNK
+
+    scene = bottleneck(params=SFMParams(desired_speed=4.0), seed=0, n_pedestrians=25)
+    verlet = Simulator(scene, dt=1e-4)
+    local = Simulator(scene, dt="local", skin=0.06, local_steps=_one_class())
+    verlet.step(LOCAL_CHUNK + 904)
+    local.step(LOCAL_CHUNK + 904)
+    assert np.array_equal(verlet.positions, local.positions) and verlet.time == local.time
 
 
 def test_cli_runs_local_steps(capsys):
@@ -182,4 +208,4 @@ def test_env_with_local_steps_passes_the_api_tests_and_is_seeded():
             positions.append(env.sim.positions.copy())
         runs.append(np.array(positions))
     assert np.array_equal(runs[0], runs[1])
-    assert env.sim.time == pytest.approx(20 * env.control_interval, abs=1e-9)
+    assert 20 * env.control_interval - 1e-9 <= env.sim.time < 20 * env.control_interval + env.sim.dt

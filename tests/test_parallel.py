@@ -1,4 +1,4 @@
-"""The parallel force kernel equals the serial one to round-off, deterministically."""
+"""The parallel force kernel equals the serial one bit for bit, whatever the block count."""
 from __future__ import annotations
 
 import numpy as np
@@ -30,11 +30,10 @@ def forces_of(scene, *, parallel):
     return sfm_env.Simulator(scene, parallel=parallel, min_distance_fraction=0.0).forces
 
 
-def assert_round_off_equal(a, b):
-    """Equal to 1e-12 relative to the force scale (a net force can cancel to ~0 from large terms)."""
-    scale = np.abs(a).max()
-    assert scale > 1e3  # dense: contact forces of kN
-    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * scale)
+def assert_bitwise_equal(a, b):
+    """The same bits (the parallel pass adds in the serial kernel's order), on a dense scene."""
+    assert np.abs(a).max() > 1e3  # dense: contact forces of kN
+    assert np.array_equal(a, b)
 
 
 @pytest.mark.parametrize("periodic", [True, False])
@@ -42,12 +41,12 @@ def assert_round_off_equal(a, b):
 def test_parallel_forces_equal_serial_on_random_dense_scenes(periodic, seed):
     scene = random_dense_scene(density=8.0, seed=seed, periodic=periodic)
     serial = forces_of(scene, parallel=False)
-    assert_round_off_equal(serial, forces_of(scene, parallel=True))
+    assert_bitwise_equal(serial, forces_of(scene, parallel=True))
 
 
 def test_parallel_forces_equal_serial_without_contact_forces():
     scene = random_dense_scene(density=6.0, seed=3, periodic=True, k_n=0.0)
-    assert_round_off_equal(forces_of(scene, parallel=False), forces_of(scene, parallel=True))
+    assert_bitwise_equal(forces_of(scene, parallel=False), forces_of(scene, parallel=True))
 
 
 def forces_with_scratch(sim, partial):
@@ -57,16 +56,21 @@ def forces_with_scratch(sim, partial):
     return out
 
 
-@pytest.mark.parametrize("blocks", [1, 2, 3, 7])
-def test_parallel_forces_equal_serial_for_any_block_count_and_leave_the_scratch_clear(blocks):
+@pytest.mark.parametrize("blocks", [1, 2, 3, 7, 64])
+def test_parallel_forces_equal_serial_for_any_block_count(blocks):
     scene = random_dense_scene(density=8.0, seed=2, periodic=True)
-    sim = sfm_env.Simulator(scene, parallel=False, min_distance_fraction=0.0)
+    sim = sfm_env.Simulator(scene, parallel=True, min_distance_fraction=0.0)  # lists built for the parallel pass
     serial = forces_with_scratch(sim, None)
-    partial = scratch_for(sim.n_pedestrians, blocks)
-    first = forces_with_scratch(sim, partial)
-    assert not partial.any()  # the sums clear what the pass wrote: the next call starts from zeros
-    assert_round_off_equal(serial, first)
-    assert np.array_equal(first, forces_with_scratch(sim, partial))
+    first = forces_with_scratch(sim, scratch_for(sim.n_pedestrians, blocks))
+    assert_bitwise_equal(serial, first)
+    assert np.array_equal(first, forces_with_scratch(sim, scratch_for(sim.n_pedestrians, blocks)))
+
+
+def test_the_parallel_pass_refuses_lists_built_without_its_buffers():
+    scene = random_dense_scene(density=2.0, seed=2, periodic=True)
+    sim = sfm_env.Simulator(scene, parallel=False, min_distance_fraction=0.0)
+    with pytest.raises(ValueError, match="incoming"):
+        forces_with(sim, partial=scratch_for(sim.n_pedestrians, 2))
 
 
 def test_parallel_state_at_a_later_instability_matches_serial():
@@ -81,7 +85,7 @@ def test_parallel_state_at_a_later_instability_matches_serial():
         reports.append((error.value.pedestrian, sim.steps, sim.positions, sim.velocities))
     (serial_i, serial_steps, serial_x, serial_v), (i, steps, x, v) = reports
     assert (i, steps) == (serial_i, serial_steps) and steps > 2  # not the first steps of the call
-    np.testing.assert_allclose(x, serial_x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(x, serial_x, rtol=0, atol=1e-12)  # the opening taken back: to round-off
     np.testing.assert_allclose(v, serial_v, rtol=0, atol=1e-9)
 
 
@@ -97,15 +101,17 @@ def test_parallel_evacuation_exits_match_serial():
     assert len(exits[0]) >= 2 and exits[0] == exits[1]
 
 
-def test_parallel_trajectory_is_bitwise_deterministic_and_follows_serial():
+@pytest.mark.parametrize("integrator", ["velocity_verlet", "split"])
+def test_parallel_trajectory_is_the_serial_one_bit_for_bit(integrator):
     scene = sfm_env.scenarios.corridor(density=7.0, seed=0, length=12.0, width=10.0)
     runs = []
     for parallel in (True, True, False):
-        sim = sfm_env.Simulator(scene, parallel=parallel)
-        sim.step(200)
-        runs.append(sim.positions)
-    assert np.array_equal(runs[0], runs[1])
-    np.testing.assert_allclose(runs[0], runs[2], rtol=0, atol=1e-10)
+        sim = sfm_env.Simulator(scene, integrator=integrator, parallel=parallel)
+        sim.step(300)
+        assert sim.rebuilds > 2  # across rebuilds and seam crossings
+        runs.append((sim.positions, sim.velocities))
+    for x, v in runs[1:]:
+        assert np.array_equal(runs[0][0], x) and np.array_equal(runs[0][1], v)
 
 
 def test_parallel_reports_the_same_overlapping_pedestrian():
@@ -132,7 +138,7 @@ def test_parallel_auto_weighs_the_force_pass_and_rejects_unknown_values():
                             parallel="auto")
     assert small._partial is None  # 84 pedestrians: below the break-even work
     assert (big._partial is not None) == (numba.get_num_threads() > 1)
-    assert force_scratch(parallel=True, n_pedestrians=225).shape[1:] == (225, 2)
+    assert force_scratch(parallel=True, n_pedestrians=225).shape == (numba.get_num_threads(), 0)
     with pytest.raises(sfm_env.errors.InvalidParameter, match="parallel"):
         force_scratch(parallel="yes", n_pedestrians=225)
 
@@ -149,11 +155,16 @@ def test_parallel_neighbour_list_build_is_identical_to_serial(periodic):
     period = LENGTH if periodic else 0.0
     wrap_periodic(x, active, period)
     thickness = scene.wall_properties[:, 3]
-    serial = build_neighbor_list(x, active, 0.94, period, scene.walls, thickness, 0.94)
+    serial = build_neighbor_list(x, active, 0.94, period, scene.walls, thickness, 0.94, True)
     for blocks in (1, 3, 8):
         parallel = build_neighbor_list_parallel(x, active, 0.94, period, scene.walls, thickness, 0.94, blocks)
-        for a, b in zip(serial, parallel):
+        for a, b in zip(serial[:7], parallel[:7]):  # the lists and their inverse (the rest is scratch)
             assert a.dtype == b.dtype and np.array_equal(a, b)
+    ptr, index = serial.ptr, serial.index
+    assert all((np.diff(index[ptr[i]:ptr[i + 1]]) > 0).all() for i in range(len(x)))  # rows in partner order
+    for j in range(len(x)):  # the inverse names every slot whose partner is j, in slot order
+        slots = serial.in_pair[serial.in_ptr[j]:serial.in_ptr[j + 1]]
+        assert np.array_equal(slots, np.flatnonzero(index == j))
     assert serial[0][-1] > 3 * len(x)  # dense: a real list
 
 

@@ -200,7 +200,9 @@ def test_neighbor_list_forces_equal_brute_force(periodic):
     ptr, idx, sh = all_pairs_list(len(x), np.ones(len(x), bool), sim.bodies.x, period)
     brute_lists = (ptr, idx, sh) + tuple(sim.neighbor_lists)[3:]
     _, brute = _forces_with_lists(scene, brute_lists)
-    assert np.abs(cell - brute).max() <= 1e-12 * np.abs(brute).max()
+    # bit for bit: the sums run in partner order and a listed pair beyond the cut-off adds an exact
+    # zero, so the cell list's extra pairs change nothing (kernels/forces.py)
+    assert np.array_equal(cell, brute)
     expected = spec_forces(x, v, p, period)
     assert np.abs(cell - expected).max() <= 1e-9 * np.abs(expected).max()
 
@@ -251,7 +253,7 @@ def test_neighbor_list_survives_long_runs_periodic():
     cell = sim.forces
     ptr, idx, sh = all_pairs_list(scene.n_pedestrians, sim.bodies.active, sim.bodies.x, 9.0)
     _, f = forces_with(sim, lists=(ptr, idx, sh) + tuple(sim.neighbor_lists)[3:], min_distance_fraction=0.0)
-    assert np.abs(cell - f).max() <= 1e-12 * np.abs(f).max()
+    assert np.array_equal(cell, f)
 
 
 def _scaled_run(scale_length, scale_mass, vd=2.0):
@@ -288,19 +290,6 @@ def test_dimensionless_scaling_law():
     x2 = sim2.positions / p2.B
     assert np.abs(x1 - x2).max() < 1e-8
     assert np.abs(sim1.velocities / p1.desired_speed - sim2.velocities / p2.desired_speed).max() < 1e-8
-
-
-def test_table_exp_matches_libm():
-    from sfm_env.kernels.force_law import table_exp
-
-    xs = np.concatenate([np.linspace(-45, 45, 20001), np.random.default_rng(0).uniform(-6, 3, 20000)])
-    ours = np.array([table_exp(x) for x in xs])
-    assert np.max(np.abs(ours / np.exp(xs) - 1.0)) < 1e-15
-    wide = np.linspace(-700.0, 705.0, 20001)  # the normal range, far beyond the social term's
-    assert np.max(np.abs(np.array([table_exp(x) for x in wide]) / np.exp(wide) - 1.0)) < 1e-14
-    assert table_exp(-800.0) == 0.0 and table_exp(-1e300) == 0.0
-    assert table_exp(720.0) == np.inf and table_exp(np.inf) == np.inf and table_exp(-np.inf) == 0.0
-    assert np.isnan(table_exp(np.nan))  # an unstable step must stay detectable
 
 
 def test_target_directions_are_the_desire_directions():

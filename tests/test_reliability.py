@@ -15,18 +15,26 @@ P = SFMParams()
 
 
 # ---------------------------------------------------------------------------- dt = "auto" in chunks
-def test_auto_dt_in_chunks_takes_the_steps_of_one_run():
-    """30 x run(0.1) took 34,336 steps (one run(3.0): 4,636) and ended at dt = 2.2e-5: the step
-    shortened to land on a chunk's end became the next chunk's start."""
+def test_auto_dt_in_chunks_is_the_run_of_one_call_bit_for_bit():
+    """30 x run(0.1) once took 34,336 steps (one run(3.0): 4,636): the step shortened to land on a
+    chunk's end became the next chunk's start. Then the landing steps made the chunked run a
+    different one (3.5 mm apart after 1 s). Now the steps are chosen every AUTO_INTERVAL steps
+    counted from the start and never shortened: the same steps, the same bits."""
     scene = sfm_env.scenarios.bottleneck(params=SFMParams(desired_speed=4.0), seed=0)
     whole = Simulator(scene, dt="auto")
     whole.run(3.0)
     chunked = Simulator(scene, dt="auto")
     for _ in range(30):
         chunked.run(0.1)
-    assert chunked.time == pytest.approx(3.0)
-    assert chunked.steps <= 1.05 * whole.steps
-    assert chunked.dt == pytest.approx(whole.dt, rel=0.2)
+    assert chunked.steps == whole.steps and chunked.time == whole.time
+    assert 3.0 - 1e-9 <= whole.time < 3.0 + whole.dt  # the first step boundary at or after the end
+    assert chunked.dt_history == whole.dt_history
+    np.testing.assert_array_equal(chunked.positions, whole.positions)
+    np.testing.assert_array_equal(chunked.velocities, whole.velocities)
+    stepped = Simulator(scene, dt="auto")
+    stepped.step(7)
+    stepped.step(whole.steps - 7)
+    np.testing.assert_array_equal(stepped.positions, whole.positions)
 
 
 def test_fixed_dt_in_chunks_is_the_same_run_bit_for_bit():
@@ -46,11 +54,13 @@ def test_fixed_dt_in_chunks_is_the_same_run_bit_for_bit():
     np.testing.assert_array_equal(chunked.exit_times, whole.exit_times)
 
 
-def test_auto_dt_landing_step_is_restored_after_an_error():
+def test_auto_dt_never_shortens_a_step_to_land():
     scene = sfm_env.scenarios.bottleneck(params=SFMParams(desired_speed=4.0), seed=0, n_pedestrians=9)
     sim = Simulator(scene, dt="auto")
     sim.run(0.0105)
-    assert sim.time == pytest.approx(0.0105) and sim.dt == sim.dt_history[-1][1]
+    assert 0.0105 <= sim.time < 0.0105 + sim.dt and sim.dt == sim.dt_history[-1][1]
+    sim.run(0.0105)  # counted from the end asked for, not from the overshoot
+    assert 0.021 <= sim.time < 0.021 + sim.dt
 
 
 # ---------------------------------------------------------------------------- neighbour grid
@@ -60,7 +70,8 @@ def _touching_square(n_side=5, spacing=0.45):
 
 def _half_list_pairs(x, reach):
     active = np.ones(len(x), dtype=np.bool_)
-    ptr, index, shift, _, _ = build_neighbor_list(x, active, reach, 0.0, np.zeros((0, 2, 2)), np.zeros(0), 0.0)
+    lists = build_neighbor_list(x, active, reach, 0.0, np.zeros((0, 2, 2)), np.zeros(0), 0.0)
+    ptr, index = lists.ptr, lists.index
     rows = np.repeat(np.arange(len(x)), np.diff(ptr))
     return {(int(i), int(j)) for i, j in zip(rows, index)}
 

@@ -84,10 +84,10 @@ def test_suggested_dt_is_below_the_failed_step():
     assert 0.0 < failure.value.suggested_dt <= 1e-3
 
 
-def test_run_auto_lands_on_duration():
+def test_run_auto_ends_at_the_first_step_boundary_after_the_duration():
     sim = Simulator(_stiff_corridor(), dt="auto", integrator="split")
     sim.run(0.1)
-    assert sim.time == pytest.approx(0.1, abs=1e-12)
+    assert 0.1 - 1e-9 <= sim.time < 0.1 + sim.dt  # no step shortened to land (chunking changes nothing)
     assert len(sim.dt_history) >= sim.steps / stability.AUTO_INTERVAL
 
 

@@ -22,6 +22,7 @@ from .errors import InvalidParameter, SFMError
 from .scenarios.registry import all_scenes, option_descriptions, scene_names, scene_spec
 from .params import SFMParams, field_descriptions
 from .simulator import DEFAULT_DISPLACEMENT_LIMIT, INTEGRATORS
+from .kernels.ieee_math import norm_of
 
 def _add_param_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("model parameters (SFMParams; paper defaults)")
@@ -211,7 +212,7 @@ def run_command(args) -> dict:
         "physics_steps": sim.physics_steps if sim.local_dt else sim.steps * scene.n_pedestrians,
         "ns_per_physics_step": round(wall / max(sim.physics_steps if sim.local_dt else sim.steps * scene.n_pedestrians,
                                                 1) * 1e9, 1),
-        "mean_speed": float(np.hypot(*v.T).mean()) if len(v) else 0.0,
+        "mean_speed": float(norm_of(*v.T).mean()) if len(v) else 0.0,
         "mean_vx": float(v[:, 0].mean()) if len(v) else 0.0,
         "n_evacuated": sim.n_evacuated,
         **({"limited_velocities": sim.limited_velocities} if sim.integrator == "velocity_verlet_limited" else {}),

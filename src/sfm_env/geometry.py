@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from .errors import InvalidParameter
+from .kernels.ieee_math import norm_of
 
 TARGET_NONE = 0
 TARGET_POINT = 1
@@ -40,7 +41,7 @@ class Direction:
 
     def __post_init__(self):
         try:
-            n = math.hypot(float(self.x), float(self.y))
+            n = math.sqrt(float(self.x) ** 2 + float(self.y) ** 2)
         except (TypeError, ValueError):
             n = math.nan
         if not (math.isfinite(n) and n > 0):
@@ -92,7 +93,7 @@ def encode_target(value, what: str) -> tuple[int, tuple[float, float], tuple[flo
     if value is None:
         return TARGET_NONE, (0.0, 0.0), (0.0, 0.0)
     if isinstance(value, Direction):
-        n = math.hypot(value.x, value.y)
+        n = math.sqrt(value.x * value.x + value.y * value.y)  # basic operations: the same bits everywhere
         return TARGET_DIRECTION, (value.x / n, value.y / n), (0.0, 0.0)
     if isinstance(value, Route):
         raise InvalidParameter(f"{what}: a Route cannot be nested inside a Route")
@@ -291,11 +292,17 @@ def free_wall_ends(walls: np.ndarray, period: float | None = None) -> np.ndarray
     return free
 
 
+def dot2(points: np.ndarray, vector) -> np.ndarray:
+    """``points . vector`` for (N, 2) points, written out (numpy's ``@`` calls BLAS, whose last
+    bits depend on the CPU)."""
+    return points[..., 0] * vector[0] + points[..., 1] * vector[1]
+
+
 def side_of_line(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
     """Signed distance [m] of each point (N, 2) from the line through ``seg`` (positive on the left of a->b)."""
     a, b = seg[0], seg[1]
     ab = b - a
-    return ((points - a) @ np.array([-ab[1], ab[0]])) / np.hypot(*ab)
+    return dot2(points - a, (-ab[1], ab[0])) / norm_of(ab[0], ab[1])
 
 
 def wrap_x(x, *, period: float | None):
@@ -319,9 +326,10 @@ def point_segment_distance(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
     a segment of zero length is a point); numpy form of :func:`sfm_env.kernels.geometry.wall_vector`."""
     a, b = seg[0], seg[1]
     ab = b - a
-    length2 = float(ab @ ab)
-    s = np.clip(((points - a) @ ab) / length2, 0.0, 1.0) if length2 > 0.0 else np.zeros(len(points))
-    return np.hypot(*(points - (a + s[:, None] * ab)).T)
+    length2 = float(ab[0] * ab[0] + ab[1] * ab[1])
+    s = np.clip(dot2(points - a, ab) / length2, 0.0, 1.0) if length2 > 0.0 else np.zeros(len(points))
+    offset = points - (a + s[:, None] * ab)
+    return norm_of(offset[:, 0], offset[:, 1])
 
 
 def projection_distance(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
@@ -329,8 +337,8 @@ def projection_distance(points: np.ndarray, seg: np.ndarray) -> np.ndarray:
     segment (the paper's projection rule); ``inf`` for the others (the segment does not act on them)."""
     a, b = seg[0], seg[1]
     ab = b - a
-    s = ((points - a) @ ab) / (ab @ ab)
-    d = np.abs((points - a) @ np.array([-ab[1], ab[0]])) / np.hypot(*ab)
+    s = dot2(points - a, ab) / (ab[0] * ab[0] + ab[1] * ab[1])
+    d = np.abs(dot2(points - a, (-ab[1], ab[0]))) / norm_of(ab[0], ab[1])
     return np.where((s >= 0.0) & (s <= 1.0), d, np.inf)
 
 

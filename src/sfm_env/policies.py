@@ -14,6 +14,7 @@ import numpy as np
 from .errors import InvalidParameter, require_non_negative, require_positive
 
 from .envs.observations import LOCAL_DENSITY, PREFERRED_SPEED  # named observation columns
+from .kernels.ieee_math import dot_of, sigmoid_of, tanh_of
 
 
 @runtime_checkable
@@ -115,8 +116,9 @@ class LinearPolicy(BatchPolicy):
         size = self.scale.shape[0]
         w_s, b_s = self.params[:size], self.params[size]
         w_h, b_h = self.params[size + 1:2 * size + 1], self.params[2 * size + 1]
-        speed = o[:, PREFERRED_SPEED] * 2.0 / (1.0 + np.exp(-(o @ w_s + b_s))) * self.scale[PREFERRED_SPEED]
-        heading = 0.5 * np.pi * np.tanh(o @ w_h + b_h)
+        # fixed-order sums and exp/tanh from basic operations: the same actions on every CPU
+        speed = o[:, PREFERRED_SPEED] * 2.0 * sigmoid_of(dot_of(o, w_s) + b_s) * self.scale[PREFERRED_SPEED]
+        heading = 0.5 * np.pi * tanh_of(dot_of(o, w_h) + b_h)
         return np.stack([speed, heading], axis=1)
 
 

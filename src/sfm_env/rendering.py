@@ -6,6 +6,7 @@ import numpy as np
 
 from .analysis.contacts import contact_pairs
 from .errors import InvalidParameter
+from .kernels.ieee_math import norm_of
 
 COLOR_BY = ("speed", "contacts")
 
@@ -14,7 +15,7 @@ def pedestrian_values(*, positions: np.ndarray, velocities: np.ndarray, radii: n
                       periodic_x: float | None = None) -> np.ndarray:
     """Per-pedestrian colour value: speed |v| [m/s] or contact degree (number of overlapping neighbours)."""
     if color_by == "speed":
-        return np.hypot(velocities[:, 0], velocities[:, 1])
+        return norm_of(velocities[:, 0], velocities[:, 1])
     if color_by == "contacts":
         i, j, _ = contact_pairs(positions=positions, radii=radii, periodic_x=periodic_x)
         return np.bincount(np.r_[i, j], minlength=len(positions)).astype(float)

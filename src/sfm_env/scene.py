@@ -17,6 +17,7 @@ from .geometry import (encode_exit_walls, encode_obstacles, encode_targets, enco
 from .kernels.neighbors import overlapping_pairs
 from .params import MAX_DESIRED_SPEED, SFMParams
 from .errors import reject_unknown_options
+from .kernels.ieee_math import norm_of
 
 WALL_MODELS = ("projection", "segment")
 
@@ -75,7 +76,7 @@ class Door:
     def width(self) -> float:
         """The gap's width [m]."""
         (x1, y1), (x2, y2) = self.gap
-        return float(np.hypot(x2 - x1, y2 - y1))
+        return float(norm_of(x2 - x1, y2 - y1))
 
 
 def _array(name: str, value, shape: tuple, limit: float | None = None) -> np.ndarray:
@@ -327,7 +328,7 @@ class Scene:
                 d = np.where(behind, np.where(d < ONE_SIDED_REACH * self.params.cutoff, -d, np.inf), d)
             columns.append(d)
         for x, y, radius in self.obstacles:
-            columns.append(np.hypot(pts[:, 0] - x, pts[:, 1] - y) - radius)
+            columns.append(norm_of(pts[:, 0] - x, pts[:, 1] - y) - radius)
         return np.stack(columns, axis=1) if columns else np.empty((len(pts), 0))
 
     def _check_overlaps(self, tol: float) -> None:

@@ -15,16 +15,18 @@ from . import stability
 from .stability import LocalSteps
 from .kernels.bookkeeping import rebuild
 from .kernels.force_pass import compute_forces
-from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, WALL_CROSSING,
-                             desire_forces)
+from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, UNSTABLE_STIFF,
+                             WALL_CROSSING, desire_forces)
 from .kernels.geometry import ON_LINE
 from .kernels.integrators import SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET, VELOCITY_VERLET_LIMITED
 from .kernels.parallel import force_scratch
 from .kernels.state import Bodies, Boundary, Desire, Exits, Guards, Routes, Upkeep, model_record
-from .kernels.local_steps import EVENT_EXIT as LOCAL_EXIT, EVENT_UNSTABLE as LOCAL_UNSTABLE, advance_local
+from .kernels.local_steps import (EVENT_EXIT as LOCAL_EXIT, EVENT_UNSTABLE as LOCAL_UNSTABLE, advance_local,
+                                  MAX_LADDER_HALVINGS, new_local_state)
 from .kernels.time_loop import EVENT_EXIT, EVENT_UNSTABLE, advance
 from .progress import ProgressBar
 from .scene import Scene
+from .kernels.ieee_math import cos_sin_of, norm_of
 
 #: the Verlet-list skin [m] of the paper-step runs (validated at dt = 1e-4 s; "auto" above)
 DEFAULT_SKIN = 0.06
@@ -48,11 +50,48 @@ PER_PEDESTRIAN_STATE = {
 }
 EngineState = namedtuple("EngineState", ("bodies", "desire", "routes", "boundary", "exits", "model", "guards",
                                          "upkeep"))
-HEADING_MODES = {"target": HEADING_TARGET, "relative": HEADING_RELATIVE, "absolute": HEADING_ABSOLUTE}
+HEADING_MODES = {"target": HEADING_TARGET, "relative": HEADING_RELATIVE, "absolute": HEADING_ABSOLUTE,
+                 "direction": HEADING_ABSOLUTE}
 #: longest time step accepted [s]: no step longer than a second resolves pedestrian dynamics
 MAX_DT = 1.0
-#: coarse steps per call of the local time-stepping kernel (its records are allocated per call)
+#: coarse steps per call of the local time-stepping kernel (its records are allocated per call; the
+#: calls continue one run: :data:`~.kernels.local_steps.LocalState`)
 LOCAL_CHUNK = 4096
+#: steps per call of the time loop in ``run`` with ``dt="auto"`` (any size gives the same steps)
+RUN_CHUNK = 5000
+
+
+class StepClassRecord:
+    """The class occupancy of every coarse step of ``dt="local"`` (:attr:`Simulator.step_classes`),
+    stored as runs of consecutive steps with the same coarse step H and class counts - memory grows
+    with the changes of the classes, not with the steps (a uniform stretch is one run)."""
+
+    def __init__(self):
+        self._runs: list[list] = []  # [start of the run [s], H [s], counts, steps]
+
+    def add(self, starts: np.ndarray, steps: np.ndarray, counts: np.ndarray) -> None:
+        """Book consecutive coarse steps: their starts [s], coarse steps H [s] and class counts."""
+        if not len(steps):
+            return
+        change = np.flatnonzero((np.diff(steps) != 0) | (np.diff(counts, axis=0) != 0).any(axis=1)) + 1
+        bounds = np.concatenate(([0], change, [len(steps)]))
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            last = self._runs[-1] if self._runs else None
+            if last is not None and last[1] == steps[a] and np.array_equal(last[2], counts[a]):
+                last[3] += int(b - a)
+            else:
+                self._runs.append([float(starts[a]), float(steps[a]), counts[a].copy(), int(b - a)])
+
+    def expanded(self, levels: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(start [s], H [s], counts (steps, levels))`` per coarse step; the starts within a run are
+        ``start + q H`` (the engine's own are sums of the steps: equal to ~1e-16 relative)."""
+        if not self._runs:
+            return np.empty(0), np.empty(0), np.empty((0, levels), np.int64)
+        repeats = np.array([n for *_, n in self._runs])
+        starts = np.concatenate([t0 + h * np.arange(n) for t0, h, _, n in self._runs])
+        steps = np.repeat([h for _, h, _, _ in self._runs], repeats)
+        counts = np.repeat(np.stack([c for _, _, c, _ in self._runs]), repeats, axis=0)
+        return starts, steps, counts
 
 
 def _float_array(name: str, value) -> np.ndarray:
@@ -143,7 +182,11 @@ class Simulator:
         if self.local_dt:
             parallel = False
         self.physics_steps = 0
-        self._class_records: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._step_classes = StepClassRecord()
+        self._local_state = new_local_state(scene.n_pedestrians, self.local_steps.max_level) if self.local_dt else None
+        self._auto_countdown = 0  # dt="auto": steps until the next choice of the step
+        self._run_end: float | None = None  # the end [s] the last run() asked for ...
+        self._run_stopped_at: float | None = None  # ... and the time it stopped at
         if skin is None:
             skin = "auto" if self.local_dt else DEFAULT_SKIN
         if isinstance(dt, str):  # the first step of "auto", the first coarse step of "local"
@@ -199,9 +242,12 @@ class Simulator:
             self._restart_route(i)
         self._rebuild()
         self._partial = force_scratch(parallel=parallel, n_pedestrians=n, lists=self.neighbor_lists)
+        if self._partial is not None:  # the parallel pass needs the lists' inverted form and buffers
+            self._rebuild()
         self._forces_valid = False
         if self.auto_dt:
             self._choose_dt()
+            self._auto_countdown = stability.AUTO_INTERVAL
 
     @property
     def limited_velocities(self) -> int:
@@ -364,9 +410,11 @@ class Simulator:
 
         speed : (N,) desired speeds [m/s] (None keeps them).
         heading : (N,) angles [rad]: with ``mode="relative"`` the rotation of the direction to
-            the target; with ``mode="absolute"`` the direction itself (from +x). ``mode="target"``
-            (the plain SFM) ignores ``heading``. The change takes effect at the next force
-            evaluation.
+            the target; with ``mode="absolute"`` the direction itself (from +x); with
+            ``mode="direction"`` (N, 2) unit vectors, the direction itself (no angle: no
+            trigonometry). ``mode="target"`` (the plain SFM) ignores ``heading``. The change takes
+            effect at the next force evaluation. Angles go through
+            :func:`sfm_env.kernels.ieee_math.cos_sin` (the same bits on every CPU).
         """
         require_choice("mode", mode, HEADING_MODES)
         n = self.n_pedestrians
@@ -377,12 +425,18 @@ class Simulator:
                                        f"N = {n}")
             self.desire.speed[:] = s
         code = HEADING_MODES[mode]
-        if mode != "target":
+        if mode == "direction":
+            d = _float_array("heading", heading)
+            if d.shape != (n, 2) or not np.isfinite(d).all():
+                raise InvalidParameter(f"heading must be a finite (N, 2) array of directions with N = {n} for mode "
+                                       f"'direction', got shape {d.shape}")
+            self.desire.cos[:] = d[:, 0]
+            self.desire.sin[:] = d[:, 1]
+        elif mode != "target":
             h = _float_array("heading", heading)
             if h.shape != (n,) or not np.isfinite(h).all():
                 raise InvalidParameter(f"heading must be a finite (N,) array with N = {n} for mode {mode!r}")
-            np.cos(h, out=self.desire.cos)
-            np.sin(h, out=self.desire.sin)
+            cos_sin_of(h, self.desire.cos, self.desire.sin)
             if mode == "relative" and not h.any():  # no rotation: the plain target direction (bit-identical)
                 code = HEADING_TARGET
         if code != self.desire.mode:
@@ -394,30 +448,36 @@ class Simulator:
         self._advance(require_integer("n", n, minimum=0))
 
     def run(self, duration: float, *, progress: bool = False) -> None:
-        """Advance ``duration`` [s] of simulated time (rounded to whole steps; exactly with
-        ``dt="auto"`` and ``dt="local"``)."""
+        """Advance ``duration`` [s] of simulated time: to the step boundary nearest to the end with a
+        fixed ``dt``; with ``dt="auto"`` and ``dt="local"`` to the first boundary of their own steps
+        at or after it (at most one step beyond: a step is never shortened to land, so a run made in
+        many calls takes the steps of one call, bit for bit). The end is counted from the end the
+        last ``run`` asked for when nothing else moved the time since, so ``run(0.1)`` ten times
+        ends where ``run(1.0)`` does and the overshoots never add up."""
         duration = require_non_negative("duration", duration, "s")
         progress = require_bool("progress", progress)
-        if self.auto_dt:
-            self._run_auto(duration)
-            return
-        if self.local_dt:
-            end = self.time + duration
-            bar = ProgressBar(total=end, start=self.time, enabled=progress, unit="s")
-            while self.time < end - 1e-12 * max(1.0, end):
-                self._advance_local(LOCAL_CHUNK, end)
+        end = (self._run_end if self._run_end is not None and self.time == self._run_stopped_at else self.time) + duration
+        bar = ProgressBar(total=end, start=self.time, enabled=progress, unit="s")
+        if self.auto_dt or self.local_dt:
+            # a boundary within a billionth of the end is the end (sums of durations differ in their last bits)
+            reached = end - 1e-9 * max(1.0, abs(end))
+            while self.time < reached:
+                if self.local_dt:
+                    self._advance_local(LOCAL_CHUNK, reached)
+                else:
+                    self._advance(min(RUN_CHUNK, math.ceil((reached - self.time) / self.dt)))
                 bar.update(self.time)
-            bar.close()
-            return
-        n = int(round(duration / self.dt))
-        bar = ProgressBar(total=self.time + n * self.dt, start=self.time, enabled=progress, unit="s")
-        chunk = max(1, int(round(0.5 / self.dt)))
-        while n > 0:
-            k = min(n, chunk)
-            self._advance(k)
-            n -= k
-            bar.update(self.time)
+        else:
+            n = int(round((end - self.time) / self.dt))
+            chunk = max(1, int(round(0.5 / self.dt)))
+            while n > 0:
+                k = min(n, chunk)
+                self._advance(k)
+                n -= k
+                bar.update(self.time)
         bar.close()
+        self._run_end = end
+        self._run_stopped_at = self.time
 
     def run_until_evacuated(self, fraction: float = 0.8, t_max: float = 600.0, *, progress: bool = False) -> float:
         """Run until ``ceil(fraction N)`` pedestrians are out; returns that evacuation time [s].
@@ -451,27 +511,6 @@ class Simulator:
         self.dt = stability.choose_dt(self)
         self.dt_history.append((self.time, self.dt))
 
-    def _run_auto(self, duration: float) -> None:
-        """Advance exactly ``duration`` [s] with automatic steps, the last ones shortened to land on it.
-
-        The shortened landing step is used for those steps only: the next choice starts again from
-        the automatic step (a landing step kept as the next start made ``run()`` in chunks ratchet
-        dt down without limit: 30 x ``run(0.1)`` of a v_d = 4 bottleneck took 7x the steps of one
-        ``run(3.0)``)."""
-        end = self.time + duration
-        while self.time < end - 1e-12 * max(1.0, end):
-            self._choose_dt()
-            k = math.ceil((end - self.time) / self.dt - 1e-9)
-            if k > stability.AUTO_INTERVAL:
-                self._advance_fixed(stability.AUTO_INTERVAL)
-                continue
-            chosen = self.dt
-            self.dt = (end - self.time) / k
-            try:
-                self._advance_fixed(k)
-            finally:
-                self.dt = chosen
-
     def _advance(self, n_steps: int, stop_on_exit: bool = False) -> None:
         if self.local_dt:
             while n_steps > 0:
@@ -485,11 +524,18 @@ class Simulator:
         if not self.auto_dt:
             self._advance_fixed(n_steps, stop_on_exit)
             return
+        # dt="auto": a new step every AUTO_INTERVAL steps counted from the start, whatever the calls
         while n_steps > 0:
-            self._choose_dt()
-            k = min(n_steps, stability.AUTO_INTERVAL)
-            n_steps -= k
-            if self._advance_fixed(k, stop_on_exit):
+            if self._auto_countdown == 0:
+                self._choose_dt()
+                self._auto_countdown = stability.AUTO_INTERVAL
+            k = min(n_steps, self._auto_countdown)
+            before = self.steps
+            stopped = self._advance_fixed(k, stop_on_exit)
+            done = self.steps - before
+            self._auto_countdown -= done
+            n_steps -= done
+            if stopped:
                 return
 
     def _advance_fixed(self, n_steps: int, stop_on_exit: bool = False) -> bool:
@@ -517,7 +563,8 @@ class Simulator:
         return False
 
     def _advance_local(self, max_steps: int, t_end: float, stop_on_exit: bool = False) -> tuple[int, bool]:
-        """Up to ``max_steps`` coarse steps of local time stepping, landing on ``t_end`` [s]; returns
+        """Up to ``max_steps`` coarse steps of local time stepping, until the time reaches ``t_end`` [s]
+        (continuing the run's classes and split: :data:`~.kernels.local_steps.LocalState`); returns
         ``(steps done, stopped on an exit)``."""
         options = self.local_steps
         want_exit_events = stop_on_exit or self.scene.reinjection is not None or len(self.scene.exits) > 0
@@ -525,18 +572,19 @@ class Simulator:
         record_t, record_h = np.empty(max_steps), np.empty(max_steps)
         record_counts = np.empty((max_steps, levels), np.int64)
         start = self.time
-        done, t, event, culprit, code, wall, self.neighbor_lists, rebuilds, physics_steps = advance_local(
+        (done, t, event, culprit, code, wall, self.neighbor_lists, rebuilds, physics_steps,
+         self._local_state) = advance_local(
             max_steps, t_end, self.time, want_exit_events, self.bodies, self.desire, self.routes, self.boundary,
             self.exits, self.model, self.guards, self.upkeep, self.neighbor_lists, options.dt_max, options.safety,
-            options.max_level, options.reclassify, float(self.desire.speed.max(initial=0.0)), record_t, record_h,
-            record_counts)
+            options.max_level, options.reclassify, float(self.desire.speed.max(initial=0.0)), self._local_state,
+            self._forces_valid, record_t, record_h, record_counts)
         self.time = t
         self.steps += done
         self.rebuilds += rebuilds
         self.physics_steps += physics_steps
-        self._forces_valid = False
+        self._forces_valid = event != LOCAL_UNSTABLE
         if done:
-            self._class_records.append((record_t[:done].copy(), record_h[:done].copy(), record_counts[:done].copy()))
+            self._step_classes.add(record_t[:done], record_h[:done], record_counts[:done])
             self.dt = float(record_h[done - 1])
             self.dt_history.append((float(record_t[done - 1]), self.dt))
         if event == LOCAL_UNSTABLE:
@@ -549,13 +597,11 @@ class Simulator:
     @property
     def step_classes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``dt="local"``: ``(start [s], coarse step H [s], counts)`` per coarse step so far, counts
-        (steps, max_level + 1) the active pedestrians of each class c (step ``H / 2^c``)."""
+        (steps, max_level + 1) the active pedestrians of each class c (step ``H / 2^c``). Kept as runs
+        of equal steps (a uniform stretch of a million steps is one row in memory)."""
         if not self.local_dt:
             raise InvalidParameter("step_classes is recorded with dt='local' only")
-        levels = self.local_steps.max_level + 1
-        if not self._class_records:
-            return np.empty(0), np.empty(0), np.empty((0, levels), np.int64)
-        return tuple(np.concatenate(part) for part in zip(*self._class_records))
+        return self._step_classes.expanded(self.local_steps.max_level + 1)
 
     def _exits_after(self, since: float) -> np.ndarray:
         """The evacuees whose exit time is after ``since`` [s], in order of their exit times."""
@@ -603,7 +649,8 @@ class Simulator:
             ys = self._rng.uniform(y0 + r + margin, y1 - r - margin, size=64)
             for y in ys:
                 p = np.array([column, y])
-                d = np.hypot(*(x[others] - p).T)
+                offset = x[others] - p
+                d = norm_of(offset[:, 0], offset[:, 1])
                 if np.all(d >= radius[others] + r) and (
                         not len(self.scene.boundary_segments) or self.scene.wall_distances(p[None, :]).min() >= r):
                     x[i] = p
@@ -625,7 +672,7 @@ class Simulator:
         pedestrian and wall from the time loop) with its diagnosis and suggested step."""
         x = self.positions[culprit]
         v = self.bodies.v[culprit]
-        speed = float(np.hypot(*v))
+        speed = float(norm_of(v[0], v[1]))
         suggested = stability.suggest_dt(self, failed_dt=self.dt)
         where = f"at ({x[0]:.6g}, {x[1]:.6g}) m"
         hint = None
@@ -673,6 +720,11 @@ class Simulator:
         elif code == UNSTABLE_OVERLAP:
             reason = (f"centre came closer than {self.min_distance_fraction:g} x the contact distance "
                       f"to another pedestrian ({where})")
+        elif code == UNSTABLE_STIFF:
+            ladder = self.local_steps.dt_max * 0.5 ** MAX_LADDER_HALVINGS
+            reason = (f"its stability limit ({stability.state_dt_limit(self):.3g} s for the stiffest) asks for a step "
+                      f"below local time stepping's finest, dt_max / 2^{MAX_LADDER_HALVINGS} = {ladder:.3g} s, or is "
+                      f"not a number ({where}): the state is not one a step can resolve")
         elif not np.isfinite(v).all() or not np.isfinite(self.bodies.x[culprit]).all():
             reason = "non-finite position or velocity (NaN/inf)"
         else:

@@ -45,6 +45,7 @@ import numpy as np
 from ..errors import InvalidParameter
 from ..geometry import point_segment_distance
 from .contacts import NODE_INDEX, as_positions, as_radii, contact_graph
+from ..kernels.ieee_math import norm_of
 
 Point = tuple[float, float]
 Segment = tuple[Point, Point]
@@ -102,7 +103,7 @@ def door_jambs(
 def _door_axis(door: Segment) -> tuple[np.ndarray, np.ndarray, float]:
     """(first end, unit vector from the first to the second end, width [m]) of the door."""
     first, second = (np.asarray(p, dtype=float) for p in door)
-    width = float(np.hypot(*(second - first)))
+    width = float(norm_of(*(second - first)))
     if not width > 0.0:
         raise InvalidParameter(f"door must have two distinct ends; got {door!r}")
     return first, (second - first) / width, width
@@ -172,9 +173,9 @@ def blocking_cluster(
     if jambs is None:
         jambs = door_jambs(door=door, jamb_length=jamb_length)
     normal = np.asarray(room_normal, dtype=float)
-    if normal.shape != (2,) or not np.hypot(*normal) > 0.0:
+    if normal.shape != (2,) or not norm_of(*normal) > 0.0:
         raise InvalidParameter(f"room_normal must be a non-zero (x, y) vector; got {room_normal!r}")
-    normal = normal / np.hypot(*normal)
+    normal = normal / norm_of(*normal)
 
     on_room_side = _on_room_side(positions=positions, radii=radii, door=door, normal=normal)
     touches = [

@@ -23,6 +23,7 @@ from ..kernels.force_law import body_magnitude
 from ..kernels.state import model_record
 from ..params import SFMParams
 from .contacts import as_positions, as_radii, contact_pairs, pair_separations
+from ..kernels.ieee_math import norm_of
 
 DEFAULT_THRESHOLDS: Final = (5.0, 20.0, 30.0, 60.0)
 """Body-force levels [N] from the paper's Buenos Aires subway measurements."""
@@ -77,7 +78,7 @@ def body_force_magnitudes(
             j, weights=pair_force, minlength=n_pedestrians
         )
     separation = pair_separations(positions=positions, i=i, j=j, periodic_x=periodic_x)
-    distance = np.hypot(separation[:, 0], separation[:, 1])
+    distance = norm_of(separation[:, 0], separation[:, 1])
     with np.errstate(invalid="ignore", divide="ignore"):
         on_i = np.where(distance[:, None] > 0.0, separation / distance[:, None], 0.0)
     on_i *= pair_force[:, None]  # force on i from j; j gets the opposite
@@ -85,7 +86,7 @@ def body_force_magnitudes(
     for axis in range(2):
         force[:, axis] = np.bincount(i, weights=on_i[:, axis], minlength=n_pedestrians)
         force[:, axis] -= np.bincount(j, weights=on_i[:, axis], minlength=n_pedestrians)
-    return np.hypot(force[:, 0], force[:, 1])
+    return norm_of(force[:, 0], force[:, 1])
 
 
 def count_above_force(

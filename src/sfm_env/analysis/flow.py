@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import InvalidParameter
 from .contacts import as_positions, check_period, minimum_image_x
+from ..kernels.ieee_math import norm_of
 
 LOCAL_DENSITY: Final = "local_density"
 MEAN_VX: Final = "mean_vx"
@@ -67,7 +68,7 @@ def within_radius(*, positions: np.ndarray, centre, radius: float) -> np.ndarray
     positions = as_positions(positions, name="positions")
     if not radius > 0.0:
         raise InvalidParameter(f"radius must be > 0 m; got {radius!r}")
-    return np.hypot(positions[:, 0] - centre[0], positions[:, 1] - centre[1]) < radius
+    return norm_of(positions[:, 0] - centre[0], positions[:, 1] - centre[1]) < radius
 
 
 def velocity_profile(

@@ -13,6 +13,7 @@ import numpy as np
 
 from .contacts import NODE_INDEX, as_positions, as_radii
 from .flow import jamarat_reference
+from ..kernels.ieee_math import norm_of
 
 Segment = tuple[tuple[float, float], tuple[float, float]]
 
@@ -70,7 +71,7 @@ def plot_contact_network(
 
     segments = [(positions[row_of[a]], positions[row_of[b]]) for a, b in graph.edges()]
     reach = 4.0 * float(radii.max()) if radii.size else 0.0
-    segments = [s for s in segments if np.hypot(*(s[1] - s[0])) < reach]
+    segments = [s for s in segments if norm_of(*(s[1] - s[0])) < reach]
     if segments:
         ax.add_collection(LineCollection(segments, colors="k", linewidths=0.8))
     if walls:

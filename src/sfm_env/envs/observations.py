@@ -27,6 +27,7 @@ from numba import njit
 
 from ..geometry import TARGET_DIRECTION, TARGET_NONE, TARGET_POINT
 from ..kernels.geometry import minimum_image, nearest_on_segment, sort_into_cells, wrap
+from ..kernels.ieee_math import norm_of
 
 OWN = 6  # own velocity (2), preferred speed, target vector (2), target distance
 #: named columns of the layout (use these, not numbers)
@@ -80,7 +81,8 @@ def scene_extent(walls: np.ndarray) -> float:
     if not len(walls):
         return OPEN_PLANE_EXTENT
     pts = walls.reshape(-1, 2)
-    return float(np.hypot(*(pts.max(axis=0) - pts.min(axis=0))))
+    span = pts.max(axis=0) - pts.min(axis=0)
+    return float(norm_of(span[0], span[1]))
 
 
 #: cell size of the neighbour search, a hair over the density radius: the density circle lies in
@@ -196,7 +198,7 @@ def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_co
         row[1] = v[i, 1]
         row[2] = desired_speed[i]
         if kind[r] == TARGET_DIRECTION:
-            norm = math.hypot(a[r, 0], a[r, 1])
+            norm = math.sqrt(a[r, 0] * a[r, 0] + a[r, 1] * a[r, 1])
             row[3] = a[r, 0] / norm
             row[4] = a[r, 1] / norm
         elif kind[r] != TARGET_NONE:
@@ -205,7 +207,7 @@ def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_co
                 qx, qy = nearest_on_segment(px, py, a[r, 0], a[r, 1], b[r, 0], b[r, 1])
             row[3] = qx - px
             row[4] = qy - py
-            row[5] = math.hypot(row[3], row[4])
+            row[5] = math.sqrt(row[3] * row[3] + row[4] * row[4])
         for m in range(k):
             j = nb_index[i, m]
             if j < 0:

@@ -31,7 +31,8 @@ from gymnasium import spaces
 from numba import njit, prange
 
 from ..errors import InvalidParameter, require_at_most, require_choice, require_integer, require_positive
-from ..geometry import minimum_image_x
+from ..geometry import dot2, minimum_image_x
+from ..kernels.ieee_math import norm_of
 from ..params import MAX_DESIRED_SPEED
 from . import observations as layout
 
@@ -153,8 +154,10 @@ class Task:
 
     def desire(self, values: np.ndarray, given: np.ndarray, default_speed: np.ndarray, target_directions):
         """The desire of (B, N) agents from their clipped actions ``values`` (B, N, 2): ``(speed (B, N),
-        heading (B, N), mode)`` for :meth:`Simulator.set_desire`; agents without an action (``given``
-        False) follow the plain SFM. ``target_directions()`` -> (B, N, 2), called for "velocity" only."""
+        heading, mode)`` for :meth:`Simulator.set_desire` (heading angles (B, N), or for "velocity" the
+        unit directions (B, N, 2) with mode "direction": no trigonometry, the same bits on every CPU);
+        agents without an action (``given`` False) follow the plain SFM. ``target_directions()`` ->
+        (B, N, 2), called for "velocity" only."""
         if self.action_mode == "relative":
             return (np.where(given, values[..., 0], default_speed), np.where(given, values[..., 1], 0.0),
                     "relative")
@@ -162,9 +165,10 @@ class Task:
             speed = np.where(given, default_speed * (1.0 + values[..., 0]), default_speed)
             return speed, np.where(given, RESIDUAL_HEADING * values[..., 1], 0.0), "relative"
         e = target_directions()
-        speed = np.where(given, np.hypot(values[..., 0], values[..., 1]), default_speed)
-        heading = np.where(given, np.arctan2(values[..., 1], values[..., 0]), np.arctan2(e[..., 1], e[..., 0]))
-        return speed, heading, "absolute"
+        magnitude = norm_of(values[..., 0], values[..., 1])
+        moving = given & (magnitude > 0.0)
+        direction = np.where(moving[..., None], values / np.where(moving, magnitude, 1.0)[..., None], e)
+        return np.where(given, magnitude, default_speed), direction, "direction"
 
     # ------------------------------------------------------------------ observations
     def observe(self, *, positions, velocities, active, default_speed, routes, stage, walls, thickness, period,
@@ -203,5 +207,5 @@ class Task:
         else:
             moved = positions - start.positions
             moved[..., 0] = minimum_image_x(moved[..., 0], period=period)
-            rewards = np.where(alive, np.einsum("bnk,bnk->bn", moved, start.directions), 0.0)
+            rewards = np.where(alive, dot2(moved, (start.directions[..., 0], start.directions[..., 1])), 0.0)
         return rewards, exited

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .geometry import BORROWING, FASTMATH, segment_parameter, side_of_line
+from .geometry import BORROWING, image_shift, segment_parameter, side_of_line
 from .neighbors import build_neighbor_list, wrap_periodic
 from .parallel import build_neighbor_list_parallel
 
@@ -13,7 +13,8 @@ from .parallel import build_neighbor_list_parallel
 def rebuild(bodies, boundary, model, upkeep, blocks=0):
     """Wrap periodic coordinates, rebuild the neighbour lists (reach ``cutoff + skin``), reset the
     reference positions; returns the new :class:`~.state.NeighborLists`. ``blocks`` > 0: build on
-    several cores in that many blocks (the identical list)."""
+    several cores in that many blocks (the identical list, with the parallel force pass's inverted
+    list and buffers)."""
     x = bodies.x
     active = bodies.active
     reach = model.cutoff + upkeep.skin
@@ -29,7 +30,7 @@ def rebuild(bodies, boundary, model, upkeep, blocks=0):
 
 
 @njit(**BORROWING)
-def route_and_exit_bookkeeping(x, x_old, active, t_new, routes, exits):
+def route_and_exit_bookkeeping(x, x_old, active, t_new, routes, exits, period):
     """After a drift from ``x_old`` to ``x``: advance route stages (a pedestrian that crossed the
     line through its current segment target heads for the next one) and record exit crossings
     (time ``t_new`` [s]). Returns the number of pedestrians that exited in this step.
@@ -39,14 +40,17 @@ def route_and_exit_bookkeeping(x, x_old, active, t_new, routes, exits):
     exited = 0
     for i in range(x.shape[0]):
         if active[i]:
-            exited += bookkeep_one(i, x[i, 0], x[i, 1], x_old[i, 0], x_old[i, 1], t_new, routes, exits)
+            exited += bookkeep_one(i, x[i, 0], x[i, 1], x_old[i, 0], x_old[i, 1], t_new, routes, exits, period)
     return exited
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def bookkeep_one(i, px, py, old_x, old_y, t_new, routes, exits):
+@njit(cache=True, inline="always")
+def bookkeep_one(i, px, py, old_x, old_y, t_new, routes, exits, period):
     """:func:`route_and_exit_bookkeeping` of one active pedestrian ``i`` that drifted from
-    ``(old_x, old_y)`` to ``(px, py)`` [m]; returns 1 if it exited in this drift, else 0."""
+    ``(old_x, old_y)`` to ``(px, py)`` [m] (a drift across a periodic seam, wrapped into
+    [0, ``period``), is taken from the image of ``old_x`` next to ``px``); returns 1 if it exited in
+    this drift, else 0."""
+    old_x = old_x + image_shift(old_x - px, period)
     route_ptr = routes.ptr
     route_kind = routes.kind
     route_a = routes.a

@@ -26,68 +26,39 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-from .geometry import FASTMATH, nearest_on_segment
+from .geometry import nearest_on_segment
+from .ieee_math import exp
 
 #: the terms that depend on the velocity (the split integrators treat them by exact flows)
 DISSIPATIVE_TERMS = ("desire", "friction")
 #: the terms that depend on the positions only
 CONSERVATIVE_TERMS = ("social", "body")
 
-_EXP_STEPS = 16.0  # table points per unit of the argument
-_EXP_LOW = -746.0  # exp underflows to 0 below ~-745.13 ...
-_EXP_HIGH = 710.0  # ... and overflows to inf above ~709.78
-_EXP_OFFSET = int(-_EXP_LOW * _EXP_STEPS)
-with np.errstate(over="ignore"):
-    _EXP_TABLE = np.exp(np.arange(-_EXP_OFFSET, int(_EXP_HIGH * _EXP_STEPS) + 2) / _EXP_STEPS)
-_EXP_K_MAX = _EXP_TABLE.shape[0] - 2 - _EXP_OFFSET
-
-
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def table_exp(x):
-    """exp(x) to ~2 ulp (max relative error 4.4e-16 measured), branch-free so that loops calling
-    it vectorise (AVX2/AVX-512 gathers from the table); ~1.6x faster than libm even unvectorised.
-
-    ``exp(x) = exp(k/16) exp(r)`` with ``k = floor(16 x)``, the first factor from a table covering
-    exp's whole finite range and ``exp(r)``, ``0 <= r < 1/16``, from its Taylor polynomial of degree
-    8 (truncation < 2e-16). Below -746 the result is 0 (as exp's), above 710 inf, NaN stays NaN
-    (the clamps are written so that a NaN passes them and the table index stays in range).
-    """
-    y = x * _EXP_STEPS
-    y = _EXP_HIGH * _EXP_STEPS if y > _EXP_HIGH * _EXP_STEPS else y
-    y = _EXP_LOW * _EXP_STEPS if y < _EXP_LOW * _EXP_STEPS else y
-    k = min(max(int(math.floor(y)), -_EXP_OFFSET), _EXP_K_MAX)
-    r = (y - k) / _EXP_STEPS
-    p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (
-        1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0 + r * (1.0 / 40320.0))))))))
-    return _EXP_TABLE[k + _EXP_OFFSET] * p
-
-
 # ---------------------------------------------------------------------------- the terms
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def social_magnitude(overlap, model):
     """Social force along n [N]: ``A exp(overlap/B)`` with ``overlap = R_ij - r_ij`` [m] (any sign),
     A [N], B [m] (``model``: the :class:`~.state.Model` record)."""
-    return model.A * table_exp(overlap / model.B)
+    return model.A * exp(overlap / model.B)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def body_magnitude(overlap, model):
     """Body (normal contact) force along n [N] for ``overlap`` > 0 [m]: ``(k_n + k_n2 overlap) overlap``
     with k_n [kg/s^2] and k_n2 [kg/(m s^2)] (k_n2 = 0: the paper's linear spring)."""
     return (model.k_n + model.k_n2 * overlap) * overlap
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def friction_coefficient(overlap, model):
     """Sliding-friction coefficient ``gamma = k_t overlap`` [kg/s] for ``overlap`` > 0 [m]: the
     friction force is ``gamma (dv_ji . t) t``."""
     return model.k_t * overlap
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def normal_magnitude(overlap, model):
     """The whole position-dependent force along n [N] at ``overlap`` [m]: social, plus body in contact."""
     fn = social_magnitude(overlap, model)
@@ -96,14 +67,14 @@ def normal_magnitude(overlap, model):
     return fn
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def has_contact_terms(model, friction):
     """Whether any term acts only in contact (body force, or friction when ``friction``): when not,
     kernels skip the contact branch (a scene computes only what it contains)."""
     return model.k_n > 0.0 or model.k_n2 > 0.0 or (friction and model.k_t > 0.0)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def interaction_force(rx, ry, dist, contact_distance, dvx, dvy, model, has_contact, friction):
     """Force (fx, fy) [N] on body i from body j: social + body (+ friction when ``friction``).
 
@@ -124,7 +95,7 @@ def interaction_force(rx, ry, dist, contact_distance, dvx, dvy, model, has_conta
     return fn * nx, fn * ny
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def desire_direction(px, py, kind, ax, ay, bx, by):
     """Unit vector e [-] toward a target of the given kind (see ``sfm_env.geometry``).
 
@@ -148,7 +119,7 @@ def desire_direction(px, py, kind, ax, ay, bx, by):
     return 0.0, 0.0
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def desire_force(mass, tau, speed, ex, ey, vx, vy):
     """The desire force ``m (v_d e - v)/tau`` (fx, fy) [N]: mass [kg], tau [s], speed v_d [m/s]."""
     k = mass / tau

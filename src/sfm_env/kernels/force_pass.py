@@ -9,11 +9,10 @@ from __future__ import annotations
 from numba import njit
 
 from .forces import total_forces
-from .geometry import FASTMATH
 from .parallel import total_forces_parallel
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def compute_forces(bodies, desire, routes, boundary, model, guards, lists, partial, dissipative, crossing_dt):
     """F into ``bodies.f`` [N]: every term (``dissipative`` True) or the conservative ones only (the
     split integrators). ``crossing_dt`` > 0 [s]: check the drift that led here for wall crossings.

@@ -5,7 +5,18 @@
 with ``f_ij`` and ``f_iW`` composed from the parts of :mod:`.force_law`. Pair forces are computed
 once per pair and applied to both bodies (Newton's third law holds to round-off). The row
 kernels (``*_rows``: the pedestrians ``start <= i < stop``) are shared with the parallel pass
-(:mod:`.parallel`); :mod:`.force_pass` chooses between the two. ``dissipative`` False leaves out
+(:mod:`.parallel`); :mod:`.force_pass` chooses between the two.
+
+**The order of the additions is a function of the state alone**, so that the bits of F do not
+depend on the neighbour list's history (its skin, when it was rebuilt, how a run is chunked) nor
+on the number of cores: pedestrian u's force is ::
+
+    F_u = (((desire_u - f_(i1,u)) - f_(i2,u) ...) + S_u) + f_(u,W1) + f_(u,W2) ...
+
+with the shares of the rows ``i1 < i2 < ... < u`` in increasing i, ``S_u = 0 + f_(u,j1) + f_(u,j2)
+...`` over u's own partners ``u < j1 < j2 ...`` in increasing j (the list keeps every row sorted)
+and the walls in increasing index. A listed pair beyond the cut-off and a listed wall out of reach
+add an exact zero, which changes no sum: the listed extras never show. ``dissipative`` False leaves out
 the velocity-dependent terms (:data:`.force_law.DISSIPATIVE_TERMS`: desire and friction) for the
 split integrators. State arguments are the records of :mod:`.state`.
 """
@@ -17,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from .force_law import desire_direction, desire_force, has_contact_terms, interaction_force
-from .geometry import BORROWING, FASTMATH, ON_LINE, crossing_point, rounds_free_end, wall_offset, wrap
+from .geometry import BORROWING, ON_LINE, crossing_point, rounds_free_end, wall_offset, wrap
 from .indexing import row
 
 #: heading modes for the desire direction (set by policies / the RL environment)
@@ -30,6 +41,7 @@ STABLE = 0
 UNSTABLE_OVERLAP = 1
 UNSTABLE_SPEED = 2
 WALL_CROSSING = 3  # a centre crossed a two-sided wall segment in the last drift
+UNSTABLE_STIFF = 4  # dt="local": a pedestrian's stability limit asks for a step below the ladder's finest
 
 
 @njit(**BORROWING)
@@ -47,7 +59,7 @@ def desire_force_rows(start, stop, bodies, out, desire, routes, tau):
         out[u, 0], out[u, 1] = desire_force_of(u, bodies, desire, routes, tau)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def desire_force_of(u, bodies, desire, routes, tau):
     """The desire force ``m (v_d e - v)/tau`` (fx, fy) [N] of pedestrian ``u`` (zero when inactive or
     when its target is None), its direction ``e`` from the heading mode."""
@@ -69,7 +81,7 @@ def desire_force_of(u, bodies, desire, routes, tau):
     return desire_force(bodies.mass[u], tau, desire.speed[u], ex, ey, bodies.v[u, 0], bodies.v[u, 1])
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def clear_rows(start, stop, out):
     """``out[i] = 0`` for ``start <= i < stop`` (the desire's place when it is left out)."""
     for i in range(start, stop):
@@ -78,15 +90,14 @@ def clear_rows(start, stop, out):
         out[u, 1] = 0.0
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def add_pair_forces(bodies, out, lists, model, guards, dissipative):
     """Add every listed pair's force within the cut-off to ``out`` (j gets the opposite).
 
     Returns ``(code, pedestrian)``: ``UNSTABLE_OVERLAP`` if two centres came closer than
     ``min_distance_fraction * (R_i + R_j)`` (no stable step does that), else ``STABLE``.
     """
-    code, culprit, _ = add_pair_force_rows(0, bodies.x.shape[0], bodies, out, lists, model, guards, dissipative)
-    return code, culprit
+    return add_pair_force_rows(0, bodies.x.shape[0], bodies, out, lists, model, guards, dissipative, False)
 
 
 #: listed pairs per block of the pair loop: gathered into contiguous buffers, then one SIMD loop
@@ -95,7 +106,7 @@ def add_pair_forces(bodies, out, lists, model, guards, dissipative):
 PAIR_BLOCK = 256
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, model, has_contact, friction, rc2,
                          min_distance_fraction):
     """``(gx[q], gy[q])`` = :func:`interaction_force` of the pairs q < m (zero beyond the cut-off
@@ -116,15 +127,16 @@ def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, model, h
     return too_close
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative):
+@njit(cache=True)
+def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store):
     """:func:`add_pair_forces` for the list rows ``start <= i < stop`` only (their partners j > i
-    anywhere); the culprit is the lowest such i. Returns ``(code, culprit, reach)``: ``f`` rows
-    ``reach`` and beyond were not touched (``reach >= stop``).
+    anywhere); the culprit is the lowest such i. Returns ``(code, culprit)``.
 
     Rows are taken in blocks of about :data:`PAIR_BLOCK` listed pairs: gather (scalar), forces
-    (:func:`pair_forces_of_block`, vectorised), then i's sum in list order and j's share (Newton's
-    third law) scattered - the same additions, in the same order, as a plain loop over the list."""
+    (:func:`pair_forces_of_block`, vectorised), then i's sum ``S_i`` in list order and j's share
+    (Newton's third law) scattered - the same additions, in the same order, as a plain loop over the
+    list. ``store`` (the parallel pass): nothing is added to ``out``; each pair's force goes to
+    ``lists.pair_force[k]`` and ``S_i`` to ``lists.row_sum[i]``, for :func:`sum_force_rows`."""
     x = bodies.x
     v = bodies.v
     f = out
@@ -137,7 +149,8 @@ def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipat
     rc2 = model.cutoff * model.cutoff
     code = STABLE
     culprit = -1
-    reach = stop
+    pair_force = lists.pair_force
+    row_sum = lists.row_sum
     buffers = np.empty((7, PAIR_BLOCK))
     first = start
     while first < stop:
@@ -182,18 +195,24 @@ def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipat
             fxi = 0.0
             fyi = 0.0
             for k in range(ptr[u], ptr[i + 1]):
-                j = index[row(k)]
-                w = row(j)
                 q = row(k - k0)
                 fxi += gx[q]
                 fyi += gy[q]
-                f[w, 0] -= gx[q]
-                f[w, 1] -= gy[q]
-                reach = max(reach, j + 1)
-            f[u, 0] += fxi
-            f[u, 1] += fyi
+                if store:
+                    pair_force[row(k), 0] = gx[q]
+                    pair_force[row(k), 1] = gy[q]
+                else:
+                    w = row(index[row(k)])
+                    f[w, 0] -= gx[q]
+                    f[w, 1] -= gy[q]
+            if store:
+                row_sum[u, 0] = fxi
+                row_sum[u, 1] = fyi
+            else:
+                f[u, 0] += fxi
+                f[u, 1] += fyi
         first = last
-    return code, culprit, reach
+    return code, culprit
 
 
 @njit(**BORROWING)
@@ -218,12 +237,14 @@ def add_wall_forces(bodies, out, lists, boundary, model, crossing_dt, dissipativ
     that is the paper's wall model, not an instability. The culprit is the lowest offending
     pedestrian (a crossing before an overlap), ``wall`` its wall (-1 when stable).
     """
-    return add_wall_force_rows(0, bodies.x.shape[0], bodies, out, lists, boundary, model, crossing_dt, dissipative)
+    return add_wall_force_rows(0, bodies.x.shape[0], bodies, out, lists, boundary, model, crossing_dt, dissipative,
+                               False)
 
 
 @njit(**BORROWING)
-def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative):
-    """:func:`add_wall_forces` for the pedestrians ``start <= i < stop`` only."""
+def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative, store):
+    """:func:`add_wall_forces` for the pedestrians ``start <= i < stop`` only; ``store`` (the parallel
+    pass): each listed wall's force goes to ``lists.wall_force[k]`` (zero where deep) instead."""
     x = bodies.x
     v = bodies.v
     f = out
@@ -253,13 +274,54 @@ def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossi
                     code = UNSTABLE_OVERLAP
                     culprit = i
                     culprit_wall = w
-                continue
-            f[u, 0] += gx
-            f[u, 1] += gy
+                gx = 0.0
+                gy = 0.0
+                if not store:
+                    continue
+            if store:
+                lists.wall_force[k, 0] = gx
+                lists.wall_force[k, 1] = gy
+            else:
+                f[u, 0] += gx
+                f[u, 1] += gy
     return code, culprit, culprit_wall
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(**BORROWING)
+def sum_force_rows(start, stop, bodies, desire, routes, lists, tau, dissipative):
+    """The parallel pass's second half for the pedestrians ``start <= i < stop``: ``bodies.f`` from
+    the stored pair and wall forces (:func:`add_pair_force_rows`, :func:`add_wall_force_rows` with
+    ``store``), added in the serial pass's order (the module's formula), so that the bits equal it:
+    the desire (zero when not ``dissipative``), minus the shares of the earlier rows in increasing
+    row (``lists.in_ptr`` / ``in_pair``: the pairs naming i as partner, in list order), plus the
+    row's own sum, plus its walls in list order."""
+    f = bodies.f
+    in_ptr = lists.in_ptr
+    in_pair = lists.in_pair
+    pair_force = lists.pair_force
+    row_sum = lists.row_sum
+    wall_ptr = lists.wall_ptr
+    wall_force = lists.wall_force
+    for i in range(start, stop):
+        u = row(i)
+        fx = 0.0
+        fy = 0.0
+        if dissipative:
+            fx, fy = desire_force_of(u, bodies, desire, routes, tau)
+        for q in range(in_ptr[u], in_ptr[i + 1]):
+            k = row(in_pair[row(q)])
+            fx -= pair_force[k, 0]
+            fy -= pair_force[k, 1]
+        fx += row_sum[u, 0]
+        fy += row_sum[u, 1]
+        for k in range(wall_ptr[u], wall_ptr[i + 1]):
+            fx += wall_force[row(k), 0]
+            fy += wall_force[row(k), 1]
+        f[u, 0] = fx
+        f[u, 1] = fy
+
+
+@njit(cache=True, inline="always")
 def crosses_wall(px, py, dx, dy, w, radius, boundary):
     """Whether the drift ``(dx, dy)`` [m] that ended at ``(px, py)`` (x wrapped) took a centre of
     ``radius`` [m] across wall ``w``: only two-sided segments (side 0, no thickness) that are not
@@ -278,7 +340,7 @@ def crosses_wall(px, py, dx, dy, w, radius, boundary):
                                              props[w, 2])
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def wall_force_of(px, py, vx, vy, radius, w, boundary, model, has_contact, dissipative):
     """``(fx, fy, deep)``: the force [N] of wall ``w`` on a pedestrian at ``(px, py)`` (x wrapped)
     [m] moving at ``(vx, vy)`` [m/s] (zero beyond the cut-off); ``deep`` True (and no force) when the
@@ -295,7 +357,7 @@ def wall_force_of(px, py, vx, vy, radius, w, boundary, model, has_contact, dissi
     return gx, gy, False
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def total_forces(bodies, desire, routes, boundary, model, guards, lists, dissipative, crossing_dt):
     """F = desire + pairs + walls into ``bodies.f`` [N] (serially); returns ``(code, pedestrian, wall)``
     of the guards (a pair overlap first, then a wall crossing or overlap; ``wall`` -1 unless a wall's).

@@ -31,10 +31,11 @@ import numpy as np
 from numba import njit
 
 from .force_law import friction_coefficient
-from .geometry import FASTMATH, ON_LINE, wall_offset, wrap
+from .geometry import ON_LINE, wall_offset, wrap
+from .ieee_math import exp, expm1
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def collect_contacts(h, bodies, inv_mass, lists, boundary, model, implicit=False):
     """Every touching pair and wall contact of the current positions, in sweep order, with its
     tangent and its exact-flow factor over ``h`` [s]: ``expm1(-gamma w h)/w`` for a pair
@@ -76,7 +77,7 @@ def collect_contacts(h, bodies, inv_mass, lists, boundary, model, implicit=False
             second[c] = j
             tan_x[c] = -ry / d
             tan_y[c] = rx / d
-            factor[c] = math.expm1(-gamma * w * h) / w
+            factor[c] = expm1(-gamma * w * h) / w
             if implicit:
                 factor[c] = gamma * h
             c += 1
@@ -94,7 +95,7 @@ def collect_contacts(h, bodies, inv_mass, lists, boundary, model, implicit=False
             second[c] = -1
             tan_x[c] = -ry / d
             tan_y[c] = rx / d
-            factor[c] = math.expm1(-gamma * inv_mass[i] * h)
+            factor[c] = expm1(-gamma * inv_mass[i] * h)
             if implicit:
                 factor[c] = gamma * h
             c += 1
@@ -108,7 +109,7 @@ def no_contacts():
     return 0, np.empty(0, np.int64), np.empty(0, np.int64), np.empty(0), np.empty(0), np.empty(0)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def friction_sweep(forward, v, inv_mass, contacts):
     """Exact friction flow of every collected contact (see :func:`collect_contacts`), one after
     the other: in collection order when ``forward``, in the exact reverse otherwise."""
@@ -131,7 +132,7 @@ def friction_sweep(forward, v, inv_mass, contacts):
             v[j, 1] -= impulse * ty * inv_mass[j]
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def friction_solve(forward, max_sweeps, tolerance, v, inv_mass, contacts):
     """Backward-Euler friction over ``h`` of every contact collected with ``implicit``, solved
     together: the friction impulses ``J_c = gamma_c h u_c(v')`` [N s] of the new velocities ``v'``
@@ -172,17 +173,17 @@ def friction_solve(forward, max_sweeps, tolerance, v, inv_mass, contacts):
     return sweep
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def desire_relax(h, v, target_velocity, relaxing, tau):
     """Exact desire flow over ``h`` [s]: ``v <- w + (v - w) exp(-h/tau)`` for ``relaxing`` pedestrians."""
-    decay = math.exp(-h / tau)
+    decay = exp(-h / tau)
     for i in range(v.shape[0]):
         if relaxing[i]:
             v[i, 0] = target_velocity[i, 0] + (v[i, 0] - target_velocity[i, 0]) * decay
             v[i, 1] = target_velocity[i, 1] + (v[i, 1] - target_velocity[i, 1]) * decay
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def relax_velocities(h, forward, v, inv_mass, relaxing, target_velocity, tau, contacts):
     """Both damping flows over ``h`` [s] (the contacts collected for the same ``h``): desire then
     friction (``forward``), or the reverse."""

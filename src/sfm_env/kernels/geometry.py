@@ -11,17 +11,12 @@ import math
 import numpy as np
 from numba import njit
 
-#: LLVM fast-math flags for the kernels: everything but 'nnan'/'ninf', so that NaN/inf stay
-#: detectable (an unstable step must be reported, not optimised away).
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
-#: compile options of the per-step kernels that read their arrays out of the state records
-#: (:mod:`.state`) and neither allocate nor return an array: without NRT reference counting.
-#: Reading an array out of a record otherwise costs an atomic increment and decrement per array
-#: and call - about 1 us per step for the ~30 arrays a step reads (9 % of a 225-pedestrian
-#: bottleneck step; ``benchmarks/kernel.py``, docs/performance.md). The caller holds the
-#: references for the duration of the call, so borrowing them is safe. Numba refuses to compile
-#: an allocation in such a kernel, so a change that needs one fails loudly.
-BORROWING = {"cache": True, "fastmath": FASTMATH, "_nrt": False}
+#: No kernel is compiled with fast-math flags (numba's default, strict IEEE-754): every result is
+#: then the same bits on every CPU and compiler target. Reassociation ('reassoc') lets LLVM sum in
+#: the order of the target's vector width and contraction ('contract') fuses a*b + c into one FMA
+#: where the CPU has it, so the flags the kernels once used gave three evacuation times on one
+#: machine (host, haswell and generic targets; docs/architecture.md, "Determinism").
+BORROWING = {"cache": True, "_nrt": False}
 #: [m] a centre closer than this to a wall's line is *on* it: the projection's round-off
 #: (~1e-16 of the coordinates) leaves such a normal pointing anywhere, along the wall included.
 #: No physical state comes near (its overlap with the wall would be the whole radius).
@@ -29,7 +24,7 @@ ON_LINE = 1e-9
 
 
 # ---------------------------------------------------------------------------- periodic x
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def wrap(value, period):
     """``value`` [m] wrapped into [0, period) (unchanged when ``period`` is 0)."""
     if period > 0.0:
@@ -37,16 +32,33 @@ def wrap(value, period):
     return value
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
+def wrapped_drift(value, period):
+    """A coordinate [m] just drifted, back into [0, period) by one period at most (unchanged when
+    ``period`` is 0): a function of the value alone, so every run wraps the same positions at the
+    same steps however it is chunked and whenever its lists are rebuilt (branch-free selects, so
+    that the drift loops vectorise; a drift longer than a period is an instability the guards catch)."""
+    value = value - period if (period > 0.0 and value >= period) else value
+    return value + period if (period > 0.0 and value < 0.0) else value
+
+
+@njit(cache=True, inline="always")
+def image_shift(dx, period):
+    """The shift [m] that turns the separation ``dx`` into that of the nearest periodic images,
+    ``-L rint(dx/L)`` (0 without a period): ``dx + image_shift(dx)`` is :func:`minimum_image`."""
+    if period > 0.0:
+        return -(period * np.rint(dx / period))
+    return 0.0
+
+
+@njit(cache=True, inline="always")
 def minimum_image(dx, period):
     """The separation ``dx`` [m] of the nearest periodic images, ``dx - L rint(dx/L)`` (``dx`` if no period)."""
-    if period > 0.0:
-        return dx - period * np.rint(dx / period)
-    return dx
+    return dx + image_shift(dx, period)
 
 
 # ---------------------------------------------------------------------------- a point and a segment
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def segment_parameter(px, py, ax, ay, bx, by):
     """``t = (p - a).(b - a)/|b - a|^2``: p's position along the segment a-b (0 at a, 1 at b; 0 for
     a segment of zero length, a point)."""
@@ -56,14 +68,14 @@ def segment_parameter(px, py, ax, ay, bx, by):
     return ((px - ax) * abx + (py - ay) * aby) / length2 if length2 > 0.0 else 0.0
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def nearest_on_segment(px, py, ax, ay, bx, by):
     """The nearest point (x, y) [m] of the closed segment a-b to p."""
     t = min(max(segment_parameter(px, py, ax, ay, bx, by), 0.0), 1.0)
     return ax + t * (bx - ax), ay + t * (by - ay)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def wall_vector(px, py, ax, ay, bx, by, projection):
     """``(rx, ry, |r|, t)``: the vector [m] from the wall segment a-b to the point p, its length [m],
     and p's position along the wall :func:`segment_parameter` (in [0, 1] within its extent).
@@ -87,7 +99,7 @@ def wall_vector(px, py, ax, ay, bx, by, projection):
     return rx, ry, math.sqrt(rx * rx + ry * ry), t
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def wall_offset(px, py, ax, ay, bx, by, projection, side):
     """``(rx, ry, d)``: :func:`wall_vector` with the distance signed by the wall's side.
 
@@ -102,7 +114,7 @@ def wall_offset(px, py, ax, ay, bx, by, projection, side):
     return rx, ry, d
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def side_of_line(px, py, ax, ay, bx, by):
     """Signed distance [m] of p from the line through a-b (positive on the left of a->b)."""
     abx = bx - ax
@@ -110,7 +122,7 @@ def side_of_line(px, py, ax, ay, bx, by):
     return (abx * (py - ay) - aby * (px - ax)) / math.sqrt(abx * abx + aby * aby)
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def crossing_point(px, py, dx, dy, ax, ay, bx, by, period):
     """Where the straight path from ``p - (dx, dy)`` to ``p`` [m] crossed the segment a-b: the
     crossing point's position along it, ``t`` in [0, 1] (0 at a, 1 at b), or -1 if it did not.
@@ -134,7 +146,7 @@ def crossing_point(px, py, dx, dy, ax, ay, bx, by, period):
     return t if 0.0 <= t <= 1.0 else -1.0
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def rounds_free_end(t, length, radius, a_free, b_free):
     """Whether a crossing at ``t`` along a wall of ``length`` [m] (:func:`crossing_point`) passes
     within ``radius`` [m] of a free end (``a_free``/``b_free`` 1.0): the body rounds a jamb's tip,

@@ -54,7 +54,7 @@ from numba import njit
 from .force_pass import compute_forces
 from .forces import STABLE, UNSTABLE_SPEED, desire_forces
 from .friction_split import collect_contacts, desire_relax, friction_solve, relax_velocities
-from .geometry import BORROWING, FASTMATH
+from .geometry import BORROWING
 from .indexing import row
 from .motion import first_too_fast, kick_drift_rows, kick_rows, kicked, too_fast
 from .parallel import forces_kick_drift_parallel, kick_drift_parallel
@@ -69,34 +69,36 @@ IMPLICIT_SWEEPS = 20  # at most, Gauss-Seidel sweeps of SPLIT_IMPLICIT's frictio
 IMPLICIT_TOLERANCE = 1e-4  # [m/s] the solve stops when no sliding speed changed more in a sweep
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def kick_and_drift(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep, partial):
-    """Kick by ``h`` [s] and drift by ``dt`` [s] every active pedestrian (on several cores with a
-    parallel scratch); returns ``(first too fast or -1, anyone moved half a skin)``."""
+@njit(cache=True)
+def kick_and_drift(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep, partial, period):
+    """Kick by ``h`` [s] and drift by ``dt`` [s] every active pedestrian, x wrapped into [0, ``period``)
+    when periodic (on several cores with a parallel scratch); returns ``(first too fast or -1,
+    anyone moved half a skin)``."""
     if partial is not None:
         return kick_drift_parallel(partial.shape[0], bodies.x, bodies.v, bodies.f, bodies.mass, bodies.active, h,
                                    dt, check_speed, max_speed2, x_old, keep_old, upkeep.x_ref,
-                                   0.25 * upkeep.skin * upkeep.skin)
-    return _kick_and_drift_serial(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep)
+                                   0.25 * upkeep.skin * upkeep.skin, period)
+    return _kick_and_drift_serial(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep, period)
 
 
 @njit(**BORROWING)
-def _kick_and_drift_serial(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep):
+def _kick_and_drift_serial(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep, period):
     """:func:`kick_and_drift` on one core (borrowing the records' arrays: no reference counting)."""
     return kick_drift_rows(0, bodies.x.shape[0], bodies.x, bodies.v, bodies.f, bodies.mass, bodies.active, h, dt,
-                           check_speed, max_speed2, x_old, keep_old, upkeep.x_ref, 0.25 * upkeep.skin * upkeep.skin)
+                           check_speed, max_speed2, x_old, keep_old, upkeep.x_ref, 0.25 * upkeep.skin * upkeep.skin,
+                           period)
 
 
 # ---------------------------------------------------------------------------- velocity Verlet
-@njit(cache=True, fastmath=FASTMATH)
-def verlet_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, partial, opened, moved_in_pass):
+@njit(cache=True)
+def verlet_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, partial, opened, moved_in_pass, period):
     """Opening half kick and drift, unless the last force pass already made them (``opened``)."""
     if opened:
         return -1, moved_in_pass
-    return kick_and_drift(bodies, 0.5 * dt, dt, False, max_speed2, x_old, keep_old, upkeep, partial)
+    return kick_and_drift(bodies, 0.5 * dt, dt, False, max_speed2, x_old, keep_old, upkeep, partial, period)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def verlet_close(bodies, desire, routes, boundary, model, guards, lists, partial, dt, max_speed2, open_next, x_old,
                  keep_old, upkeep):
     """Forces of the new positions (wall crossings of the drift checked), closing half kick and, on
@@ -132,16 +134,16 @@ def limit_speeds(v, active, v_max):
     return count
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def limited_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, guards):
+@njit(cache=True)
+def limited_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, guards, period):
     """Opening half kick, the cap (``guards.max_step / dt``), drift; returns ``(-1, moved)``."""
     n = bodies.x.shape[0]
     kick_rows(0, n, bodies.v, bodies.f, bodies.mass, bodies.active, 0.5 * dt, False, max_speed2)
     guards.limited[0] += limit_speeds(bodies.v, bodies.active, guards.max_step / dt)
-    return kick_and_drift(bodies, 0.0, dt, False, max_speed2, x_old, keep_old, upkeep, None)
+    return kick_and_drift(bodies, 0.0, dt, False, max_speed2, x_old, keep_old, upkeep, None, period)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def limited_close(bodies, desire, routes, boundary, model, guards, lists, dt, max_speed2):
     """Forces of the new positions (wall crossings checked), closing half kick, the cap, the speed
     guard (only NaN or a cap above ``max_speed`` can trip it). Returns ``(code, pedestrian, wall,
@@ -155,20 +157,20 @@ def limited_close(bodies, desire, routes, boundary, model, guards, lists, dt, ma
 
 
 # ---------------------------------------------------------------------------- semi-implicit Euler
-@njit(cache=True, fastmath=FASTMATH)
-def euler_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, partial):
+@njit(cache=True)
+def euler_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, partial, period):
     """Kick by dt with the forces of the step start (speeds checked), then drift."""
-    return kick_and_drift(bodies, dt, dt, True, max_speed2, x_old, keep_old, upkeep, partial)
+    return kick_and_drift(bodies, dt, dt, True, max_speed2, x_old, keep_old, upkeep, partial, period)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def euler_close(bodies, desire, routes, boundary, model, guards, lists, partial, dt):
     """The forces of the next step's start (wall crossings of the drift checked); no closing kick."""
     return compute_forces(bodies, desire, routes, boundary, model, guards, lists, partial, True, dt)
 
 
 # ---------------------------------------------------------------------------- split integrators
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def desire_targets(bodies, desire, routes, target_velocity, relaxing, at_rest, unit_mass):
     """``target_velocity = v_d e(x)`` [m/s] (the desire force at v = 0 for unit mass and tau) and
     ``relaxing`` = active and having a target (a target None exerts no desire force).
@@ -179,9 +181,9 @@ def desire_targets(bodies, desire, routes, target_velocity, relaxing, at_rest, u
         relaxing[i] = bodies.active[i] and routes.kind[routes.ptr[i] + routes.stage[i]] != 0
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def split_open(implicit, bodies, dt, max_speed2, x_old, keep_old, upkeep, partial, inv_mass, target_velocity,
-               relaxing, tau, contacts):
+               relaxing, tau, contacts, period):
     """The first half of the dissipative flows (exact desire; exact friction sweep, or for
     ``implicit`` the kick and then the backward-Euler friction solve), then the (rest of the)
     opening kick and the drift."""
@@ -192,12 +194,12 @@ def split_open(implicit, bodies, dt, max_speed2, x_old, keep_old, upkeep, partia
             if bodies.active[i]:
                 v[i, 0], v[i, 1] = kicked(v[i, 0], v[i, 1], bodies.f[i, 0], bodies.f[i, 1], 0.5 * dt / bodies.mass[i])
         friction_solve(True, IMPLICIT_SWEEPS, IMPLICIT_TOLERANCE, v, inv_mass, contacts)
-        return kick_and_drift(bodies, 0.0, dt, False, max_speed2, x_old, keep_old, upkeep, partial)
+        return kick_and_drift(bodies, 0.0, dt, False, max_speed2, x_old, keep_old, upkeep, partial, period)
     relax_velocities(0.5 * dt, True, v, inv_mass, relaxing, target_velocity, tau, contacts)
-    return kick_and_drift(bodies, 0.5 * dt, dt, False, max_speed2, x_old, keep_old, upkeep, partial)
+    return kick_and_drift(bodies, 0.5 * dt, dt, False, max_speed2, x_old, keep_old, upkeep, partial, period)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def split_close(implicit, bodies, desire, routes, boundary, model, guards, lists, partial, dt, max_speed2, inv_mass,
                 target_velocity, relaxing, at_rest, unit_mass, first_too_fast):
     """F_c of the new positions (wall crossings of the drift checked), the closing half kick, the

@@ -40,6 +40,7 @@ stepping".
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -47,9 +48,10 @@ from numba import njit
 from .bookkeeping import bookkeep_one, rebuild, remove_evacuees
 from .force_law import has_contact_terms, interaction_force
 from .force_pass import compute_forces
-from .forces import STABLE, UNSTABLE_OVERLAP, UNSTABLE_SPEED, WALL_CROSSING, crosses_wall, desire_force_of, \
+from .forces import STABLE, UNSTABLE_OVERLAP, UNSTABLE_SPEED, UNSTABLE_STIFF, WALL_CROSSING, crosses_wall, \
+    desire_force_of, \
     wall_force_of
-from .geometry import FASTMATH, wrap
+from .geometry import wrap
 from .motion import drifted, kicked, too_fast
 from .integrators import VELOCITY_VERLET
 from .stiffness import contact_rates, pedestrian_limits
@@ -57,6 +59,9 @@ from .time_loop import EVENT_EXIT as TIME_LOOP_EXIT, EVENT_UNSTABLE as TIME_LOOP
 
 #: finest class: the coarse step divided by 2^MAX_LEVEL at most
 MAX_LEVEL = 10
+#: the ladder's finest step is dt_max / 2^MAX_LADDER_HALVINGS (~9e-12 s at 10 ms): a pedestrian whose
+#: limit asks for less (or is not a number) is reported unstable, never stepped on for ever
+MAX_LADDER_HALVINGS = 30
 #: smallest overlap look-ahead of the classification [m] (as ``stability.LOOKAHEAD``)
 LOOKAHEAD = 0.01
 #: the classification's look-ahead covers the relative approach over this many coarse steps (beyond
@@ -74,7 +79,7 @@ EVENT_EXIT = 1
 EVENT_UNSTABLE = 2
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def _finest_ladder_class(allowed, dt_max, first, last):
     """The smallest k in [first, last] with ``dt_max / 2^k <= allowed`` [s] (``last`` if none)."""
     k = first
@@ -83,8 +88,8 @@ def _finest_ladder_class(allowed, dt_max, first, last):
     return k
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def assign_classes(limits, active, safety, dt_max, cap, remaining, max_level, held, cls):
+@njit(cache=True)
+def assign_classes(limits, active, safety, dt_max, cap, max_level, held, cls):
     """Classes ``cls`` (in place, 0 = the coarse step) and ``(H [s], L)``: the coarse step and the
     finest class, from the per-pedestrian limits [s].
 
@@ -93,40 +98,23 @@ def assign_classes(limits, active, safety, dt_max, cap, remaining, max_level, he
     classes count the halvings from it (at most ``max_level``: if the range is wider the coarse
     step shrinks). A class becomes coarser only when the coarser step is below
     ``limit / HYSTERESIS`` (``held[i]``: the step it had, 0 if none; updated here), so that the
-    classes - and the force split - change rarely. When even the finest active pedestrian's
-    ladder step would overshoot ``remaining`` [s] (the end of the call), the last step is ``remaining``
-    itself, classes counted by halvings from it (no ladder, no hysteresis)."""
+    classes - and the force split - change rarely. Every step is a ladder step: where a run ends
+    does not change the steps taken (:func:`advance_local`). Returns ``(H, L, stiff)``: ``stiff`` the
+    lowest pedestrian whose limit asks for a step below the ladder's finest
+    (:data:`MAX_LADDER_HALVINGS`) or is not a number (-1: none; the caller reports it unstable)."""
     n = limits.shape[0]
-    far = 60
+    far = MAX_LADDER_HALVINGS
     k_cap = _finest_ladder_class(cap, dt_max, 0, far)
-    if dt_max * 0.5 ** k_cap >= remaining:  # the landing step
-        finest = np.inf
-        for i in range(n):
-            if active[i] and limits[i] == limits[i]:
-                finest = min(finest, safety * limits[i])
-        big = remaining
-        top = 0
-        while top < max_level and big * 0.5 ** top > finest:
-            top += 1
-        low = top
-        for i in range(n):
-            c = 0
-            if active[i]:
-                c = _finest_ladder_class(safety * limits[i], big, 0, top)
-                low = min(low, c)
-            cls[i] = c
-            held[i] = 0.0
-        for i in range(n):
-            if active[i]:
-                cls[i] -= low
-        return big * 0.5 ** low, top - low
     k_low = far
     k_high = 0
+    stiff = -1
     for i in range(n):
         if not active[i]:
             cls[i] = k_cap
             continue
         allowed = safety * limits[i]
+        if not allowed >= dt_max * 0.5 ** far and stiff < 0:
+            stiff = i
         if not allowed == allowed:
             allowed = 0.0
         k = _finest_ladder_class(allowed, dt_max, k_cap, far)
@@ -137,22 +125,24 @@ def assign_classes(limits, active, safety, dt_max, cap, remaining, max_level, he
         k_low = min(k_low, k)
         k_high = max(k_high, k)
     if k_low > k_high:  # nobody active
-        return min(cap, remaining), 0
+        return dt_max * 0.5 ** k_cap, 0, stiff
     k_low = max(k_low, k_high - max_level)
     for i in range(n):
         k = max(cls[i], k_low)
         if active[i]:
             held[i] = dt_max * 0.5 ** k
         cls[i] = k - k_low if active[i] else 0
-    return dt_max * 0.5 ** k_low, k_high - k_low
+    return dt_max * 0.5 ** k_low, k_high - k_low, stiff
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def pair_level(i, j, k, cls, bodies, lists, horizon):
+@njit(cache=True, inline="always")
+def pair_level(i, j, k, cls, bodies, lists, horizon, cutoff):
     """The level of the listed pair (i, j) (``k``: its slot in ``lists``): the class of its finer
     pedestrian when the two are in contact or can reach it within ``horizon`` [s] at their relative
     speed (plus :data:`LOOKAHEAD`), else 0 - a pair that only feels the social force is soft
-    (stiffness ``A/B e^((R_ij - r_ij)/B)`` <= A/B) and goes with the coarse step."""
+    (stiffness ``A/B e^((R_ij - r_ij)/B)`` <= A/B) and goes with the coarse step. The reach is at
+    most the ``cutoff`` [m]: every pair within it is listed, so the levels do not depend on which
+    extra pairs a build listed."""
     c = max(cls[i], cls[j])
     if c == 0:
         return 0
@@ -161,34 +151,36 @@ def pair_level(i, j, k, cls, bodies, lists, horizon):
     rx = x[i, 0] - x[j, 0] + lists.shift[k]
     ry = x[i, 1] - x[j, 1]
     ahead = max(LOOKAHEAD, horizon * math.sqrt((v[i, 0] - v[j, 0]) ** 2 + (v[i, 1] - v[j, 1]) ** 2))
-    reach = bodies.radius[i] + bodies.radius[j] + ahead
+    reach = min(bodies.radius[i] + bodies.radius[j] + ahead, cutoff)
     return c if rx * rx + ry * ry < reach * reach else 0
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def level_pairs(bodies, lists, cls, member, top, horizon, frozen):
+@njit(cache=True)
+def level_pairs(bodies, lists, cls, member, top, horizon, cutoff):
     """Levels of the listed pairs (:func:`pair_level`) and the pairs of level >= 1 grouped by level:
-    ``(ptr (top+2,), first, k)`` (``k`` indexes ``lists.index``/``lists.shift``). Not ``frozen``:
-    ``member[i]`` is set to the finest level of i's interactions (``c_i`` and its pairs). With
-    ``frozen`` (a rebuild in the middle of a coarse step) ``member`` is kept and a pair is never
-    finer than either body's member level (a pair new in the list is taken at the level both bodies
-    already drift at)."""
+    ``(ptr (top+2,), first, second, shift)`` - the pedestrians of each pair and its periodic image
+    shift [m], so that the grouping stays valid when the lists are rebuilt before the next
+    classification. ``member[i]`` is set to the finest level of i's interactions (``c_i`` and its
+    pairs). Also returns the number of listed pairs within the ``cutoff`` [m] (the work model's
+    size of the full pass: a function of the state, unlike the list's length)."""
     lp = lists.ptr
     index = lists.index
     n = cls.shape[0]
     levels = np.empty(index.shape[0], np.int64)
-    if not frozen:
-        member[:] = cls
+    member[:] = cls
     ptr = np.zeros(top + 2, np.int64)
+    x = bodies.x
+    within = 0
+    cutoff2 = cutoff * cutoff
     for i in range(n):
         for k in range(lp[i], lp[i + 1]):
             j = index[k]
-            lv = pair_level(i, j, k, cls, bodies, lists, horizon)
-            if frozen:
-                lv = min(lv, member[i], member[j])
-            else:
-                member[i] = max(member[i], lv)
-                member[j] = max(member[j], lv)
+            rx = x[i, 0] - x[j, 0] + lists.shift[k]
+            ry = x[i, 1] - x[j, 1]
+            within += 1 if rx * rx + ry * ry < cutoff2 else 0
+            lv = pair_level(i, j, k, cls, bodies, lists, horizon, cutoff)
+            member[i] = max(member[i], lv)
+            member[j] = max(member[j], lv)
             levels[k] = lv
             if lv >= 1:
                 ptr[lv + 1] += 1
@@ -196,18 +188,20 @@ def level_pairs(bodies, lists, cls, member, top, horizon, frozen):
         ptr[lv + 1] += ptr[lv]
     fill = ptr[:-1].copy()
     first = np.empty(ptr[top + 1], np.int64)
-    slot = np.empty(ptr[top + 1], np.int64)
+    second = np.empty(ptr[top + 1], np.int64)
+    shift = np.empty(ptr[top + 1])
     for i in range(n):
         for k in range(lp[i], lp[i + 1]):
             lv = levels[k]
             if lv >= 1:
                 first[fill[lv]] = i
-                slot[fill[lv]] = k
+                second[fill[lv]] = index[k]
+                shift[fill[lv]] = lists.shift[k]
                 fill[lv] += 1
-    return ptr, first, slot
+    return (ptr, first, second, shift), within
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def grouped_by(level, top):
     """Counting sort of the pedestrians by ``level`` (0..top): ``(ptr (top+2,), order)``; the
     pedestrians of level l are ``order[ptr[l]:ptr[l + 1]]`` and those at level >= l the suffix
@@ -226,14 +220,14 @@ def grouped_by(level, top):
     return ptr, order
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def level_forces(level, out, bodies, desire, routes, boundary, model, guards, lists, pairs, members, classes):
     """``out`` = the force [N] of the level-``level`` interactions (>= 1): the desire and walls of
     the pedestrians of that class, the pairs of that level. Rows of pedestrians below the level
     are not touched (they stay zero). Returns ``(code, pedestrian, wall)`` of the overlap guards."""
     member_ptr, member_order = members
     cls_ptr, cls_order = classes
-    pair_ptr, pair_first, pair_slot = pairs
+    pair_ptr, pair_first, pair_second, pair_shift = pairs
     x = bodies.x
     v = bodies.v
     radius = bodies.radius
@@ -267,9 +261,8 @@ def level_forces(level, out, bodies, desire, routes, boundary, model, guards, li
     rc2 = model.cutoff * model.cutoff
     for q in range(pair_ptr[level], pair_ptr[level + 1]):
         i = pair_first[q]
-        k = pair_slot[q]
-        j = lists.index[k]
-        rx = x[i, 0] - x[j, 0] + lists.shift[k]
+        j = pair_second[q]
+        rx = x[i, 0] - x[j, 0] + pair_shift[q]
         ry = x[i, 1] - x[j, 1]
         d2 = rx * rx + ry * ry
         if d2 >= rc2 or d2 == 0.0:
@@ -288,7 +281,7 @@ def level_forces(level, out, bodies, desire, routes, boundary, model, guards, li
     return code, culprit, culprit_wall
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def same_array(x, y):
     """Whether two 1-d integer arrays are equal."""
     if x.shape[0] != y.shape[0]:
@@ -299,7 +292,7 @@ def same_array(x, y):
     return True
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def same_structure(pairs, members, classes, old_pairs, old_members, old_classes):
     """Whether two classifications' groupings (:func:`level_pairs`, :func:`grouped_by`) are equal, so
     that their force splits are too."""
@@ -309,7 +302,7 @@ def same_structure(pairs, members, classes, old_pairs, old_members, old_classes)
             and same_array(classes[1], old_classes[1]))
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def kick_members(level, h, f, bodies, members, check_speed, max_speed2):
     """``v += (h/m) f`` [m/s] for the pedestrians of member level >= ``level``; returns the first
     active one faster than ``sqrt(max_speed2)`` (or NaN) after the kick when ``check_speed``, else -1."""
@@ -326,7 +319,7 @@ def kick_members(level, h, f, bodies, members, check_speed, max_speed2):
     return first
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def split_forces(total, split, top, uniform, bodies, desire, routes, boundary, model, guards, lists, pairs, members,
                  classes):
     """Partition the total force ``total`` [N] (all interactions, this state) into ``split[l]``,
@@ -351,25 +344,27 @@ def split_forces(total, split, top, uniform, bodies, desire, routes, boundary, m
     return code, culprit, wall
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def classify(bodies, boundary, model, lists, safety, dt_max, cap, remaining, max_level, interval, held, cls, member):
+@njit(cache=True)
+def classify(bodies, boundary, model, lists, safety, dt_max, cap, max_level, interval, held, cls, member):
     """Classes, member levels and the level structures of the current state: ``(H, top, uniform,
-    pairs, members, classes)`` (:func:`assign_classes`, :func:`level_pairs`, :func:`grouped_by`);
+    pairs, members, classes, stiff)`` (:func:`assign_classes`, :func:`level_pairs`, :func:`grouped_by`;
+    ``stiff``: a pedestrian beyond the ladder, or -1);
     overlaps and contacts looked ahead over ``interval`` [s] (until the next classification) and
     :data:`HORIZON` coarse steps at the relative speeds.
 
     When the sub-cycled pairs would cost more than one uniform step of the finest class for
-    everyone (the work model: a fine pair costs :data:`FINE_PAIR_COST` listed pairs of the full
-    pass, ``2^l + 1`` times per coarse step at level l; a pedestrian's kicks, drift and own terms
-    :data:`ROW_COST` per step of its member level), everyone takes the finest step instead:
-    velocity Verlet at that step (a crowd in contact everywhere has nothing local to exploit)."""
-    omega2, rate = contact_rates(bodies, lists, boundary, model, LOOKAHEAD, interval + HORIZON * min(cap, remaining))
+    everyone (the work model: a fine pair costs :data:`FINE_PAIR_COST` pairs of the full pass,
+    ``2^l + 1`` times per coarse step at level l; a pedestrian's kicks, drift and own terms
+    :data:`ROW_COST` per step of its member level; the full pass counted by the pairs within the
+    cut-off), everyone takes the finest step instead: velocity Verlet at that step (a crowd in
+    contact everywhere has nothing local to exploit)."""
+    omega2, rate = contact_rates(bodies, lists, boundary, model, LOOKAHEAD, interval + HORIZON * cap)
     limits = pedestrian_limits(omega2, rate, bodies.active)
-    big, top = assign_classes(limits, bodies.active, safety, dt_max, cap, remaining, max_level, held, cls)
-    pairs = level_pairs(bodies, lists, cls, member, top, interval + HORIZON * big, False)
+    big, top, stiff = assign_classes(limits, bodies.active, safety, dt_max, cap, max_level, held, cls)
+    pairs, within = level_pairs(bodies, lists, cls, member, top, interval + HORIZON * big, model.cutoff)
     if top > 0:
-        listed = float(lists.index.shape[0])
-        multi = listed
+        full = float(within)
+        multi = full
         for lv in range(1, top + 1):
             multi += FINE_PAIR_COST * (2.0 ** lv + 1.0) * (pairs[0][lv + 1] - pairs[0][lv])
         rows = 0.0
@@ -377,21 +372,21 @@ def classify(bodies, boundary, model, lists, safety, dt_max, cap, remaining, max
             if bodies.active[i]:
                 rows += 1.0
                 multi += ROW_COST * 2.0 ** member[i]
-        if multi > 2.0 ** top * (listed + ROW_COST * rows):
+        if multi > 2.0 ** top * (full + ROW_COST * rows):
             big *= 0.5 ** top
             top = 0
             for i in range(cls.shape[0]):
                 cls[i] = 0
                 if bodies.active[i]:
                     held[i] = big
-            pairs = level_pairs(bodies, lists, cls, member, top, interval + HORIZON * big, False)
+            pairs, _ = level_pairs(bodies, lists, cls, member, top, interval + HORIZON * big, model.cutoff)
     for i in range(cls.shape[0]):
         if not bodies.active[i]:
             member[i] = 0
-    return big, top, top == 0, pairs, grouped_by(member, top), grouped_by(cls, top)
+    return big, top, top == 0, pairs, grouped_by(member, top), grouped_by(cls, top), stiff
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def top_speed(bodies, floor):
     """The largest active speed [m/s], at least ``floor``."""
     top = floor
@@ -402,25 +397,52 @@ def top_speed(bodies, floor):
     return top
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def coarse_cap(dt_max, skin, bodies, speed_floor):
     """The largest coarse step [s]: ``dt_max``, and a quarter ``skin`` [m] at the top speed (at
     least ``speed_floor`` [m/s])."""
     return min(dt_max, 0.25 * skin / top_speed(bodies, speed_floor))
 
 
-@njit(cache=True, fastmath=FASTMATH)
+#: the state local time stepping carries from one call to the next (:func:`advance_local`), so that a
+#: run made in many calls takes the steps of one call: ``cls``, ``member`` (N,) classes and member
+#: levels, ``held`` (N,) the hysteresis' steps [s], ``split`` / ``next_split`` (levels, N, 2) the
+#: force split [N], ``clock`` (4,): time of the last classification [s] (NaN: none yet), coarse
+#: step H [s], finest level, one class (0/1); ``pairs``, ``members``, ``classes`` the level structures
+LocalState = namedtuple("LocalState", ("cls", "member", "held", "split", "next_split", "clock", "pairs", "members",
+                                       "classes"))
+
+
+def new_local_state(n_pedestrians: int, max_level: int) -> LocalState:
+    """The state of a run not classified yet (its first call classifies)."""
+    n = n_pedestrians
+    levels = np.zeros(2, np.int64)
+    empty = np.empty(0, np.int64)
+    order = np.arange(n, dtype=np.int64)
+    ptr = np.array([0, n], np.int64)
+    return LocalState(np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n), np.zeros((max_level + 1, n, 2)),
+                      np.zeros((max_level + 1, n, 2)), np.array([np.nan, 0.0, 0.0, 1.0]),
+                      (levels, empty, empty, np.empty(0)), (ptr, order), (ptr.copy(), order.copy()))
+
+
+@njit(cache=True)
 def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, boundary, exits, model, guards, upkeep,
-                  lists, dt_max, safety, max_level, reclassify, speed_floor, record_t, record_h, record_counts):
-    """Up to ``max_steps`` coarse steps from ``t`` [s], the last one landing on ``t_end`` [s].
+                  lists, dt_max, safety, max_level, reclassify, speed_floor, state, forces_valid, record_t, record_h,
+                  record_counts):
+    """Coarse steps from ``t`` [s] until ``t >= t_end`` [s] (each a whole ladder step: the last one may
+    end past ``t_end``) or ``max_steps`` of them, continuing the run ``state`` (:data:`LocalState`).
 
     ``dt_max`` [s]: the largest coarse step (also at most a quarter skin at the top speed, which is
     at least ``speed_floor`` [m/s]); ``safety`` and ``max_level``: see :func:`assign_classes`;
     ``reclassify`` [s]: simulated time between two classifications (at least one coarse step; the
-    look-ahead covers it).
+    look-ahead covers it). Nothing depends on ``t_end`` or ``max_steps`` but where the call returns:
+    the classes, the classification times and the steps are those of one uninterrupted run, so a run
+    made in calls of any length is bit for bit the same. ``forces_valid`` False: ``bodies.f`` and
+    the split are recomputed for the current state first (the desire changed), without a new
+    classification.
     Per coarse step q, ``record_t[q]``, ``record_h[q]`` get its start [s] and coarse step [s] and
-    ``record_counts[q, c]`` the active pedestrians of class c. ``bodies.f`` is recomputed here.
-    Returns ``(steps, t, event, pedestrian, code, wall, lists, rebuilds, pedestrian_steps)``:
+    ``record_counts[q, c]`` the active pedestrians of class c.
+    Returns ``(steps, t, event, pedestrian, code, wall, lists, rebuilds, pedestrian_steps, state)``:
     ``pedestrian_steps`` counts the physics steps (one pedestrian advanced by one drift).
     """
     n = bodies.x.shape[0]
@@ -432,52 +454,73 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
     half_skin2 = 0.25 * upkeep.skin * upkeep.skin
     rebuilds = 0
     physics_steps = 0
-    cls = np.zeros(n, np.int64)
-    member = np.zeros(n, np.int64)
-    held = np.zeros(n)
-    split = np.zeros((max_level + 1, n, 2))
-    next_split = np.zeros((max_level + 1, n, 2))
-    code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
-    if code != STABLE:
-        return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
-    cap = coarse_cap(dt_max, upkeep.skin, bodies, speed_floor)
-    big, top, uniform, pairs, members, classes = classify(bodies, boundary, model, lists, safety, dt_max, cap,
-                                                          t_end - t, max_level, reclassify, held, cls, member)
-    code, culprit, wall = split_forces(bodies.f, split, top, uniform, bodies, desire, routes, boundary, model, guards,
-                                       lists, pairs, members, classes)
-    if code != STABLE:
-        return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
-    classified = t  # time of the last classification
+    cls = state.cls
+    member = state.member
+    held = state.held
+    split = state.split
+    next_split = state.next_split
+    clock = state.clock
+    pairs = state.pairs
+    members = state.members
+    classes = state.classes
+    fresh = not clock[0] == clock[0]
+    if fresh or not forces_valid:
+        code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
+        if code != STABLE:
+            return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps, state
+    if fresh:
+        cap = coarse_cap(dt_max, upkeep.skin, bodies, speed_floor)
+        big, top, uniform, pairs, members, classes, stiff = classify(bodies, boundary, model, lists, safety, dt_max,
+                                                                     cap, max_level, reclassify, held, cls, member)
+        if stiff >= 0:
+            return 0, t, EVENT_UNSTABLE, stiff, UNSTABLE_STIFF, -1, lists, rebuilds, physics_steps, state
+        classified = t
+    else:
+        classified = clock[0]
+        big = clock[1]
+        top = int(clock[2])
+        uniform = clock[3] > 0.0
+    if fresh or not forces_valid:
+        code, culprit, wall = split_forces(bodies.f, split, top, uniform, bodies, desire, routes, boundary, model,
+                                           guards, lists, pairs, members, classes)
+        if code != STABLE:
+            return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps, LocalState(
+                cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform), pairs, members,
+                classes)
     step = 0
     while step < max_steps:
         if not t < t_end:
-            return step, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps
-        if uniform:
-            # one class: the plain velocity-Verlet loop (time_loop.advance, bit for bit the same
-            # steps) up to the next classification; its last step comes back here (the coarse end)
-            stretch = min(int((min(classified + reclassify, t_end) - t) / big), max_steps - step) - 1
-            if stretch >= 1:
-                active = 0
-                for i in range(n):
-                    if bodies.active[i]:
-                        active += 1
-                for q in range(stretch):
-                    record_t[step + q] = t + q * big
-                    record_h[step + q] = big
-                    record_counts[step + q, :] = 0
-                    record_counts[step + q, 0] = active
-                done, t, event, culprit, code, wall, lists, more = advance(
-                    stretch, big, t, VELOCITY_VERLET, stop_on_exit, bodies, desire, routes, boundary, exits, model,
-                    guards, upkeep, lists, None)
-                step += done
-                rebuilds += more
-                physics_steps += done * active
-                if event == TIME_LOOP_UNSTABLE:
-                    return step, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
-                split[0, :, :] = bodies.f  # F of this state (velocity Verlet keeps it)
-                if event == TIME_LOOP_EXIT:
-                    return step, t, EVENT_EXIT, -1, STABLE, -1, lists, rebuilds, physics_steps
-                continue
+            break
+        if uniform and t + big - classified < reclassify:
+            # one class: the plain velocity-Verlet loop (time_loop.advance, bit for bit the same steps)
+            # for the steps of the stretch before its last one (that one, whose end is due for a new
+            # classification, is the coarse step below); a margin of two steps is left to the
+            # one-by-one steps, so that round-off in the estimate never runs past the stretch's end
+            stretch = int((classified + reclassify - t) / big) - 2
+            stretch = min(max(stretch, 1), max_steps - step, max(1, math.ceil((t_end - t) / big)))
+            active = 0
+            for i in range(n):
+                if bodies.active[i]:
+                    active += 1
+            done, t_new, event, culprit, code, wall, lists, more = advance(
+                stretch, big, t, VELOCITY_VERLET, stop_on_exit, bodies, desire, routes, boundary, exits, model,
+                guards, upkeep, lists, None)
+            for q in range(done):
+                record_t[step + q] = t + q * big
+                record_h[step + q] = big
+                record_counts[step + q, :] = 0
+                record_counts[step + q, 0] = active
+            t = t_new
+            step += done
+            rebuilds += more
+            physics_steps += done * active
+            split[0, :, :] = bodies.f  # F of this state (velocity Verlet keeps it)
+            if event == TIME_LOOP_UNSTABLE or event == TIME_LOOP_EXIT:
+                return step, t, EVENT_UNSTABLE if event == TIME_LOOP_UNSTABLE else EVENT_EXIT, culprit, code, wall, \
+                    lists, rebuilds, physics_steps, LocalState(cls, member, held, split, next_split,
+                                                               _clock(clock, classified, big, top, uniform), pairs,
+                                                               members, classes)
+            continue
         record_t[step] = t
         record_h[step] = big
         record_counts[step, :] = 0
@@ -508,7 +551,7 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
                     old_x = bodies.x[u, 0]
                     old_y = bodies.x[u, 1]
                     px, py, strayed = drifted(old_x, old_y, bodies.v[u, 0], bodies.v[u, 1], h, True,
-                                              upkeep.x_ref[u, 0], upkeep.x_ref[u, 1], half_skin2)
+                                              upkeep.x_ref[u, 0], upkeep.x_ref[u, 1], half_skin2, boundary.period)
                     bodies.x[u, 0] = px
                     bodies.x[u, 1] = py
                     need_rebuild = need_rebuild or strayed
@@ -520,14 +563,12 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
                             if crosses_wall(wx, py, h * bodies.v[u, 0], h * bodies.v[u, 1], w, bodies.radius[u],
                                             boundary):
                                 return (step, t + (s + 1) * h_fine, EVENT_UNSTABLE, u, WALL_CROSSING, w, lists,
-                                        rebuilds, physics_steps)
+                                        rebuilds, physics_steps, state)
                     if bookkeeping:
-                        exited += bookkeep_one(u, px, py, old_x, old_y, t_new, routes, exits)
-            if need_rebuild:
+                        exited += bookkeep_one(u, px, py, old_x, old_y, t_new, routes, exits, boundary.period)
+            if need_rebuild:  # the level structures name pedestrians, not list slots: they stay valid
                 lists = rebuild(bodies, boundary, model, upkeep, 0)
                 rebuilds += 1
-                if not uniform:
-                    pairs = level_pairs(bodies, lists, cls, member, top, reclassify + HORIZON * big, True)
             if s == n_fine - 1:
                 break
             # the closings of the fine levels whose sub-step ends here (fine first)
@@ -541,38 +582,36 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
                     code, culprit, wall = UNSTABLE_SPEED, fast, -1
                 if code != STABLE:
                     return step, t + (s + 1) * h_fine, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, \
-                        physics_steps
+                        physics_steps, state
         # the coarse end: every level closes; evacuees leave first
         removed = has_exits and remove and remove_evacuees(bodies, exits)
         if removed:
             lists = rebuild(bodies, boundary, model, upkeep, 0)
             rebuilds += 1
-            if not uniform:
-                pairs = level_pairs(bodies, lists, cls, member, top, reclassify + HORIZON * big, True)
         t_next = t + big
-        if t_end < np.inf and abs(t_next - t_end) <= 1e-12 * max(1.0, abs(t_end)):
-            t_next = t_end  # landed: no round-off sliver of a step after it
         code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
         if code == STABLE:
             code, culprit, wall = split_forces(bodies.f, split, top, uniform, bodies, desire, routes, boundary, model,
                                                guards, lists, pairs, members, classes)
         if code != STABLE:
-            return step + 1, t_next, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
+            return step + 1, t_next, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps, state
         # the next step's classes and split, from the same forces (velocities before the closing kicks):
-        # a new classification every `reclassify` seconds, before a landing step, after a removal and
-        # when the crowd got faster (a smaller cap);
-        # in between the same classes, levels and split (the split just computed serves the opening)
+        # a new classification every `reclassify` seconds, after a removal and when the crowd got
+        # faster (a smaller cap); in between the same classes, levels and split (the split just
+        # computed serves the opening)
         old_top = top
         old_members = members
         cap = coarse_cap(dt_max, upkeep.skin, bodies, speed_floor)
-        renew = t_next - classified >= reclassify or removed or t_next + big > t_end or cap < big
-        if renew and t_next < t_end:
+        renew = t_next - classified >= reclassify or removed or cap < big
+        if renew:
             classified = t_next
             old_pairs = pairs
             old_classes = classes
-            big_next, top, uniform, pairs, members, classes = classify(
-                bodies, boundary, model, lists, safety, dt_max, cap, t_end - t_next, max_level, reclassify, held,
-                cls, member)
+            big_next, top, uniform, pairs, members, classes, stiff = classify(
+                bodies, boundary, model, lists, safety, dt_max, cap, max_level, reclassify, held, cls, member)
+            if stiff >= 0:
+                return step + 1, t_next, EVENT_UNSTABLE, stiff, UNSTABLE_STIFF, -1, lists, rebuilds, physics_steps, \
+                    state
             if top == old_top and same_structure(pairs, members, classes, old_pairs, old_members, old_classes):
                 renew = False  # the same split: the one just computed serves the opening
             else:
@@ -589,11 +628,24 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
             code, culprit, wall = UNSTABLE_SPEED, fast, -1
         t = t_next
         big = big_next
-        if code != STABLE:
-            return step + 1, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps
         if renew:
             split, next_split = next_split, split
         step += 1
+        if code != STABLE:
+            return step, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps, state
         if exited > 0 and stop_on_exit:
-            return step, t, EVENT_EXIT, -1, STABLE, -1, lists, rebuilds, physics_steps
-    return step, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps
+            return step, t, EVENT_EXIT, -1, STABLE, -1, lists, rebuilds, physics_steps, LocalState(
+                cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform), pairs, members,
+                classes)
+    return step, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps, LocalState(
+        cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform), pairs, members, classes)
+
+
+@njit(cache=True)
+def _clock(clock, classified, big, top, uniform):
+    """The ``clock`` of a :data:`LocalState`, written in place and returned."""
+    clock[0] = classified
+    clock[1] = big
+    clock[2] = top
+    clock[3] = 1.0 if uniform else 0.0
+    return clock

@@ -12,42 +12,45 @@ from __future__ import annotations
 
 from numba import njit
 
+from .geometry import wrapped_drift
 from .indexing import row
-from .geometry import FASTMATH
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def kicked(vx, vy, fx, fy, h_over_m):
     """One kick ``v + (h/m) F`` [m/s]. Scalars in and out: a helper taking the arrays would cost
     reference counting per pedestrian."""
     return vx + h_over_m * fx, vy + h_over_m * fy
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
-def drifted(px, py, vx, vy, dt, on, ref_x, ref_y, half_skin2):
+@njit(cache=True, inline="always")
+def drifted(px, py, vx, vy, dt, on, ref_x, ref_y, half_skin2, period):
     """One drift ``x + dt v`` [m] (``on`` False: ``x`` unchanged, selected so that loops stay
-    branch-free) and whether the new position is farther than ``sqrt(half_skin2)`` [m] from the
-    reference ``(ref_x, ref_y)`` of the last neighbour-list build. Scalars, as :func:`kicked`."""
-    xn = px + dt * vx if on else px
+    branch-free), x wrapped into [0, period) (:func:`~.geometry.wrapped_drift`; a wrapped pedestrian
+    is then a period from its reference, so the lists are rebuilt with its new images), and
+    whether the new position is farther than ``sqrt(half_skin2)`` [m] from the reference
+    ``(ref_x, ref_y)`` of the last neighbour-list build. Scalars, as :func:`kicked`."""
+    xn = wrapped_drift(px + dt * vx, period) if on else px
     yn = py + dt * vy if on else py
     dx = xn - ref_x
     dy = yn - ref_y
     return xn, yn, on and dx * dx + dy * dy > half_skin2
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def too_fast(vx, vy, max_speed2):
     """|v|^2 above ``max_speed2`` [m^2/s^2], or not a number."""
     return not vx * vx + vy * vy <= max_speed2
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def kick_drift_rows(start, stop, x, v, f, mass, active, h, dt, check_speed, max_speed2, x_old, keep_old, x_ref,
-                    half_skin2):
+                    half_skin2, period):
     """Kick by ``h`` [s] then drift by ``dt`` [s] the active pedestrians ``start <= i < stop``.
 
     With ``check_speed`` the kicked speeds are checked against ``sqrt(max_speed2)`` [m/s];
-    with ``keep_old`` the positions before the drift go to ``x_old``. Returns ``(first, moved)``:
+    with ``keep_old`` the positions before the drift go to ``x_old``; x is wrapped into
+    [0, ``period``) when periodic (:func:`drifted`). Returns ``(first, moved)``:
     the lowest too-fast index (-1 if none) and whether anyone is farther than ``sqrt(half_skin2)``
     [m] from its position ``x_ref`` at the last neighbour-list build.
 
@@ -65,13 +68,14 @@ def kick_drift_rows(start, stop, x, v, f, mass, active, h, dt, check_speed, max_
         if keep_old:
             x_old[u, 0] = x[u, 0]
             x_old[u, 1] = x[u, 1]
-        x[u, 0], x[u, 1], strayed = drifted(x[u, 0], x[u, 1], vx, vy, dt, on, x_ref[u, 0], x_ref[u, 1], half_skin2)
+        x[u, 0], x[u, 1], strayed = drifted(x[u, 0], x[u, 1], vx, vy, dt, on, x_ref[u, 0], x_ref[u, 1], half_skin2,
+                                            period)
         moved |= strayed
     first = first_too_fast(start, stop, v, active, max_speed2) if check_speed and n_fast > 0 else -1
     return first, moved
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def kick_rows(start, stop, v, f, mass, active, h, check_speed, max_speed2):
     """Kick by ``h`` [s] the active pedestrians ``start <= i < stop`` (branch-free, as
     :func:`kick_drift_rows`); returns the lowest index whose kicked speed exceeds
@@ -86,7 +90,7 @@ def kick_rows(start, stop, v, f, mass, active, h, check_speed, max_speed2):
     return first_too_fast(start, stop, v, active, max_speed2) if check_speed and n_fast > 0 else -1
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def first_too_fast(start, stop, v, active, max_speed2):
     """The lowest active index in ``start <= i < stop`` whose speed exceeds ``sqrt(max_speed2)``
     [m/s] or is NaN; -1 if none."""
@@ -97,9 +101,9 @@ def first_too_fast(start, stop, v, active, max_speed2):
     return -1
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def close_and_open_rows(start, stop, x, v, f, mass, active, h, dt, opening, max_speed2, x_old, keep_old, x_ref,
-                        half_skin2):
+                        half_skin2, period):
     """Velocity Verlet across a step boundary for the pedestrians ``start <= i < stop``, in one pass:
     the closing kick ``v += (h/m) F`` [m/s] (``h`` [s]) and, with ``opening``, already the next
     step's opening kick ``v += (h/m) F`` and drift ``x += dt v`` [m] (``x_old`` gets the positions
@@ -122,20 +126,21 @@ def close_and_open_rows(start, stop, x, v, f, mass, active, h, dt, opening, max_
                 x_old[u, 0] = x[u, 0]
                 x_old[u, 1] = x[u, 1]
             x[u, 0], x[u, 1], strayed = drifted(x[u, 0], x[u, 1], vx, vy, dt, on, x_ref[u, 0], x_ref[u, 1],
-                                                half_skin2)
+                                                half_skin2, period)
             moved |= strayed
         v[u, 0] = vx
         v[u, 1] = vy
     return first, moved
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def undo_opening_rows(start, stop, x, v, f, mass, active, h, dt):
-    """Take back :func:`close_and_open_rows`' opening kick and drift (``x -= dt v``, ``v -= (h/m) F``):
-    the step's end state to round-off (the state an unstable step is reported in)."""
+@njit(cache=True)
+def undo_opening_rows(start, stop, x, v, f, mass, active, h, dt, period):
+    """Take back :func:`close_and_open_rows`' opening kick and drift (``x -= dt v``, wrapped into
+    [0, ``period``) again; ``v -= (h/m) F``): the step's end state to round-off (the state an
+    unstable step is reported in)."""
     for i in range(start, stop):
         u = row(i)
         if active[u]:
-            x[u, 0] -= dt * v[u, 0]
+            x[u, 0] = wrapped_drift(x[u, 0] - dt * v[u, 0], period)
             x[u, 1] -= dt * v[u, 1]
             v[u, 0], v[u, 1] = kicked(v[u, 0], v[u, 1], f[u, 0], f[u, 1], -h / mass[u])

@@ -2,17 +2,26 @@
 
 The list holds every pair of active pedestrians closer than ``reach = cutoff + skin`` once
 (j > i, so that each pair force is computed once and applied with Newton's third law), in
-CSR form: the neighbours of i are ``index[ptr[i]:ptr[i+1]]`` with the periodic image shift
-``shift[k]`` [m] to add to ``x_i - x_j``. It stays valid until some pedestrian has moved more
-than ``skin/2`` since the build. Walls within ``reach`` of each pedestrian are listed the same
-way, so that a pedestrian far from every wall costs nothing.
+CSR form: the neighbours of i are ``index[ptr[i]:ptr[i+1]]``, **in increasing j** (the force
+pass adds in that order: its bits then depend on the state only, never on which extra pairs a
+build listed; :mod:`.forces`), with the periodic image shift ``shift[k] = -L rint((x_i - x_j)/L)``
+[m] to add to ``x_i - x_j`` (:func:`~.geometry.image_shift`: the same bits as the minimum image
+taken then and there). It stays valid until some pedestrian has moved more than ``skin/2`` since
+the build (a wrap across the periodic seam counts as a move of a period). Walls within ``reach``
+of each pedestrian are listed the same way, in increasing index, so that a pedestrian far from
+every wall costs nothing.
+
+For the parallel force pass (``incoming`` True) the build also inverts the pair list
+(``in_ptr``, ``in_pair``: the slots k naming pedestrian j as partner, in increasing k, so in
+increasing i) and allocates the pass's buffers (``pair_force``, ``wall_force``, ``row_sum``);
+otherwise these are empty.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from .geometry import minimum_image, sort_into_cells, wall_vector, wrap
+from .geometry import image_shift, sort_into_cells, wall_vector, wrap
 from .indexing import row
 from .state import NeighborLists
 from ..geometry import minimum_image_x
@@ -72,24 +81,43 @@ def pair_rows(fill, start, stop, x, reach, period, cells, ptr, pos, index, shift
                     if j <= i:
                         continue
                     raw = xi - x[row(j), 0]
-                    rx = minimum_image(raw, period)
+                    image = image_shift(raw, period)
+                    rx = raw + image
                     ry = yi - x[row(j), 1]
                     if rx * rx + ry * ry < reach2:
                         if fill:
                             index[row(at)] = j
-                            shift[row(at)] = rx - raw
+                            shift[row(at)] = image
                             at += 1
                         else:
                             count += 1
-        if not fill:
+        if fill:
+            sort_row(pos[u], at, index, shift)
+        else:
             ptr[row(i + 1)] = count
+
+
+@njit(cache=True, inline="always")
+def sort_row(first, last, index, shift):
+    """Sort the list slots ``first <= k < last`` (one row) by partner index, shifts alongside
+    (insertion sort: rows hold a few dozen partners, found nearly in order cell by cell)."""
+    for k in range(first + 1, last):
+        j = index[row(k)]
+        s = shift[row(k)]
+        m = k - 1
+        while m >= first and index[row(m)] > j:
+            index[row(m + 1)] = index[row(m)]
+            shift[row(m + 1)] = shift[row(m)]
+            m -= 1
+        index[row(m + 1)] = j
+        shift[row(m + 1)] = s
 
 
 @njit(cache=True)
 def wall_rows(fill, start, stop, x, active, walls, thickness, wall_reach, wall_ptr, wall_pos, wall_index):
     """Rows ``start <= i < stop`` of the wall lists (count into ``wall_ptr[i + 1]``, or fill at
-    ``wall_index[wall_pos[i]:]``): walls whose closed segment is within ``wall_reach`` [m] of the
-    centre, plus the wall's ``thickness[w]`` [m] (an obstacle's radius)."""
+    ``wall_index[wall_pos[i]:]``, in increasing wall index): walls whose closed segment is within
+    ``wall_reach`` [m] of the centre, plus the wall's ``thickness[w]`` [m] (an obstacle's radius)."""
     for i in range(start, stop):
         u = row(i)
         if not active[u]:
@@ -110,15 +138,39 @@ def wall_rows(fill, start, stop, x, active, walls, thickness, wall_reach, wall_p
 
 
 @njit(cache=True)
-def build_neighbor_list(x, active, reach, period, walls, thickness, wall_reach):
+def finished_lists(ptr, index, shift, wall_ptr, wall_index, incoming):
+    """The :class:`~.state.NeighborLists` of a built pair and wall list; with ``incoming`` also the
+    inverted pair list and the parallel pass's buffers (see the module)."""
+    n = ptr.shape[0] - 1
+    pairs = index.shape[0]
+    if not incoming:
+        empty = np.empty(0, np.int64)
+        return NeighborLists(ptr, index, shift, wall_ptr, wall_index, np.zeros(1, np.int64), empty,
+                             np.empty((0, 2)), np.empty((0, 2)), np.empty((0, 2)))
+    in_ptr = np.zeros(n + 1, np.int64)
+    for k in range(pairs):
+        in_ptr[index[k] + 1] += 1
+    cursor = prefix_sum(in_ptr)
+    in_pair = np.empty(pairs, np.int64)
+    for k in range(pairs):
+        j = index[k]
+        in_pair[cursor[j]] = k
+        cursor[j] += 1
+    return NeighborLists(ptr, index, shift, wall_ptr, wall_index, in_ptr, in_pair, np.empty((pairs, 2)),
+                         np.empty((wall_index.shape[0], 2)), np.empty((n, 2)))
+
+
+@njit(cache=True)
+def build_neighbor_list(x, active, reach, period, walls, thickness, wall_reach, incoming=False):
     """Half Verlet list of pedestrian pairs within ``reach`` and per-pedestrian wall lists.
 
     ``x`` (N, 2) [m] must already be wrapped into [0, period) when ``period`` > 0 (see
     :func:`wrap_periodic`); periodic grids need ``period >= 3 reach``; ``thickness`` (W,) the walls'
-    thickness [m] (:func:`wall_rows`). Returns
-    ``(ptr, index, shift, wall_ptr, wall_index)``. Two passes (count, then fill) over rows; the
-    parallel build (:func:`sfm_env.kernels.parallel.build_neighbor_list_parallel`) runs the same
-    row passes in blocks and gives the identical list.
+    thickness [m] (:func:`wall_rows`). Returns the :class:`~.state.NeighborLists` (``incoming``:
+    with the parallel pass's inverted list and buffers, :func:`finished_lists`). Two passes
+    (count, then fill) over rows; the parallel build
+    (:func:`sfm_env.kernels.parallel.build_neighbor_list_parallel`) runs the same row passes in
+    blocks and gives the identical list.
     """
     n = x.shape[0]
     cells = sort_into_cells(x, active, reach, period)
@@ -134,7 +186,7 @@ def build_neighbor_list(x, active, reach, period, walls, thickness, wall_reach):
     wall_pos = prefix_sum(wall_ptr)
     wall_index = np.empty(wall_ptr[n], np.int64)
     wall_rows(True, 0, n, x, active, walls, thickness, wall_reach, wall_ptr, wall_pos, wall_index)
-    return NeighborLists(ptr, index, shift, wall_ptr, wall_index)
+    return finished_lists(ptr, index, shift, wall_ptr, wall_index, incoming)
 
 
 def overlapping_pairs(positions: np.ndarray, radii: np.ndarray, *, period: float, tolerance: float):
@@ -152,11 +204,12 @@ def overlapping_pairs(positions: np.ndarray, radii: np.ndarray, *, period: float
         d[:, 0] = minimum_image_x(d[:, 0], period=period)
     else:
         wrap_periodic(x, active, period)
-        ptr, index, shift, _, _ = build_neighbor_list(x, active, reach, period, np.zeros((0, 2, 2)), np.zeros(0), 0.0)
+        lists = build_neighbor_list(x, active, reach, period, np.zeros((0, 2, 2)), np.zeros(0), 0.0)
+        ptr, index, shift = lists.ptr, lists.index, lists.shift
         i = np.repeat(np.arange(n), np.diff(ptr))
         j = index
         d = x[i] - x[j]
         d[:, 0] += shift
-    overlap = radii[i] + radii[j] - np.hypot(d[:, 0], d[:, 1])
+    overlap = radii[i] + radii[j] - np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
     bad = overlap > tolerance
     return i[bad], j[bad], overlap[bad]

@@ -1,19 +1,19 @@
-"""The force sum and Verlet's kicks on several cores (numba ``prange``), equal to the serial
-kernel to round-off.
+"""The force sum and Verlet's kicks on several cores (numba ``prange``), **bit for bit the serial
+kernel's**, whatever the number of cores.
 
 Same physics as :func:`sfm_env.kernels.forces.total_forces` (the same row kernels, hence the
 same :func:`interaction_force`)::
 
     F_i = m_i (v_d,i e_i - v_i)/tau + sum_j f_ij + sum_W f_iW        [N]
 
-Race-free and deterministic: the pedestrians are cut into ``blocks`` contiguous row ranges of
-about equal work (:func:`balanced_bounds`, from the neighbour lists alone). Block b puts the
-desire and wall forces of its rows and every pair force of its list rows (Newton's third law, one
-evaluation per pair) into its own buffer ``partial[b]`` (:func:`block_forces`); a second parallel
-loop then sums, for block b's rows, ``partial[b] + partial[b - 1] + ...`` in that fixed order,
-clearing the buffers as it reads them (:func:`sum_block_rows`). Which thread runs which block
-never changes a single bit, so results are identical run to run for a given ``blocks``; against
-the serial kernel they differ only in the order of the additions.
+in two parallel loops over ``blocks`` contiguous row ranges of about equal work
+(:func:`balanced_bounds`, from the neighbour lists alone). The first computes every listed pair's
+force once (Newton's third law) and stores it in its list slot, with each row's own sum, and every
+listed wall's force (:func:`block_forces`: the row kernels in ``store`` mode, buffers in the
+:class:`~.state.NeighborLists` of an ``incoming`` build). The second adds, for each row, the
+desire, the stored shares of the earlier rows (through the inverted list), its own sum and its
+walls in exactly the serial kernel's order (:func:`~.forces.sum_force_rows`), so that no bit
+depends on the block count or on which thread ran what.
 
 In the velocity-Verlet time loop the second loop also kicks its rows and, when the step goes on,
 opens the next step (kick and drift, :func:`forces_kick_drift_parallel`): two parallel regions
@@ -29,12 +29,11 @@ from numba import njit, prange
 
 from ..errors import InvalidParameter
 
-from .forces import STABLE, add_pair_force_rows, add_wall_force_rows, clear_rows, desire_force_rows
-from .geometry import FASTMATH, sort_into_cells
+from .forces import STABLE, WALL_CROSSING, add_pair_force_rows, add_wall_force_rows, sum_force_rows
+from .geometry import sort_into_cells
 from .indexing import row
 from .motion import close_and_open_rows, kick_drift_rows, undo_opening_rows
-from .neighbors import prefix_sum, pair_rows, wall_rows
-from .state import NeighborLists
+from .neighbors import finished_lists, prefix_sum, pair_rows, wall_rows
 
 
 # Helpers called from the ``parallel=True`` kernels below: there numba turns every array
@@ -108,19 +107,19 @@ def balanced_bounds(ptr, wall_ptr, blocks):
     return bounds
 
 
-@njit(cache=True, fastmath=FASTMATH, parallel=True)
-def block_forces(bodies, desire, routes, boundary, model, guards, lists, partial, dissipative, crossing_dt):
-    """The parallel force pass: block b (rows ``bounds[b] <= i < bounds[b + 1]``, of about equal
-    work) puts the desire and wall forces of its rows and every pair force of its list rows (both
-    shares, Newton's third law) into its own buffer ``partial[b]`` (all zeros on entry).
+@njit(cache=True, parallel=True)
+def block_forces(bodies, boundary, model, guards, lists, blocks, dissipative, crossing_dt):
+    """The parallel pass's first half: block b (rows ``bounds[b] <= i < bounds[b + 1]``, of about
+    equal work) stores the force of every pair of its list rows and of every wall they list in the
+    lists' buffers, and its rows' own pair sums (``store`` mode of the row kernels).
 
-    Returns ``(bounds, reach, code, pedestrian, wall)``: block b touched buffer rows ``bounds[b] <= i <
-    reach[b]`` only (its rows and their partners j > i; with spatially ordered indices little more
-    than the block); the guards as the serial kernel's (a pair overlap before a wall's, the lowest
-    pedestrian index within each kind; ``dissipative``, ``crossing_dt`` as for
-    :func:`~.forces.total_forces`).
+    Returns ``(bounds, code, pedestrian, wall)``: the guards as the serial kernel's (a pair overlap
+    before a wall's, a wall crossing before a wall overlap, the lowest pedestrian index within each
+    kind; ``dissipative``, ``crossing_dt`` as for :func:`~.forces.total_forces`).
     """
-    blocks = partial.shape[0]
+    if lists.in_ptr.shape[0] != bodies.x.shape[0] + 1:
+        raise ValueError("the parallel force pass needs neighbour lists built for it (incoming=True: "
+                         "kernels.neighbors.finished_lists)")
     bounds = balanced_bounds(lists.ptr, lists.wall_ptr, blocks)
     has_walls = boundary.walls.shape[0] > 0
     pair_code = int_zeros(blocks)
@@ -128,67 +127,40 @@ def block_forces(bodies, desire, routes, boundary, model, guards, lists, partial
     wall_code = int_zeros(blocks)
     wall_culprit = int_zeros(blocks)
     wall_hit = int_zeros(blocks)
-    reach = int_zeros(blocks)
     for b in prange(blocks):
         start = bounds[b]
         stop = bounds[b + 1]
-        buffer = partial[b]
-        if dissipative:
-            desire_force_rows(start, stop, bodies, buffer, desire, routes, model.tau)  # overwrites its rows
-        else:
-            clear_rows(start, stop, buffer)
+        pair_code[b], pair_culprit[b] = add_pair_force_rows(start, stop, bodies, bodies.f, lists, model, guards,
+                                                            dissipative, True)
         if has_walls:
             wall_code[b], wall_culprit[b], wall_hit[b] = add_wall_force_rows(
-                start, stop, bodies, buffer, lists, boundary, model, crossing_dt, dissipative)
-        pair_code[b], pair_culprit[b], reach[b] = add_pair_force_rows(start, stop, bodies, buffer, lists, model,
-                                                                      guards, dissipative)
+                start, stop, bodies, bodies.f, lists, boundary, model, crossing_dt, dissipative, True)
     for b in range(blocks):
         if pair_code[b] != STABLE:
-            return bounds, reach, pair_code[b], pair_culprit[b], -1
+            return bounds, pair_code[b], pair_culprit[b], -1
+    for b in range(blocks):
+        if wall_code[b] == WALL_CROSSING:
+            return bounds, wall_code[b], wall_culprit[b], wall_hit[b]
     for b in range(blocks):
         if wall_code[b] != STABLE:
-            return bounds, reach, wall_code[b], wall_culprit[b], wall_hit[b]
-    return bounds, reach, STABLE, -1, -1
+            return bounds, wall_code[b], wall_culprit[b], wall_hit[b]
+    return bounds, STABLE, -1, -1
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def sum_block_rows(b, f, partial, bounds, reach):
-    """``f_i = sum_c partial[c, i]`` for block b's rows ``bounds[b] <= i < bounds[b + 1]``, over the
-    blocks c <= b that touched row i, in the fixed order c = b, b - 1, ... (the same bits whichever
-    thread runs what); the buffers' rows are cleared as they are read (vector loops)."""
-    start = bounds[b]
-    stop = bounds[b + 1]
-    own = partial[b]
-    for i in range(start, stop):
-        u = row(i)
-        f[u, 0] = own[u, 0]
-        f[u, 1] = own[u, 1]
-        own[u, 0] = 0.0
-        own[u, 1] = 0.0
-    for c in range(b - 1, -1, -1):
-        earlier = partial[c]
-        for i in range(start, min(stop, reach[c])):
-            u = row(i)
-            f[u, 0] += earlier[u, 0]
-            f[u, 1] += earlier[u, 1]
-            earlier[u, 0] = 0.0
-            earlier[u, 1] = 0.0
-
-
-@njit(cache=True, fastmath=FASTMATH, parallel=True)
+@njit(cache=True, parallel=True)
 def total_forces_parallel(bodies, desire, routes, boundary, model, guards, lists, partial, dissipative, crossing_dt):
-    """F = desire + pairs + walls into ``bodies.f`` [N] using ``partial`` (blocks, N, 2) as scratch,
-    which must be all zeros on entry and is left so: :func:`block_forces`, then the block sums.
-    Returns ``(code, pedestrian, wall)`` of the guards, as the serial kernel does."""
-    bounds, reach, code, culprit, wall = block_forces(bodies, desire, routes, boundary, model, guards, lists, partial,
-                                                      dissipative, crossing_dt)
-    f = bodies.f
-    for b in prange(partial.shape[0]):
-        sum_block_rows(b, f, partial, bounds, reach)
+    """F = desire + pairs + walls into ``bodies.f`` [N] on ``partial.shape[0]`` blocks (``lists``
+    built with ``incoming``): :func:`block_forces`, then the sums in the serial order. Returns
+    ``(code, pedestrian, wall)`` of the guards, as the serial kernel does."""
+    blocks = partial.shape[0]
+    bounds, code, culprit, wall = block_forces(bodies, boundary, model, guards, lists, blocks, dissipative,
+                                               crossing_dt)
+    for b in prange(blocks):
+        sum_force_rows(bounds[b], bounds[b + 1], bodies, desire, routes, lists, model.tau, dissipative)
     return code, culprit, wall
 
 
-@njit(cache=True, fastmath=FASTMATH, parallel=True)
+@njit(cache=True, parallel=True)
 def forces_kick_drift_parallel(bodies, desire, routes, boundary, model, guards, lists, partial, crossing_dt, h,
                                max_speed2, dt, x_old, keep_old, x_ref, half_skin2):
     """Velocity Verlet's middle on several cores: the forces (:func:`total_forces_parallel`), the
@@ -197,33 +169,33 @@ def forces_kick_drift_parallel(bodies, desire, routes, boundary, model, guards, 
     (:func:`~sfm_env.kernels.motion.close_and_open_rows`: one parallel region fewer per step,
     every core updates the rows whose forces it summed).
 
-    The next step is opened only if the step is sound: after an overlap (code) it is not; if any
-    kicked speed exceeds ``sqrt(max_speed2)`` [m/s] the opening is taken back (to round-off) so
-    that the caller reports the step's end state. ``x_old`` gets the positions before the drift
-    when ``keep_old``. ``crossing_dt``: the drift that led to ``x`` (wall crossings, as for
-    :func:`total_forces_parallel`). Returns ``(code, pedestrian, wall, first_fast, opened, moved)``: the
-    guards, the lowest active index too fast after the closing kick (-1: none), whether the next
+    The next step is opened only if the step is sound: after an overlap or a wall crossing (code)
+    it is not; if any kicked speed exceeds ``sqrt(max_speed2)`` [m/s] the opening is taken back (to
+    round-off) so that the caller reports the step's end state. ``x_old`` gets the positions before
+    the drift when ``keep_old``. ``crossing_dt``: the drift that led to ``x`` (wall crossings, as for
+    :func:`total_forces_parallel`). Returns ``(code, pedestrian, wall, first_fast, opened, moved)``:
+    the guards, the lowest active index too fast after the closing kick (-1: none), whether the next
     step was opened and, if so, whether anyone is now farther than ``sqrt(half_skin2)`` [m] from
     ``x_ref``.
     """
-    bounds, reach, code, culprit, wall = block_forces(bodies, desire, routes, boundary, model, guards, lists, partial,
-                                                      True, crossing_dt)
+    blocks = partial.shape[0]
+    bounds, code, culprit, wall = block_forces(bodies, boundary, model, guards, lists, blocks, True, crossing_dt)
     x = bodies.x
     v = bodies.v
     f = bodies.f
     mass = bodies.mass
     active = bodies.active
-    blocks = partial.shape[0]
+    period = boundary.period
     opening = dt > 0.0 and code == STABLE
     firsts = int_zeros(blocks)
     moved = bool_zeros(blocks)
     for b in prange(blocks):
-        sum_block_rows(b, f, partial, bounds, reach)
+        sum_force_rows(bounds[b], bounds[b + 1], bodies, desire, routes, lists, model.tau, True)
         firsts[b], moved[b] = close_and_open_rows(bounds[b], bounds[b + 1], x, v, f, mass, active, h, dt, opening,
-                                                  max_speed2, x_old, keep_old, x_ref, half_skin2)
+                                                  max_speed2, x_old, keep_old, x_ref, half_skin2, period)
     first_fast = lowest_found(firsts)
     if first_fast >= 0 and opening:  # back to the step's end: the caller reports it unstable
-        undo_opening_rows(0, x.shape[0], x, v, f, mass, active, h, dt)
+        undo_opening_rows(0, x.shape[0], x, v, f, mass, active, h, dt, period)
     opened = opening and first_fast < 0
     return code, culprit, wall, first_fast, opened, opened and any_true(moved)
 
@@ -231,8 +203,8 @@ def forces_kick_drift_parallel(bodies, desire, routes, boundary, model, guards, 
 @njit(cache=True, parallel=True)
 def build_neighbor_list_parallel(x, active, reach, period, walls, thickness, wall_reach, blocks):
     """:func:`~sfm_env.kernels.neighbors.build_neighbor_list` with its row passes (count, fill; pairs
-    and walls) in ``blocks`` blocks on several cores: the identical list (the cell sort and the
-    prefix sums stay serial, O(N))."""
+    and walls) in ``blocks`` blocks on several cores: the identical list, built with ``incoming``
+    for the parallel force pass (the cell sort, the prefix sums and the inversion stay serial, O(N))."""
     n = x.shape[0]
     cells = sort_into_cells(x, active, reach, period)
     ptr = int_zeros(n + 1)
@@ -254,12 +226,13 @@ def build_neighbor_list_parallel(x, active, reach, period, walls, thickness, wal
     for b in prange(blocks):
         wall_rows(True, b * n // blocks, (b + 1) * n // blocks, x, active, walls, thickness, wall_reach, wall_ptr,
                   wall_pos, wall_index)
-    return NeighborLists(ptr, index, shift, wall_ptr, wall_index)
+    return finished_lists(ptr, index, shift, wall_ptr, wall_index, True)
 
 
 def scratch_for(n_pedestrians: int, blocks: int) -> np.ndarray:
-    """The ``(blocks, N, 2)`` scratch array :func:`total_forces_parallel` needs."""
-    return np.zeros((blocks, n_pedestrians, 2))
+    """The ``(blocks, 0)`` token that selects the parallel kernel with that many blocks (its buffers
+    live in the neighbour lists, built with ``incoming``: :func:`~.neighbors.finished_lists`)."""
+    return np.zeros((blocks, 0))
 
 
 #: below this much force-pass work (:func:`work_before` of all rows: listed pairs, pedestrians and
@@ -293,9 +266,9 @@ def force_scratch(*, parallel, n_pedestrians: int, lists=None):
     return scratch_for(n_pedestrians, BLOCKS_PER_THREAD * threads)
 
 
-@njit(cache=True, fastmath=FASTMATH, parallel=True)
+@njit(cache=True, parallel=True)
 def kick_drift_parallel(blocks, x, v, f, mass, active, h, dt, check_speed, max_speed2, x_old, keep_old, x_ref,
-                        half_skin2):
+                        half_skin2, period):
     """:func:`~sfm_env.kernels.motion.kick_drift_rows` over all pedestrians in ``blocks`` row blocks
     of equal size (the first step of a time-loop call; later ones are opened inside the force
     pass); the same result."""
@@ -304,5 +277,5 @@ def kick_drift_parallel(blocks, x, v, f, mass, active, h, dt, check_speed, max_s
     moved = bool_zeros(blocks)
     for b in prange(blocks):
         firsts[b], moved[b] = kick_drift_rows(b * n // blocks, (b + 1) * n // blocks, x, v, f, mass, active, h, dt,
-                                              check_speed, max_speed2, x_old, keep_old, x_ref, half_skin2)
+                                              check_speed, max_speed2, x_old, keep_old, x_ref, half_skin2, period)
     return lowest_found(firsts), any_true(moved)

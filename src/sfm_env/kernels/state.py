@@ -19,8 +19,10 @@ Model           the scalar model parameters (every :class:`~sfm_env.SFMParams` f
 Guards          max_speed [m/s], min_distance_fraction [-], max_step [m] (the displacement cap of
                 "velocity_verlet_limited"; 0: none), limited (1,) int64: how many velocities it rescaled
 Upkeep          x_ref (N, 2) [m] positions at the last neighbour-list build, skin [m]
-NeighborLists   ptr, index, shift [m]: the half pair list (CSR); wall_ptr, wall_index: walls per
-                pedestrian
+NeighborLists   ptr, index, shift [m]: the half pair list (CSR, rows in increasing partner);
+                wall_ptr, wall_index: walls per pedestrian; for the parallel pass in_ptr,
+                in_pair (the inverted pair list) and its buffers pair_force (P, 2), wall_force
+                (listed walls, 2), row_sum (N, 2) [N] (empty for a serial build)
 ==============  ==============================================================================
 
 :func:`model_record` builds the model from an :class:`~sfm_env.SFMParams`: a new scalar field of
@@ -45,7 +47,8 @@ Exits = namedtuple("Exits", ("segments", "removal_distance", "evacuated", "exit_
 Model = namedtuple("Model", MODEL_FIELDS)
 Guards = namedtuple("Guards", ("max_speed", "min_distance_fraction", "max_step", "limited"))
 Upkeep = namedtuple("Upkeep", ("x_ref", "skin"))
-NeighborLists = namedtuple("NeighborLists", ("ptr", "index", "shift", "wall_ptr", "wall_index"))
+NeighborLists = namedtuple("NeighborLists", ("ptr", "index", "shift", "wall_ptr", "wall_index", "in_ptr", "in_pair",
+                                             "pair_force", "wall_force", "row_sum"))
 
 
 def model_record(params: SFMParams) -> Model:

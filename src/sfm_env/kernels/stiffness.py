@@ -20,12 +20,12 @@ import numpy as np
 from numba import njit
 
 from .force_law import friction_coefficient, normal_magnitude
-from .geometry import FASTMATH, wall_offset, wrap
+from .geometry import wall_offset, wrap
 
 _FD = 1e-7  # finite-difference step of the normal stiffness [m]
 
 
-@njit(cache=True, fastmath=FASTMATH, inline="always")
+@njit(cache=True, inline="always")
 def normal_stiffness(d, contact_distance, model):
     """-d f_n / d r [N/m] at centre distance d [m]: the local stiffness of the force law's
     position-dependent part (:func:`~.force_law.normal_magnitude`), by a finite difference, so
@@ -35,7 +35,7 @@ def normal_stiffness(d, contact_distance, model):
     return (f_near - f_far) / _FD
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def contact_rates(bodies, lists, boundary, model, lookahead, horizon=0.0):
     """Per-pedestrian ``(omega^2 [1/s^2], lambda [1/s])`` of the current state (see the module).
 
@@ -103,7 +103,7 @@ def contact_rates(bodies, lists, boundary, model, lookahead, horizon=0.0):
     return omega2, rate
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def pedestrian_limits(omega2, rate, active):
     """Per pedestrian the explicit (velocity Verlet) stability limit [s] of the damped oscillator
     ``x'' = -omega^2 x - lambda x'`` (stable for ``omega^2 dt^2 + 2 lambda dt < 4``):

@@ -18,7 +18,6 @@ from .bookkeeping import rebuild, remove_evacuees, route_and_exit_bookkeeping
 from .force_pass import compute_forces
 from .forces import STABLE, UNSTABLE_SPEED
 from .friction_split import collect_contacts, no_contacts
-from .geometry import FASTMATH
 from .integrators import (SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET, VELOCITY_VERLET_LIMITED,
                           desire_targets, euler_close, euler_open, limited_close, limited_open, split_close, split_open,
                           verlet_close, verlet_open)
@@ -28,7 +27,7 @@ EVENT_EXIT = 1
 EVENT_UNSTABLE = 2
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True)
 def advance(n_steps, dt, t, integrator, stop_on_exit, bodies, desire, routes, boundary, exits, model, guards,
             upkeep, lists, partial=None):
     """Integrate up to ``n_steps`` steps of ``dt`` [s] from time ``t`` [s].
@@ -76,19 +75,22 @@ def advance(n_steps, dt, t, integrator, stop_on_exit, bodies, desire, routes, bo
         # the integrator's opening half: kicks/flows and the drift
         if integrator == VELOCITY_VERLET:
             first_too_fast, moved = verlet_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, partial, opened,
-                                                moved_in_pass)
+                                                moved_in_pass, boundary.period)
             opened = False
         elif integrator == SEMI_IMPLICIT_EULER:
-            first_too_fast, moved = euler_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, partial)
+            first_too_fast, moved = euler_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, partial,
+                                               boundary.period)
         elif integrator == VELOCITY_VERLET_LIMITED:
-            first_too_fast, moved = limited_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, guards)
+            first_too_fast, moved = limited_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, guards,
+                                                 boundary.period)
         else:
             first_too_fast, moved = split_open(implicit, bodies, dt, max_speed2, x_old, bookkeeping, upkeep,
-                                               partial, inv_mass, target_velocity, relaxing, model.tau, contacts)
+                                               partial, inv_mass, target_velocity, relaxing, model.tau, contacts,
+                                               boundary.period)
         # the drift's events
         need_rebuild = need_rebuild or moved
         if bookkeeping:
-            exited = route_and_exit_bookkeeping(bodies.x, x_old, bodies.active, t_new, routes, exits)
+            exited = route_and_exit_bookkeeping(bodies.x, x_old, bodies.active, t_new, routes, exits, boundary.period)
         if has_exits and remove and remove_evacuees(bodies, exits):
             need_rebuild = True
         if need_rebuild:

@@ -17,6 +17,7 @@ from ..geometry import Route
 from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
 from ..scene import Door, Reinjection, Scene
 from .registry import register_scene
+from ..kernels.ieee_math import norm_of
 
 ROOM_SIZE = 20.0  # room side [m]
 OUTSIDE_END = 40.0  # far wall of the outside region [m]
@@ -37,7 +38,7 @@ def random_positions(*, n: int, radius: float, rng: np.random.Generator, size: f
     count = 0
     for _ in range(tries):
         p = rng.uniform(low, high)
-        if count == 0 or np.min(np.hypot(*(placed[:count] - p).T)) >= 2.0 * radius + START_MARGIN:
+        if count == 0 or np.min(norm_of(*(placed[:count] - p).T)) >= 2.0 * radius + START_MARGIN:
             placed[count] = p
             count += 1
             if count == n:

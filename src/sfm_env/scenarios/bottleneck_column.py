@@ -15,6 +15,7 @@ from ..params import SFMParams
 from ..scene import Scene
 from .bottleneck import DOOR_WIDTH, ROOM_SIZE, bottleneck
 from .registry import register_scene
+from ..kernels.ieee_math import norm_of
 
 COLUMN_DIAMETER = 0.8  # [m]
 COLUMN_DISTANCE = 1.5  # from the door wall to the column's centre [m]
@@ -64,7 +65,7 @@ def bottleneck_column(*, params: SFMParams | None = None, seed: int = 0, n_pedes
     positions = base.positions.copy()
     clearance = radius + base.radii + START_CLEARANCE
     offsets = positions - centre
-    distances = np.hypot(offsets[:, 0], offsets[:, 1])
+    distances = norm_of(offsets[:, 0], offsets[:, 1])
     for i in np.flatnonzero(distances < clearance):
         direction = offsets[i] / distances[i] if distances[i] > 0 else np.array([-1.0, 0.0])
         positions[i] = centre + clearance[i] * direction
