@@ -37,6 +37,35 @@ def stepped_env(actions, seed=0):
     return e.step(actions(e) if callable(actions) else actions)
 
 
+def vec_env(**options):
+    return sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, n_pedestrians=4, **options)
+
+
+def stepped_vec(actions):
+    v = vec_env()
+    v.reset(seed=0)
+    return v.step(actions)
+
+
+class _OneRow:
+    def act(self, observations):
+        return np.array([[1.0, 0.0]])
+
+
+def scene_file(text):
+    import tempfile
+    from pathlib import Path
+
+    from sfm_env.scene_files import load_scene_file
+
+    path = Path(tempfile.mkdtemp()) / "scene.toml"
+    path.write_text(text)
+    return load_scene_file(path)
+
+
+EXIT_WALL = dict(walls=[((5.0, 0.0), (5.0, 4.0))], exits=[((5.0, 0.0), (5.0, 4.0))])
+
+
 CASES = {
     # parameters
     "SFMParams(foo=1)": lambda: SFMParams(foo=1),
@@ -110,6 +139,7 @@ CASES = {
     "Scene(seed=-1)": lambda: two(seed=-1),
     "Scene(foo=1)": lambda: two(foo=1),
     "Scene(params=None)": lambda: Scene(params=None, positions=XY),
+    "Scene(exit_walls=[0, 0])": lambda: two(exit_walls=[0, 0], **EXIT_WALL),
     # simulator
     "Simulator('x')": lambda: Simulator("x"),
     "Simulator(dt=0)": lambda: sim2(dt=0),
@@ -170,6 +200,39 @@ CASES = {
     "make(k_n=-1)": lambda: env(k_n=-1),
     "make(integrator='x')": lambda: env(integrator="x"),
     "make(max_desired_speed=1e300)": lambda: env(max_desired_speed=1e300),
+    "make(control_interval=1e300)": lambda: env(control_interval=1e300),
+    "make(control_interval=1e300, dt='local')": lambda: env(control_interval=1e300, dt="local"),
+    "make(n_neighbors=10**6)": lambda: env(n_neighbors=10**6),
+    "make(params=1)": lambda: env(params=1),
+    "step(action ['1', '0'])": lambda: stepped_env(lambda e: {a: ["1", "0"] for a in e.agents}),
+    "step(action complex)": lambda: stepped_env(lambda e: {a: np.array([1 + 1j, 0]) for a in e.agents}),
+    "step(action [True, False])": lambda: stepped_env(lambda e: {a: [True, False] for a in e.agents}),
+    # the batched env
+    "make_vec(integrator='velocity_verlet_limited')": lambda: vec_env(integrator="velocity_verlet_limited"),
+    "make_vec(dt='local')": lambda: vec_env(dt="local"),
+    "make_vec(on_unstable='x')": lambda: vec_env(on_unstable="x"),
+    "make_vec.step((2, N) transposed)": lambda: stepped_vec(np.zeros((2, 8))),
+    "make_vec.step((2N,) flat)": lambda: stepped_vec(np.zeros(16)),
+    "make_vec.step((B, N, 2))": lambda: stepped_vec(np.zeros((2, 4, 2))),
+    "make_vec.step(strings)": lambda: stepped_vec(np.full((8, 2), "1")),
+    "make_vec.step(complex)": lambda: stepped_vec(np.ones((8, 2), complex)),
+    "make_vec.step(booleans)": lambda: stepped_vec(np.ones((8, 2), bool)),
+    "make_vec.step(ragged)": lambda: stepped_vec([[1.0, 0.0]] * 7 + [[1.0]]),
+    "make_vec.step(None)": lambda: stepped_vec(None),
+    "BatchedSimulator.from_simulators(capped)": lambda: sfm_env.vector.BatchedSimulator.from_simulators(
+        [Simulator(scenarios.bottleneck(n_pedestrians=4), dt=1e-3, integrator="velocity_verlet_limited")]),
+    # local time stepping
+    "LocalSteps(six positional values)": lambda: sfm_env.stability.LocalSteps(1e-3, 1.0, 5, 1e-3, 1, 2),
+    "LocalSteps(1e-3)": lambda: sfm_env.stability.LocalSteps(1e-3),
+    "LocalSteps(dt_max=1e-9)": lambda: sfm_env.stability.LocalSteps(dt_max=1e-9),
+    "LocalSteps(safety=1e-9)": lambda: sfm_env.stability.LocalSteps(safety=1e-9),
+    "LocalSteps(foo=1)": lambda: sfm_env.stability.LocalSteps(foo=1),
+    # scene files
+    "load_scene_file(None)": lambda: sfm_env.scene_files.load_scene_file(None),
+    "load_scene_file(5)": lambda: sfm_env.scene_files.load_scene_file(5),
+    "scene file: builtin + seed": lambda: scene_file('[scene]\nbuiltin = "bottleneck"\nseed = 5\n'),
+    "scene file: builtin + params": lambda: scene_file('[scene]\nbuiltin = "bottleneck"\nparams = 1\n'),
+    "scene file: builtin + unknown option": lambda: scene_file('[scene]\nbuiltin = "bottleneck"\nfoo = 1\n'),
     "sfm_env.envs.make(unknown id)": lambda: sfm_env.envs.make("sfm_env/Nope-v0"),
     "reset(seed=-1)": lambda: stepped_env({}, seed=-1),
     "reset(seed='x')": lambda: stepped_env({}, seed="x"),
@@ -188,6 +251,8 @@ CASES = {
                                                    seeds=[], n_pedestrians=4),
     "evaluate(seeds='x')": lambda: sfm_env.evaluate(sfm_env.policies.DesireForcePolicy(), "sfm_env/Bottleneck-v0",
                                                     seeds="x", n_pedestrians=4),
+    "evaluate(a policy returning 1 row for 4 agents)": lambda: sfm_env.evaluate(_OneRow(), "sfm_env/Bottleneck-v0",
+                                                                                 seeds=[0], n_pedestrians=4),
 }
 
 
@@ -237,6 +302,14 @@ def test_sweep_out_dir_that_is_a_file(tmp_path):
     target.write_text("x")
     error = assert_sfm_error(lambda: sweep_case(tmp_path, out_dir=target))
     assert str(target) in str(error)
+
+
+def test_sweep_table_that_is_a_folder_is_refused_before_running(tmp_path):
+    """results.csv as a folder ended the sweep, after every run, in IsADirectoryError."""
+    (tmp_path / "sweep" / "results.csv").mkdir(parents=True)
+    error = assert_sfm_error(lambda: sweep_case(tmp_path))
+    assert "results.csv" in str(error) and "is a directory" in str(error)
+    assert not list((tmp_path / "sweep" / "runs").glob("*.json"))  # refused before any run
 
 
 def test_a_bad_grid_value_becomes_an_error_row_not_a_traceback(tmp_path, capsys):

@@ -80,3 +80,96 @@ def test_run_with_the_capped_integrator_reports_how_often_it_capped(capsys):
     assert summary["integrator"] == "velocity_verlet_limited" and summary["limited_velocities"] > 1000
     assert main(["run", "corridor", "--density", "1", "--duration", "0.05", "--no-progress"]) == 0
     assert "limited_velocities" not in json.loads(capsys.readouterr().out)
+
+
+# ---------------------------------------------------------------------------- sfm-env evaluate: user policies
+POLICY_MODULE = '''
+import numpy as np
+
+
+class Walk:
+    def __init__(self, speed=1.5):
+        self.speed = speed
+
+    def act(self, observations):
+        return np.tile([self.speed, 0.0], (len(observations), 1))
+
+
+class Raises:
+    def act(self, observations):
+        raise ZeroDivisionError("my policy divided by zero")
+
+
+class ReturnsNone:
+    def act(self, observations):
+        return None
+
+
+class OneRow:
+    def act(self, observations):
+        return np.array([[1.5, 0.0]])
+'''
+
+
+@pytest.fixture
+def policy_folder(tmp_path, monkeypatch):
+    """A folder holding mypol_cwd.py, made the working folder, and not on sys.path (as for the
+    console script, whose sys.path[0] is its own bin folder)."""
+    import sys
+
+    (tmp_path / "mypol_cwd.py").write_text(POLICY_MODULE)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", ".", str(tmp_path))])
+    monkeypatch.delitem(sys.modules, "mypol_cwd", raising=False)
+    return tmp_path
+
+
+EVALUATE = ["evaluate", "sfm_env/Bottleneck-v0", "--seeds", "0", "--set", "n_pedestrians=9", "--json"]
+
+
+def test_evaluate_finds_a_policy_module_in_the_working_folder(policy_folder, capsys):
+    """`sfm-env evaluate --policy mypol:MyPolicy` next to mypol.py said "No module named 'mypol'"."""
+    import sys
+
+    assert main(EVALUATE + ["--policy", "mypol_cwd:Walk", "--policy-arg", "speed=2.0"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert 1.0 < result["evacuation_times"][0] < 60.0
+    assert str(policy_folder) not in sys.path  # restored after the command
+
+
+@pytest.mark.parametrize("arguments, expected", [
+    (["--policy", "mypol_cwd:Raises"], "raised in act(): ZeroDivisionError: my policy divided by zero"),
+    (["--policy", "mypol_cwd:ReturnsNone"], "act() must return (9, 2) real numbers"),
+    (["--policy", "mypol_cwd:OneRow"], "act() must return (9, 2) real numbers, one action per agent"),
+    (["--policy", "mypol_cwd:Walk", "--policy-arg", "sped=2.0"], "does not take --policy-arg {'sped': 2.0}"),
+    (["--policy", "constant", "--policy-arg", "sped=2.0"], "does not take --policy-arg {'sped': 2.0}"),
+])
+def test_a_failing_policy_is_one_line_and_exit_status_2(policy_folder, capsys, arguments, expected):
+    """A policy that raised, returned None or got a mistyped --policy-arg ended in a traceback; one
+    that returned one row for 9 agents was applied to one agent and a t_e was printed."""
+    assert main(EVALUATE + arguments) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    (line,) = captured.err.strip().splitlines()
+    assert line.startswith("sfm-env: error:") and expected in line, line
+
+
+def test_run_writes_into_folders_that_do_not_exist_yet(tmp_path, capsys):
+    """--video into a folder that did not exist ended in imageio's FileNotFoundError after the run."""
+    out, video = tmp_path / "new" / "traj.txt", tmp_path / "other" / "deeper" / "run.gif"
+    assert main(["run", "bottleneck", "--n-pedestrians", "4", "--t-max", "0.3", "--no-progress",
+                 "--out", str(out), "--video", str(video), "--record-interval", "0.1"]) == 0
+    assert out.stat().st_size > 0 and video.stat().st_size > 0
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["run", "bottleneck", "--n-pedestrians", "4", "--t-max", "0.3", "--no-progress",
+                 "--out", str(blocker / "traj.txt")]) == 2
+    assert "cannot create its folder" in capsys.readouterr().err
+
+
+def test_run_shorter_than_the_record_interval_still_runs(tmp_path, capsys):
+    """--duration 0.05 with --out and the 0.1 s record interval ran nothing (0 steps)."""
+    assert main(["run", "corridor", "--density", "1", "--duration", "0.05", "--no-progress",
+                 "--out", str(tmp_path / "t.txt")]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["simulated_time"] == pytest.approx(0.05) and summary["steps"] == 500

@@ -155,3 +155,56 @@ def test_start_overlap_check_of_a_million_pedestrians_is_linear():
 def test_all_pairs_oracle_still_lists_every_pair():
     ptr, idx, _ = all_pairs_list(4, np.ones(4, bool), np.zeros((4, 2)), 0.0)
     assert ptr.tolist() == [0, 3, 5, 6, 6] and idx.tolist() == [1, 2, 3, 2, 3, 3]
+
+
+# ---------------------------------------------------------------------------- third fuzz round (#28)
+def test_the_batched_env_refuses_the_capped_integrator_the_pettingzoo_env_runs_it():
+    """make_vec(integrator="velocity_verlet_limited") froze every pedestrian (the batch's guards carry
+    no cap, so the cap was 0 m per step); the PettingZoo env with the same arguments walks."""
+    kwargs = dict(n_pedestrians=9, desired_speed=1.0, integrator="velocity_verlet_limited", dt=1e-3)
+    with pytest.raises(sfm_env.InvalidParameter, match="velocity_verlet_limited.*not batched"):
+        sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, **kwargs)
+    env = sfm_env.envs.make("sfm_env/Bottleneck-v0", **kwargs)
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step({})
+    assert np.hypot(*env.sim.velocities.T).mean() > 0.5
+
+
+@pytest.mark.parametrize("option, limit", [("dt_max", "LOCAL_MIN_DT_MAX"), ("safety", "LOCAL_MIN_SAFETY")])
+def test_local_steps_that_cannot_finish_are_refused_naming_the_limit(option, limit):
+    """dt="local" with LocalSteps(dt_max=1e-9) or safety=1e-9 ran on for 10 minutes (14 GB)."""
+    from sfm_env import stability
+
+    with pytest.raises(sfm_env.InvalidParameter, match=f"LocalSteps.{option} must be >= .*{limit}") as failure:
+        stability.LocalSteps(**{option: 1e-9})
+    assert "1e-09" in str(failure.value)
+    assert stability.LocalSteps(**{option: getattr(stability, limit)})  # the limit itself is accepted
+
+
+def test_local_steps_take_keyword_arguments_only():
+    from sfm_env.stability import LocalSteps
+
+    with pytest.raises(sfm_env.UnknownOption, match="keyword arguments only.*dt_max.*6 positional"):
+        LocalSteps(1e-3, 1.0, 5, 1e-3, 1, 2)
+    assert LocalSteps(dt_max=1e-3, safety=0.5).safety == 0.5
+
+
+def _long_room(length, gap=0.0):
+    """A 6 m wide room ``length`` m long, its far wall open over ``gap`` m."""
+    walls = [((0.0, 0.0), (length, 0.0)), ((0.0, 6.0), (length, 6.0)), ((0.0, 0.0), (0.0, 6.0)),
+             ((length, 0.0), (length, 6.0 - gap))]
+    return sfm_env.scene_files.custom_scene(params=P, seed=0, walls=walls, exits=[((8.0, 0.0), (8.0, 6.0))],
+                                            route=[(20.0, 3.0)],
+                                            crowd=dict(n_pedestrians=20, x_range=[0.3, 6.0], y_range=[0.3, 5.7]))
+
+
+def test_an_enclosed_room_with_a_wall_5e5_m_long_is_accepted():
+    """The flood fill's grid coarsens in large rooms (0.87 m cells here); walls were rasterised by the
+    cell centres within the clearance (0.21 m), so they leaked between centres and this closed room
+    was refused as "the walls do not enclose the crowd"."""
+    assert _long_room(5e5).n_pedestrians == 20
+    with pytest.raises(sfm_env.InvalidParameter, match="do not enclose"):
+        _long_room(5e5, gap=4.0)  # a real opening is still found on the coarse grid
+    with pytest.raises(sfm_env.InvalidParameter, match="do not enclose"):
+        _long_room(30.0, gap=0.6)  # and, on the fine grid, one just wider than a pedestrian

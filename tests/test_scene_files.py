@@ -133,3 +133,18 @@ def test_a_huge_file_is_refused_without_reading_it_all(tmp_path):
 def test_a_custom_room_has_bounds_its_walls_enclose(tmp_path):
     scene = load_scene_file(write(tmp_path, "room.toml", ROOM)).make_scene(params=sfm_env.SFMParams(), seed=0)
     assert scene.bounds == ((0.0, 12.0), (0.0, 6.0))
+
+
+@pytest.mark.parametrize("key", ["seed = 5", "params = 1"])
+def test_a_builtin_scene_with_seed_or_params_names_where_they_belong(tmp_path, key):
+    """`builtin = "bottleneck"` plus `seed = 5` or `params = 1` was a TypeError "SceneSpec.build() got
+    multiple values"."""
+    path = write(tmp_path, "builtin.toml", f"[scene]\nbuiltin = 'bottleneck'\nn_pedestrians = 4\n{key}\n")
+    with pytest.raises(sfm_env.UnknownOption, match=rf"\[scene\] {key.split()[0]} = .* is not a scene option.*\[params\]"):
+        load_scene_file(path)
+
+
+@pytest.mark.parametrize("path", [None, 5, ["envs/small_room.toml"]])
+def test_a_path_that_is_not_a_path_is_an_invalid_type(path):
+    with pytest.raises(sfm_env.errors.InvalidType, match="a scene file must be given as a path"):
+        load_scene_file(path)

@@ -8,7 +8,7 @@ and a PettingZoo parallel environment around it.
 """
 from . import _numba_cache  # noqa: F401  (first: keys the kernel cache by the package source)
 from . import scenarios
-from .errors import InvalidParameter, SFMError, SimulationUnstable, UnknownOption
+from .errors import InvalidParameter, PolicyError, SFMError, SimulationUnstable, UnknownOption
 from .geometry import Direction, Route
 from .params import SFMParams
 from .scene import Reinjection, Scene
@@ -21,6 +21,6 @@ __version__ = "0.1.0"
 
 __all__ = [
     "SFMParams", "Scene", "Simulator", "Route", "Direction", "Reinjection", "scenarios",
-    "SFMError", "InvalidParameter", "UnknownOption", "SimulationUnstable", "__version__",
+    "SFMError", "InvalidParameter", "UnknownOption", "SimulationUnstable", "PolicyError", "__version__",
     "envs", "evaluate", "make_vec",
 ]

@@ -164,8 +164,8 @@ def run_command(args) -> dict:
     from .trajectories import TrajectoryRecorder
 
     for flag, path in (("--out", args.out), ("--plot", args.plot), ("--video", args.video)):
-        if path is not None and path.is_dir():
-            raise InvalidParameter(f"{flag} {str(path)!r} is a directory; give a file name (e.g. {path / 'run.npz'})")
+        if path is not None:
+            _prepare_output(flag, path)
     params = _params_from_args(args)
     scene = _make_scene(args, params)
     compile0 = time.perf_counter()
@@ -231,6 +231,16 @@ def run_command(args) -> dict:
     return summary
 
 
+def _prepare_output(flag: str, path: Path) -> None:
+    """Before the run: ``path`` must name a file, and its folder is created if it does not exist."""
+    if path.is_dir():
+        raise InvalidParameter(f"{flag} {str(path)!r} is a directory; give a file name (e.g. {path / 'run.npz'})")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InvalidParameter(f"{flag} {str(path)!r}: cannot create its folder {str(path.parent)!r} ({error})") from None
+
+
 def _run_observed(sim, observers, interval: float, *, duration: float | None = None,
                   until_evacuated: tuple[float, float] | None = None, progress: bool = False):
     """Run for ``duration`` [s] or until evacuated, calling each observer(sim) every ``interval`` [s]
@@ -247,8 +257,12 @@ def _run_observed(sim, observers, interval: float, *, duration: float | None = N
 
     observe()
     if until_evacuated is None:
-        for _ in range(int(round(duration / interval))):
+        whole = int(math.floor(duration / interval + 1e-9))
+        for _ in range(whole):
             sim.run(interval)
+            observe()
+        if duration - whole * interval > 1e-9 * max(duration, 1.0):  # a duration not a multiple of the interval
+            sim.run(duration - whole * interval)
             observe()
         return None
     fraction, t_max = until_evacuated

@@ -68,6 +68,11 @@ class InvalidType(InvalidParameter, TypeError):
     """A parameter has the wrong type (a string for a number, a list for a name, ...)."""
 
 
+class PolicyError(SFMError, RuntimeError):
+    """A policy could not be made, raised in ``act()``, or returned something that is not one action
+    per agent (``sfm_env.evaluate``, ``sfm-env evaluate``); the policy's own error is the cause."""
+
+
 def require_finite(name: str, value: float) -> float:
     """Return ``float(value)`` or raise :class:`InvalidParameter` if it is not a finite number
     (booleans and strings are not numbers here)."""
@@ -104,6 +109,14 @@ def require_at_most(name: str, value: float, limit: float, unit: str = "", why: 
     """``value`` (already a float) if ``<= limit``, else :class:`InvalidParameter` naming the bound."""
     if value > limit:
         raise InvalidParameter(f"{name} must be <= {limit:g}{' ' + unit if unit else ''}, got {value!r}"
+                               f"{' (' + why + ')' if why else ''}")
+    return value
+
+
+def require_at_least(name: str, value: float, limit: float, unit: str = "", why: str = "") -> float:
+    """``value`` (already a float) if ``>= limit``, else :class:`InvalidParameter` naming the bound."""
+    if value < limit:
+        raise InvalidParameter(f"{name} must be >= {limit:g}{' ' + unit if unit else ''}, got {value!r}"
                                f"{' (' + why + ')' if why else ''}")
     return value
 

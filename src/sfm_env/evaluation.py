@@ -11,14 +11,45 @@ The evacuation time is the time the ``ceil(fraction N)``-th pedestrian crossed t
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .analysis.evacuation import evacuated_needed, evacuation_time
-from .errors import InvalidParameter, require_finite, require_seed
+from .envs.task import describe_value, real_array
+from .errors import InvalidParameter, PolicyError, SFMError, require_finite, require_seed
 from .policies import POLICIES, Policy, act_on_dict, make_policy
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(f"{type(error).__name__}: {error}".split())
+
+
+class CheckedPolicy:
+    """``policy`` whose ``act`` must return one action (2 real numbers) per observation row: a policy
+    that raises, or returns None, too few or too many rows, strings..., is a :class:`PolicyError`
+    naming it (a policy's wrong row count used to be zipped away: one agent acted, the rest walked on)."""
+
+    def __init__(self, policy: Policy, name: str | None = None):
+        self.policy = policy
+        self.name = name or type(policy).__qualname__
+
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        try:
+            actions = self.policy.act(observations)
+        except SFMError:
+            raise
+        except Exception as error:
+            raise PolicyError(f"policy {self.name} raised in act(): {_one_line(error)}") from error
+        values = real_array(actions)
+        if values is None or values.shape != (len(observations), 2):
+            raise PolicyError(f"policy {self.name}: act() must return ({len(observations)}, 2) real numbers, one "
+                              f"action per agent (one row per observation row), got {describe_value(actions)}")
+        return values
 
 
 @dataclass
@@ -48,6 +79,7 @@ class EvaluationResult:
 
 def run_episode(*, policy: Policy, env, seed: int, fraction: float = 0.8, stop_at_fraction: bool = True):
     """One episode; returns (evacuation time [s], sorted exit times [s], shared return [person-s])."""
+    policy = policy if isinstance(policy, CheckedPolicy) else CheckedPolicy(policy)
     observations, _ = env.reset(seed=seed)
     n = len(env.possible_agents)
     needed = evacuated_needed(n_pedestrians=n, fraction=fraction)
@@ -100,7 +132,7 @@ def evaluate(policy: Policy, env_id: str, *, seeds=(0,), fraction: float = 0.8, 
 def _env_option(text: str):
     key, sep, value = text.partition("=")
     if not sep:
-        raise argparse.ArgumentTypeError(f"--set takes KEY=VALUE, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
     try:
         return key, json.loads(value)
     except json.JSONDecodeError:
@@ -123,10 +155,43 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
     return parser
 
 
+@contextlib.contextmanager
+def _working_folder_importable():
+    """The current folder first on ``sys.path`` (as ``python -m`` has it; a console script has its own
+    folder there instead), so that ``--policy mypol:MyPolicy`` finds ./mypol.py; restored after."""
+    cwd = os.getcwd()
+    added = cwd not in sys.path
+    if added:
+        sys.path.insert(0, cwd)
+    try:
+        yield
+    finally:
+        if added and cwd in sys.path:
+            sys.path.remove(cwd)
+
+
+def policy_from_args(args: argparse.Namespace) -> CheckedPolicy:
+    """The policy of ``--policy`` and ``--policy-arg``; a constructor that refuses its arguments or
+    raises is an :class:`InvalidParameter` / :class:`PolicyError` naming both."""
+    kwargs = dict(args.policy_args)
+    try:
+        policy = make_policy(args.policy, **kwargs)
+    except SFMError:
+        raise
+    except TypeError as error:
+        raise InvalidParameter(f"--policy {args.policy} does not take --policy-arg {kwargs}: "
+                               f"{_one_line(error)}") from None
+    except Exception as error:
+        raise PolicyError(f"--policy {args.policy} could not be made (--policy-arg {kwargs}): "
+                          f"{_one_line(error)}") from error
+    return CheckedPolicy(policy, args.policy)
+
+
 def run_evaluate(args: argparse.Namespace) -> EvaluationResult:
     """Run ``sfm-env evaluate`` from parsed arguments; prints the result."""
-    result = evaluate(make_policy(args.policy, **dict(args.policy_args)), args.env_id, seeds=args.seeds,
-                      fraction=args.fraction, **dict(args.env_options))
+    with _working_folder_importable():
+        result = evaluate(policy_from_args(args), args.env_id, seeds=args.seeds, fraction=args.fraction,
+                          **dict(args.env_options))
     if args.json:
         print(json.dumps(result.summary()))
     else:
@@ -137,9 +202,10 @@ def run_evaluate(args: argparse.Namespace) -> EvaluationResult:
 
 
 def evaluate_main(argv=None) -> int:
-    """``python -m sfm_env.evaluation ...`` / the CLI's ``evaluate`` sub-command."""
-    run_evaluate(add_evaluate_arguments(argparse.ArgumentParser(prog="sfm-env evaluate")).parse_args(argv))
-    return 0
+    """``python -m sfm_env.evaluation ...``: the CLI's ``evaluate`` sub-command (errors as one line, exit 2)."""
+    from .cli import main
+
+    return main(["evaluate", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

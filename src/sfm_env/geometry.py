@@ -246,6 +246,8 @@ def encode_exit_walls(exit_walls, walls: np.ndarray, wall_sides: np.ndarray, exi
     for k in exit_walls:
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(walls):
             raise InvalidParameter(f"exit_walls entries must be wall indices in [0, {len(walls)}), got {k!r}")
+        if flags[k]:
+            raise InvalidParameter(f"exit_walls lists wall {k} more than once; list each wall once")
         if wall_sides[k] != 0.0:
             raise InvalidParameter(f"exit_walls[{k}]: wall {k} is one-sided (a centre beyond it is pushed back, "
                                    f"it never crosses); only two-sided walls can be exit walls")
@@ -397,7 +399,9 @@ def first_unenclosed(points, segments, *, clearance: float):
     A flood fill on a grid of cells of about ``clearance / 2`` (coarser for large scenes, at most
     :data:`ENCLOSURE_MAX_CELLS`) around the segments' bounding box: gaps narrower than about
     ``2 clearance`` count as closed; a point whose own cell is within the clearance of a wall is
-    skipped (start overlaps are checked elsewhere)."""
+    skipped (start overlaps are checked elsewhere). On a coarse grid (cells wider than
+    ``clearance / 0.71``) a wall blocks every cell it passes through, so that no wall leaks between
+    cell centres: there gaps narrower than about two cells count as closed."""
     points = np.asarray(points, float).reshape(-1, 2)
     segments = np.asarray(segments, float).reshape(-1, 2, 2)
     if not len(points):
@@ -410,7 +414,8 @@ def first_unenclosed(points, segments, *, clearance: float):
     h = max(clearance / 2.0, math.sqrt(float(np.prod(high - low)) / ENCLOSURE_MAX_CELLS))
     shape = np.maximum(np.ceil((high - low) / h).astype(int), 3)
     blocked = np.zeros(tuple(shape), np.bool_)
-    _rasterize(blocked, float(low[0]), float(low[1]), h, segments, clearance)
+    # a blocking radius above half a cell diagonal (0.7071 h) blocks every cell a segment passes through
+    _rasterize(blocked, float(low[0]), float(low[1]), h, segments, max(clearance, 0.71 * h))
     seen = np.zeros(tuple(shape), np.bool_)  # cells of regions already found enclosed
     for p in points:
         i, j = (np.clip(((p - low) / h).astype(int), 0, shape - 1))

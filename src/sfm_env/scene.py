@@ -53,6 +53,8 @@ ONE_SIDED_REACH = 2.0
 #: largest coordinate accepted [m]: beyond ~1e6 m a step's drift (1e-4 s x 1 mm/s) falls below the
 #: float spacing of the position, and the physics can no longer be resolved
 MAX_COORDINATE = 1e6
+#: largest crowd a scene builder lays out (memory: ~1 kB per pedestrian with its lists)
+MAX_PEDESTRIANS = 10_000_000
 
 
 @dataclass(frozen=True)

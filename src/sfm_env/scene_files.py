@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,11 +27,11 @@ except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
 from .scenarios.registry import scene_names, scene_spec
-from .errors import (InvalidParameter, SFMError, UnknownOption, require_finite, require_integer, require_non_negative,
-                     require_seed)
+from .errors import (InvalidParameter, InvalidType, SFMError, UnknownOption, require_at_most, require_finite,
+                     require_integer, require_non_negative, require_seed)
 from .geometry import Route, encode_walls, first_unenclosed
 from .params import SFMParams
-from .scene import Scene
+from .scene import MAX_COORDINATE, MAX_PEDESTRIANS, Scene
 
 TOP_KEYS = {"id", "description", "params", "env", "scene"}
 CUSTOM_KEYS = {"walls", "wall_sides", "obstacles", "exits", "route", "removal_distance", "wall_model", "crowd"}
@@ -94,9 +95,16 @@ def read_scene_text(path: Path) -> str:
         raise InvalidParameter(f"scene file {path} is not UTF-8 text: {error}") from None
 
 
+def scene_path(path) -> Path:
+    """``path`` as a :class:`~pathlib.Path` (a str or os.PathLike), else :class:`InvalidType`."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise InvalidType(f"a scene file must be given as a path (str or os.PathLike), got {path!r}")
+    return Path(path)
+
+
 def parse_scene_file(path) -> dict:
     """The TOML tables of a scene file with its ``id`` and ``description`` checked (no scene built)."""
-    path = Path(path)
+    path = scene_path(path)
     try:
         data = tomllib.loads(read_scene_text(path))
     except tomllib.TOMLDecodeError as error:
@@ -117,13 +125,19 @@ def load_scene_file(path) -> SceneFile:
     Every value is checked here, and the scene is built once (seed 0) so that a start outside the
     walls, walls that do not enclose the crowd or a crowd that does not fit are reported when the
     file is loaded, not in the middle of a training run."""
-    path = Path(path)
+    path = scene_path(path)
     data = parse_scene_file(path)
     scene = _require_table(data.get("scene"), "[scene]", path)
     if "builtin" in scene:
         if not isinstance(scene["builtin"], str) or scene["builtin"] not in scene_names():
             raise InvalidParameter(f"scene file {path}: [scene] builtin must be one of {scene_names()}, "
                                    f"got {scene['builtin']!r}")
+        for key in ("seed", "params"):
+            if key in scene:
+                raise UnknownOption(f"scene file {path}: [scene] {key} = {scene[key]!r} is not a scene option: the "
+                                    f"seed is the env's (reset(seed=...) or [env] seed), the model parameters go "
+                                    f"in [params]")
+        _reject_unknown(scene, {"builtin", *scene_spec(scene["builtin"]).options}, "[scene]", path)
     else:
         _reject_unknown(scene, CUSTOM_KEYS, "[scene]", path)
         for key in ("walls", "exits", "route", "crowd"):
@@ -180,7 +194,11 @@ def lattice_in_rectangle(*, n: int, x_range, y_range, radius: float) -> np.ndarr
 def _range(value, name: str, where: str) -> tuple[float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise InvalidParameter(f"{where}: [scene.crowd] {name} must be [low, high] in m, got {value!r}")
-    return require_finite(f"{where}: {name}[0]", value[0]), require_finite(f"{where}: {name}[1]", value[1])
+    ends = (require_finite(f"{where}: {name}[0]", value[0]), require_finite(f"{where}: {name}[1]", value[1]))
+    for k, x in enumerate(ends):
+        require_at_most(f"{where}: [scene.crowd] |{name}[{k}]|", abs(x), MAX_COORDINATE, "m",
+                        "sfm_env.scene.MAX_COORDINATE")
+    return ends
 
 
 def _targets(route, where: str) -> list:
@@ -204,7 +222,8 @@ def custom_scene(*, params: SFMParams, seed: int, walls, exits, route, crowd: di
     The walls must enclose the crowd: a start from which a pedestrian could walk off to infinity (an
     open room, or a crowd placed outside the walls) is an error; with ``removal_distance`` the
     exits count as closing the room (who crosses one is removed beyond it)."""
-    n = require_integer(f"{where}: [scene.crowd] n_pedestrians", crowd.get("n_pedestrians"), minimum=1)
+    n = require_integer(f"{where}: [scene.crowd] n_pedestrians", crowd.get("n_pedestrians"), minimum=1,
+                        maximum=MAX_PEDESTRIANS)
     x_range = _range(crowd.get("x_range"), "x_range", where)
     y_range = _range(crowd.get("y_range"), "y_range", where)
     positions = lattice_in_rectangle(n=n, x_range=x_range, y_range=y_range, radius=params.radius)

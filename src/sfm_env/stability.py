@@ -32,7 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidParameter, require_integer, require_non_negative, require_positive
+from .errors import (InvalidParameter, reject_unknown_options, require_at_least, require_integer, require_non_negative,
+                     require_positive)
 from .kernels.force_law import friction_coefficient
 from .kernels.local_steps import MAX_LEVEL
 from .kernels.state import model_record
@@ -59,20 +60,28 @@ LOCAL_SAFETY = 1.0
 LOCAL_RECLASSIFY = 2e-3
 #: most classes ``dt="local"`` accepts (its force buffers hold one layer per class)
 LOCAL_MAX_LEVELS = 16
+#: smallest ``LocalSteps.dt_max`` [s]: a tenth of the paper's step. The coarse step is the free walkers'
+#: step; stiff pedestrians get finer ones from their classes, so a finer coarse step buys no accuracy,
+#: only steps (``dt_max=1e-9`` ran on for 10 min without reaching 1 s)
+LOCAL_MIN_DT_MAX = 1e-5
+#: smallest ``LocalSteps.safety``: five times below the lowest safety measured (0.5, already inside the
+#: accuracy noise in every benchmark case, docs/accuracy.md); lower values only multiply the steps
+#: (``safety=1e-9`` would take a billion steps per stability limit)
+LOCAL_MIN_SAFETY = 0.1
 #: integrators whose friction and desire terms are unconditionally stable
 EXACT_DAMPING = ("split", "split_implicit")  # friction and desire unconditionally stable
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class LocalSteps:
     """Options of local time stepping, ``Simulator(scene, dt="local", local_steps=LocalSteps(...))``
-    (:mod:`sfm_env.kernels.local_steps`).
+    (:mod:`sfm_env.kernels.local_steps`); keyword arguments only.
 
     dt_max : the largest coarse step H [s] (default ``DT_MAX``; also at most a quarter skin at the
-        top speed, as ``dt="auto"``).
+        top speed, as ``dt="auto"``), in [``LOCAL_MIN_DT_MAX``, 1] s.
     safety : pedestrian i's step ``H / 2^c_i`` is at most ``safety`` x its own stability limit
         (:func:`state_dt_limit`'s per-pedestrian term, overlaps deepened by the relative approach
-        over two coarse steps); default ``LOCAL_SAFETY``. Lower is more accurate where contacts
-        are deep (soft crowds at high v_d), and costs only there.
+        over two coarse steps); default ``LOCAL_SAFETY``, in [``LOCAL_MIN_SAFETY``, 2]. Lower is more
+        accurate where contacts are deep (soft crowds at high v_d), and costs only there.
     max_level : the finest class: H / 2^max_level (0: one class for everyone - velocity Verlet with
         the automatic step of the stiffest pedestrian; at most ``LOCAL_MAX_LEVELS``).
     reclassify : simulated time [s] between two classifications, at least one coarse step (the
@@ -86,15 +95,25 @@ class LocalSteps:
     reclassify: float = LOCAL_RECLASSIFY
 
     def __post_init__(self):
-        require_positive("LocalSteps.dt_max", self.dt_max, "s")
-        if self.dt_max > 1.0:
+        dt_max = require_positive("LocalSteps.dt_max", self.dt_max, "s")
+        if dt_max > 1.0:
             raise InvalidParameter(f"LocalSteps.dt_max must be at most 1 s (tau = 0.5 s), got {self.dt_max!r}")
-        require_positive("LocalSteps.safety", self.safety)
-        if self.safety > 2.0:
+        require_at_least("LocalSteps.dt_max", dt_max, LOCAL_MIN_DT_MAX, "s",
+                         "sfm_env.stability.LOCAL_MIN_DT_MAX: the coarse step is the free walkers' step, stiff "
+                         "pedestrians get finer ones from their classes; for a uniform small step use a fixed dt")
+        safety = require_positive("LocalSteps.safety", self.safety)
+        if safety > 2.0:
             raise InvalidParameter(f"LocalSteps.safety is a fraction of the stability limit, at most 2 "
                                    f"(beyond it the explicit step is unstable by construction), got {self.safety!r}")
+        require_at_least("LocalSteps.safety", safety, LOCAL_MIN_SAFETY, "",
+                         "sfm_env.stability.LOCAL_MIN_SAFETY: 0.5 is already inside the accuracy noise "
+                         "(docs/accuracy.md); lower values only multiply the steps")
         require_integer("LocalSteps.max_level", self.max_level, minimum=0, maximum=LOCAL_MAX_LEVELS)
         require_non_negative("LocalSteps.reclassify", self.reclassify, "s")
+
+
+# six positional values (or a misspelt option) are an UnknownOption naming the fields, not a TypeError
+LocalSteps.__init__ = reject_unknown_options(LocalSteps.__init__)
 
 
 def stable_dt_limit(*, omega2, damping) -> float:

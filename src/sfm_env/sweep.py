@@ -141,6 +141,10 @@ def write_json_atomically(path: Path, record: Mapping) -> None:
 def _run_files(out_dir: Path) -> Path:
     if out_dir.exists() and not out_dir.is_dir():
         raise InvalidParameter(f"out_dir {str(out_dir)!r} exists and is not a directory")
+    table = out_dir / RESULTS_FILE
+    if table.is_dir():
+        raise InvalidParameter(f"{str(table)!r} is a directory: the sweep writes its table there; move it away or "
+                               f"choose another out_dir")
     runs = out_dir / RUNS_DIR
     try:
         runs.mkdir(parents=True, exist_ok=True)
@@ -447,11 +451,16 @@ def write_table(path: Path, rows: Sequence[Mapping]) -> None:
     """Write the tidy CSV atomically (missing values empty; floats with repr precision)."""
     columns = table_columns(rows)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=columns, restval="")
-        writer.writeheader()
-        writer.writerows(rows)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=columns, restval="")
+            writer.writeheader()
+            writer.writerows(rows)
+        os.replace(tmp, path)
+    except OSError as error:
+        tmp.unlink(missing_ok=True)
+        raise InvalidParameter(f"cannot write the sweep table {str(path)!r}: {error} (the runs are kept in "
+                               f"{str(path.parent / RUNS_DIR)!r}; run the sweep again to write it)") from None
 
 
 def read_table(path: str | os.PathLike) -> list[dict]:

@@ -21,7 +21,8 @@ from numba.typed import List
 import gymnasium
 from gymnasium.vector.utils import batch_space
 
-from .errors import InvalidParameter, require_integer, require_positive, require_seed
+from .envs.task import describe_value, real_array
+from .errors import InvalidParameter, InvalidType, require_integer, require_positive, require_seed
 from .kernels.integrators import VELOCITY_VERLET
 from .kernels.parallel import int_zeros
 from .kernels.state import Bodies, Desire, Exits, Guards, Routes, Upkeep
@@ -89,6 +90,14 @@ def advance_batch_parallel(n_steps, dt, times, integrator, bodies, desire, modes
     return rebuilds
 
 
+def _refuse_capped(integrator: str) -> None:
+    """The batch runs no displacement cap (its guards carry none): refuse the capped integrator."""
+    if integrator == "velocity_verlet_limited":
+        raise InvalidParameter("integrator='velocity_verlet_limited' is not batched (the capped integrator is for "
+                               "reproducing the authors' corridor runs, one Simulator or PettingZoo env at a time); "
+                               "use another integrator, or the PettingZoo env")
+
+
 class BatchedSimulator:
     """B scenes with the same geometry (walls, exits, period, N), stepped in one compiled call.
 
@@ -113,9 +122,7 @@ class BatchedSimulator:
         if not scenes:
             raise InvalidParameter("BatchedSimulator needs at least one scene, got none")
         self.dt = require_positive("dt", dt, "s")
-        if integrator == "velocity_verlet_limited":
-            raise InvalidParameter("BatchedSimulator does not run 'velocity_verlet_limited' (the capped integrator is "
-                                   "for reproducing the authors' corridor runs, one Simulator at a time)")
+        _refuse_capped(integrator)
         self._adopt([Simulator(scene, dt=self.dt, integrator=integrator, skin=skin, parallel=False)
                      for scene in scenes])
 
@@ -136,6 +143,7 @@ class BatchedSimulator:
 
     def _adopt(self, sims) -> None:
         first = sims[0]
+        _refuse_capped(first.integrator)
         for sim in sims:
             if (sim.auto_dt or sim.local_dt or sim.dt != first.dt or sim.integrator != first.integrator
                     or sim.skin != first.skin):
@@ -292,12 +300,16 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
     integers, one per new episode.
 
     Parameters: ``env_id`` (an sfm_env id) and its keyword arguments; ``num_envs`` B (scenes);
-    ``seed``; ``parallel`` spreads the scenes (and their observations) over the cores.
+    ``seed``; ``parallel`` spreads the scenes (and their observations) over the cores;
+    ``on_unstable``: ``"truncate"`` (default: the scene ends, ``infos["unstable"]``) or ``"raise"``
+    (:class:`~sfm_env.SimulationUnstable` from ``step``, after every scene was advanced). The env's
+    ``dt="local"`` and ``integrator="velocity_verlet_limited"`` are refused (one fixed step, no cap).
     """
 
     metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP, "render_modes": []}
 
-    def __init__(self, env_id: str, *, num_envs: int, seed: int = 0, parallel: bool = False, **env_kwargs):
+    def __init__(self, env_id: str, *, num_envs: int, seed: int = 0, parallel: bool = False,
+                 on_unstable: str = "truncate", **env_kwargs):
         from .envs import make
 
         self.n_scenes = require_integer("num_envs", num_envs, minimum=1)
@@ -306,7 +318,12 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         self.parallel = parallel
         self.env_id = env_id
         first_seed = require_seed("seed", seed)
-        self.template = make(env_id, seed=first_seed, **env_kwargs)
+        self.template = make(env_id, seed=first_seed, on_unstable=on_unstable, **env_kwargs)
+        self.on_unstable = self.template.on_unstable
+        if self.template.local_dt:
+            raise InvalidParameter("make_vec needs one fixed dt for every scene, got dt='local' (local time stepping "
+                                   "chooses its steps per scene: use the PettingZoo env)")
+        _refuse_capped(self.template.integrator)
         self.task = self.template.task
         self.n_agents = len(self.template.possible_agents)
         self.num_envs = self.n_scenes * self.n_agents
@@ -336,17 +353,20 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
                                                              "seeds": self.seeds.copy()}
 
     def step(self, actions):
-        """One control step of every scene: ``actions`` (B N, 2) in the action space (dead slots
-        ignored). Returns ``(observations, rewards, terminations, truncations, infos)`` as arrays of
-        ``num_envs`` slots (float32 observations and rewards)."""
+        """One control step of every scene: ``actions`` exactly (B N, 2) real numbers, row b N + i the
+        action of agent ped_i of scene b, clipped into the action space (dead slots ignored; any other
+        shape or dtype is an :class:`~sfm_env.InvalidParameter` naming both). Returns ``(observations,
+        rewards, terminations, truncations, infos)`` as arrays of ``num_envs`` slots (float32
+        observations and rewards)."""
         if self.batch is None:
             raise InvalidParameter("call reset() before step()")
         b_n = (self.n_scenes, self.n_agents)
-        try:
-            actions = np.asarray(actions, dtype=float).reshape(b_n + (2,))
-        except (TypeError, ValueError):
-            raise InvalidParameter(f"actions must be {self.num_envs} x 2 numbers (the action space is "
-                                   f"{self.single_action_space} per slot)") from None
+        values = real_array(actions)
+        if values is None or values.shape != (self.num_envs, 2):
+            error = InvalidType if values is None else InvalidParameter
+            raise error(f"actions must be a ({self.num_envs}, 2) array of real numbers (row b N + i: agent ped_i of "
+                        f"scene b; {self.single_action_space} per row), got {describe_value(actions)}")
+        actions = values.reshape(b_n + (2,))
         task, batch, template = self.task, self.batch, self.template
         given = self.alive.copy()
         values = task.check_actions(np.where(given[..., None], actions, np.nan), given,
@@ -356,7 +376,7 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         progress = task.reward == "progress"
         start = task.step_start(time=batch.times, alive=self.alive, positions=batch.positions if progress else None,
                                 directions=self._target_directions() if progress else None)
-        unstable = batch.step(template.substeps, raise_unstable=False)
+        unstable = batch.step(template.substeps, raise_unstable=self.on_unstable == "raise")
         a = batch.arrays
         rewards, exited = task.outcome(start, time=batch.times, exit_time=a["exits.exit_time"],
                                        evacuated=a["exits.evacuated"], positions=batch.positions if progress else None,

@@ -147,3 +147,43 @@ def test_the_env_step_defaults_to_the_validated_one():
     assert pettingzoo.make("parallel", "sfm_env/Corridor-v0", density=9.0).dt == 2.5e-4
     with pytest.raises(sfm_env.InvalidParameter, match="paper"):
         pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=9, dt="fast")
+
+
+@pytest.mark.parametrize("actions, received", [
+    (np.zeros((2, 18)), "shape (2, 18) of float64"),  # transposed
+    (np.zeros(36), "shape (36,) of float64"),  # flat
+    (np.full((18, 2), "1"), "<U1"),
+    (np.ones((18, 2), complex), "complex128"),
+])
+def test_step_takes_exactly_num_envs_by_2_real_numbers(actions, received):
+    """A transposed (2, N) or flat (2N,) array was reshaped into actions, strings were parsed and
+    complex numbers lost their imaginary part (a ComplexWarning only)."""
+    vec = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, n_pedestrians=9)
+    vec.reset(seed=0)
+    with pytest.raises(sfm_env.InvalidParameter) as failure:
+        vec.step(actions)
+    assert "(18, 2) array of real numbers" in str(failure.value) and received in str(failure.value)
+    assert vec.step([[1.0, 0.0]] * 18)[0].shape == (18, vec.single_observation_space.shape[0])  # lists are fine
+
+
+def test_make_vec_refuses_local_steps_when_made_not_at_reset():
+    with pytest.raises(sfm_env.InvalidParameter, match="dt='local'"):
+        sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, n_pedestrians=9, dt="local")
+
+
+UNSTABLE = dict(n_pedestrians=25, dt=0.02, desired_speed=8.0, k_n=1.2e6, max_cycles=30)  # blows up at cycle ~11
+
+
+def test_on_unstable_raise_is_honoured_by_the_vector_env():
+    """on_unstable="raise" was silently ignored: the batched env always truncated."""
+    plain = np.tile([8.0, 0.0], (50, 1))
+    vec = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, **UNSTABLE)
+    assert vec.on_unstable == "truncate"  # the batched env's default: a training run survives
+    vec.reset(seed=0)
+    flagged = [vec.step(plain)[4]["unstable"].any() for _ in range(30)]
+    assert any(flagged)
+    strict = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, on_unstable="raise", **UNSTABLE)
+    strict.reset(seed=0)
+    with pytest.raises(sfm_env.SimulationUnstable):
+        for _ in range(30):
+            strict.step(plain)

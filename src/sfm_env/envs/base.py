@@ -14,16 +14,19 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from ..errors import (InvalidParameter, InvalidType, SimulationUnstable, require_bool, require_choice,
-                      require_integer, require_positive, require_seed)
+from ..errors import (InvalidParameter, InvalidType, SimulationUnstable, UnknownOption, require_at_most,
+                      require_choice, require_integer, require_positive, require_seed)
 from ..params import SFMParams
 from ..scene import Scene
 from ..simulator import DEFAULT_SKIN, INTEGRATORS, Simulator
 from ..stability import PAPER_DT, validated_dt
-from .task import ACTION_MODES, EXIT_MODES, REWARDS, Task
+from .task import ACTION_MODES, EXIT_MODES, REWARDS, Task, describe_value, real_array
 
 PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(SFMParams))
 ON_UNSTABLE = ("raise", "truncate")
+#: longest control interval [s]: one decision per simulated minute (an episode is ``max_cycles`` of them;
+#: longer intervals are no control, and overflow the step count of a compiled call)
+MAX_CONTROL_INTERVAL = 60.0
 
 DOCSTRING_TEMPLATE = """
     ## Description
@@ -39,7 +42,8 @@ DOCSTRING_TEMPLATE = """
     (the mode to learn in). ``action_mode="velocity"``: the desired velocity ``(v_x, v_y)`` in
     [-v_max, v_max]^2 m/s (direction fixed over a control interval).
     Out-of-range actions are clipped; NaN/inf raise :class:`~sfm_env.InvalidParameter` naming
-    the agent. An alive agent missing from the action dict follows the plain SFM.
+    the agent, as does an action that is not 2 real numbers (strings, complex, booleans, another
+    length). An alive agent missing from the action dict follows the plain SFM.
     A new desire acts from the first force evaluation of the interval (half a physics step late
     with velocity Verlet).
 
@@ -83,7 +87,8 @@ DOCSTRING_TEMPLATE = """
 
     ## Arguments
     Any :class:`~sfm_env.SFMParams` field (``desired_speed=2.0``, ``k_n=0``...), the scene's own
-    options ({scene_options}), and ``control_interval`` (s of physics per step, default 0.1),
+    options ({scene_options}), and ``control_interval`` (s of physics per step, default 0.1, at most
+    ``MAX_CONTROL_INTERVAL`` = 60 s),
     ``dt`` (physics step; default None: the largest step validated inside the accuracy noise for the
     scene and its parameters, :func:`sfm_env.stability.validated_dt`; ``"paper"``: 1e-4; ``"local"``:
     local time stepping, each pedestrian in a step class of its own, every control interval run
@@ -91,9 +96,9 @@ DOCSTRING_TEMPLATE = """
     ``integrator``, ``skin`` (neighbour-list skin; default: ``"auto"`` above dt = 1e-4 s, as the
     validated steps were run, else 0.06 m), ``parallel`` (the two-core kernel), ``max_cycles`` (default {max_cycles}),
     ``render_mode`` (``"rgb_array"``, ``"human"``), ``action_mode``, ``exit_mode``, ``reward``
-    (default ``"{reward}"``), ``n_neighbors``, ``sensing_radius``, ``max_desired_speed`` (v_max,
-    default 2 x the largest v_d), ``on_unstable``, ``color_by`` (``"speed"`` or ``"contacts"``),
-    ``seed`` (first reset).
+    (default ``"{reward}"``), ``n_neighbors`` (at most ``sfm_env.envs.task.MAX_NEIGHBORS`` = 256),
+    ``sensing_radius``, ``max_desired_speed`` (v_max, default 2 x the largest v_d), ``on_unstable``,
+    ``color_by`` (``"speed"`` or ``"contacts"``), ``seed`` (first reset).
 """
 
 
@@ -122,7 +127,9 @@ class SFMParallelEnv(ParallelEnv):
                  n_neighbors: int = 6, sensing_radius: float = 3.0, max_desired_speed: float | None = None,
                  color_by: str = "speed", seed: int = 0, parallel: bool | str = False, on_unstable: str = "raise",
                  skin: float | str | None = None, **scene_options):
-        self.control_interval = require_positive("control_interval", control_interval, "s")
+        self.control_interval = require_at_most(
+            "control_interval", require_positive("control_interval", control_interval, "s"), MAX_CONTROL_INTERVAL,
+            "s", "sfm_env.envs.base.MAX_CONTROL_INTERVAL: one decision per simulated minute at most")
         self.integrator = require_choice("integrator", integrator, INTEGRATORS)
         self.max_cycles = require_integer("max_cycles", self.default_max_cycles if max_cycles is None else max_cycles,
                                           minimum=1)
@@ -136,6 +143,9 @@ class SFMParallelEnv(ParallelEnv):
         if parallel not in (True, False, "auto"):
             raise InvalidParameter(f"parallel must be True, False or 'auto', got {parallel!r}")
         self.parallel = parallel
+        if "params" in scene_options:
+            raise UnknownOption(f"params={scene_options['params']!r} is not an env option: give the SFMParams fields "
+                                f"themselves as keyword arguments (desired_speed=2.0, k_n=0, ...)")
         params = {k: scene_options.pop(k) for k in PARAM_FIELDS if k in scene_options}
         self.params = SFMParams(**params)
         self.scene_options = scene_options
@@ -314,11 +324,15 @@ class SFMParallelEnv(ParallelEnv):
                 except (KeyError, TypeError) as err:
                     raise InvalidParameter(f"unknown agent {err.args[0]!r} in actions (agents are 'ped_0'...'ped_"
                                            f"{n - 1}')") from None
-            try:
-                stacked = np.array(list(actions.values()), dtype=float).reshape(len(idx), 2)
-            except (TypeError, ValueError):
-                raise InvalidParameter(f"every action must be 2 numbers (the action space is "
-                                       f"{self.task.action_space}); got {list(actions.values())[:3]!r}...") from None
+            given_actions = list(actions.values())
+            stacked = real_array(given_actions)
+            if stacked is None or stacked.shape != (len(idx), 2):
+                faulty = next(((agent, action) for agent, action in actions.items()
+                               if (one := real_array(action)) is None or one.shape != (2,)), None)
+                who = (f"action of agent {faulty[0]!r} must be 2 real numbers, got {describe_value(faulty[1])}"
+                       if faulty else f"actions must be 2 real numbers each, got {describe_value(given_actions)}")
+                error = InvalidType if faulty and real_array(faulty[1]) is None else InvalidParameter
+                raise error(f"{who} (the action space is {self.task.action_space})")
             keep = self._alive[idx]
             values[idx[keep]] = stacked[keep]
             given[idx[keep]] = True

@@ -24,6 +24,7 @@ agent set: it stays, with a zero reward, its observation frozen at the exit step
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +41,38 @@ REWARDS = ("time", "shared", "progress")
 EXIT_MODES = ("remove", "absorb")
 #: the residual action's heading range: a_heading = 1 turns the desire by this much [rad]
 RESIDUAL_HEADING = 0.5 * math.pi
+#: most neighbours an observation lists (``n_neighbors``): each is 5 floats per agent and a sort per
+#: step; the default 3 m sensing circle holds ~250 pedestrians at 9 p/m^2, the densest crowd the scenes reach
+MAX_NEIGHBORS = 256
+#: numpy dtype kinds an action may have: integers and floats (no booleans, strings, complex, objects)
+REAL_KINDS = "iuf"
+
+
+def real_array(values) -> np.ndarray | None:
+    """``values`` as a float array if they are real numbers (integers or floats of any precision, or
+    an object array of such Python numbers), else None (strings, booleans, complex, ragged lists)."""
+    try:
+        array = np.asarray(values)
+    except (TypeError, ValueError):  # a ragged sequence
+        return None
+    if array.dtype.kind == "O" and all(isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+                                       for x in array.flat):
+        return array.astype(float)
+    if array.dtype.kind not in REAL_KINDS:
+        return None
+    return array.astype(float, copy=False)
+
+
+def describe_value(values) -> str:
+    """A short description of what was given instead of an action array: its shape and dtype."""
+    try:
+        array = np.asarray(values)
+    except (TypeError, ValueError):
+        return f"a ragged {type(values).__name__} of {len(values)} items" if hasattr(values, "__len__") else \
+            repr(values)[:80]
+    if array.dtype.kind == "O" and array.ndim == 0:
+        return f"{type(values).__name__} {repr(values)[:80]}"
+    return f"shape {array.shape} of {array.dtype}" + (f" ({repr(values)[:60]})" if array.size <= 4 else "")
 
 
 @njit(cache=True)
@@ -112,6 +145,8 @@ class Task:
         self.reward = require_choice("reward", reward, REWARDS)
         self.exit_mode = require_choice("exit_mode", exit_mode, EXIT_MODES)
         self.n_neighbors = require_integer("n_neighbors", n_neighbors, minimum=0)
+        require_at_most("n_neighbors", self.n_neighbors, MAX_NEIGHBORS, "", "sfm_env.envs.task.MAX_NEIGHBORS: "
+                        "each neighbour is 5 floats per agent; more than the sensing circle holds")
         self.sensing_radius = require_positive("sensing_radius", sensing_radius, "m")
         if self.sensing_radius < layout.DENSITY_RADIUS:
             raise InvalidParameter(f"sensing_radius must be >= {layout.DENSITY_RADIUS} m (the density circle), got "

@@ -12,14 +12,13 @@ from ..errors import (InvalidParameter, reject_unknown_options, require_at_most,
                       require_positive, require_seed)
 from ..geometry import Direction
 from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
-from ..scene import MAX_COORDINATE, Scene
+from ..scene import MAX_COORDINATE, MAX_PEDESTRIANS, Scene
 from .registry import register_scene
 
 LENGTH = 28.0  # corridor period [m]
 WIDTH = 22.0  # corridor width [m]
 LATTICE_MARGIN = 0.25  # start lattice's distance from each wall [m]
 MAX_DENSITY = 12.0  # [p/m^2]: centres would nearly coincide beyond it
-MAX_PEDESTRIANS = 10_000_000  # largest corridor built (memory: ~1 kB per pedestrian with its lists)
 
 
 def corridor_lattice(*, n: int, length: float, width: float, rng: np.random.Generator,
@@ -75,7 +74,7 @@ def corridor(*, params: SFMParams | None = None, density: float = 1.0, seed: int
     count = density * length * width
     if count > MAX_PEDESTRIANS:
         raise InvalidParameter(f"density x length x width = {count:.3g} pedestrians is more than "
-                               f"sfm_env.scenarios.corridor.MAX_PEDESTRIANS = {MAX_PEDESTRIANS:g}")
+                               f"sfm_env.scene.MAX_PEDESTRIANS = {MAX_PEDESTRIANS:g}")
     n = int(round(count))
     if n < 1:
         raise InvalidParameter(f"density {density} p/m^2 gives no pedestrian in {length} x {width} m")
