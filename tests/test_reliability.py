@@ -219,3 +219,33 @@ def test_an_enclosed_room_with_a_wall_5e5_m_long_is_accepted():
         _long_room(5e5, gap=4.0)  # a real opening is still found on the coarse grid
     with pytest.raises(sfm_env.InvalidParameter, match="do not enclose"):
         _long_room(30.0, gap=0.6)  # and, on the fine grid, one just wider than a pedestrian
+
+
+# ---------------------------------------------------------------------------- third fuzz round, engine side
+def test_act_on_dict_refuses_a_policy_with_the_wrong_number_of_rows():
+    """Baselines and benchmarks call act_on_dict directly: one row for nine agents was zipped onto the
+    first agent, the rest walked on."""
+    from sfm_env.errors import PolicyError
+    from sfm_env.policies import act_on_dict
+
+    class OneRow:
+        def act(self, observations):
+            return np.zeros((1, 2))
+
+    with pytest.raises(PolicyError, match=r"\(9, 2\).*\(1, 2\)"):
+        act_on_dict(OneRow(), {f"ped_{i}": np.zeros(4, np.float32) for i in range(9)})
+
+
+def test_a_pedestrian_beyond_the_local_step_ladder_is_reported_not_stepped_for_ever():
+    """A limit below dt_max / 2^30 (or not a number) once took class 60: steps of 1e-20 s, a run
+    that never ends. It is now the pedestrian assign_classes reports."""
+    from sfm_env.kernels.local_steps import MAX_LADDER_HALVINGS, assign_classes
+
+    for bad in (1e-14, math.nan):
+        limits = np.array([1e-3, 2e-4, bad, 5e-4])
+        cls = np.zeros(4, np.int64)
+        big, top, stiff = assign_classes(limits, np.ones(4, np.bool_), 1.0, 1e-2, 1e-2, 10, np.zeros(4), cls)
+        assert stiff == 2
+    _, _, stiff = assign_classes(np.array([1e-3, 1e-2 * 0.5 ** MAX_LADDER_HALVINGS]), np.ones(2, np.bool_), 1.0, 1e-2,
+                                 1e-2, 10, np.zeros(2), np.zeros(2, np.int64))
+    assert stiff == -1

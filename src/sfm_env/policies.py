@@ -11,9 +11,10 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .errors import InvalidParameter, require_non_negative, require_positive
+from .errors import InvalidParameter, PolicyError, require_non_negative, require_positive
 
 from .envs.observations import LOCAL_DENSITY, PREFERRED_SPEED  # named observation columns
+from .envs.task import describe_value, real_array
 from .kernels.ieee_math import dot_of, sigmoid_of, tanh_of
 
 
@@ -29,8 +30,12 @@ def act_on_dict(policy: Policy, observations: dict) -> dict:
     if not observations:
         return {}
     agents = list(observations)
-    actions = np.asarray(policy.act(np.array([observations[a] for a in agents])), dtype=np.float32)
-    return dict(zip(agents, actions))
+    given = policy.act(np.array([observations[a] for a in agents]))
+    actions = real_array(given)
+    if actions is None or actions.shape != (len(agents), 2):  # zip would drop or ignore rows silently
+        raise PolicyError(f"policy {type(policy).__qualname__}: act() must return ({len(agents)}, 2) real numbers, "
+                          f"one action per agent, got {describe_value(given)}")
+    return dict(zip(agents, actions.astype(np.float32)))
 
 
 class BatchPolicy:
