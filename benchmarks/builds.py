@@ -1,77 +1,141 @@
-"""Two builds of the package side by side in one run: the same benchmarks, alternately, on each.
+"""Two builds of the package side by side in one run: the same benchmarks on each, alternated.
 
-    nice -n 10 python benchmarks/builds.py --baseline ../old/src --repeats 3
+    nice -n 10 python benchmarks/builds.py --baseline ../old/src --rounds 5 [--parallel]
+    nice -n 10 python benchmarks/builds.py --baseline ../old/src --kernel-py --rounds 3
 
-``--baseline`` is the ``src`` folder of another checkout (e.g. ``git worktree add ../old <commit>``);
-the current one is this file's. Each round runs, for each build in turn (a fresh interpreter with
-that build first on ``sys.path``, its own kernel cache): ``benchmarks/kernel.py`` (the paper's
-corridor at rho = 1 and 7 p/m^2, serial and on two cores, with the yardstick
-``../shared/bench/reference_kernel.py``) and the README's bottleneck (225 pedestrians, v_d = 4 m/s,
-seed 0, the first 5 s at 1e-4 s: free walking, then the jam at the door; wall seconds per
-simulated second). The fastest of ``--repeats`` rounds is kept per build and number (the machine is
-shared: the minimum is the least disturbed run). Prints a table and a JSON line.
+``--baseline`` is the ``src`` folder of another checkout (``git worktree add ../old <commit>``); the
+current build is this file's. Each measurement is a fresh interpreter with one build first on
+``sys.path`` (its own kernel cache) timing one case: the force pass alone (a compiled loop of
+passes, no Python in between; the best of 30 rounds) and whole velocity-Verlet steps (the best of
+12 rounds) of the paper's corridor at rho = 1 and 7 p/m^2 (``--parallel``: also on two cores) and
+of the README's bottleneck after 4 s (the jam at the door). The builds alternate, case by case,
+``--rounds`` times; the table gives the minimum and the median over the rounds, per pedestrian and
+step. (This machine is a shared VM whose speed drifts by up to 30 % between minutes; two builds in
+one process were tried and rejected: the second scene built, and the second build's parallel
+kernels, ran up to 30 % slower whichever build it was.)
+
+``--kernel-py``: instead, each round runs ``benchmarks/kernel.py`` (the corridor at rho = 1 and 7,
+serial and on two cores, beside the yardstick ``../shared/bench/reference_kernel.py``) on each build.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 CURRENT = HERE.parent / "src"
-BOTTLENECK = """
-import json, time, sfm_env
-sim = sfm_env.Simulator(sfm_env.scenarios.bottleneck(params=sfm_env.SFMParams(desired_speed=4.0), seed=0), dt=1e-4)
-sim.step(2)
-start = time.perf_counter()
-sim.run({duration})
-print(json.dumps({{"bottleneck_wall_per_simulated_s": (time.perf_counter() - start) / {duration}}}))
+
+#: one measurement: the build on sys.path, one case; prints a JSON line of ns per pedestrian-step
+CASE = """
+import json, sys, time
+import sfm_env
+from numba import njit
+from sfm_env.kernels.force_pass import compute_forces
+
+@njit
+def passes(n, bodies, desire, routes, boundary, model, guards, lists):
+    for _ in range(n):
+        compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
+
+case, parallel = {case!r}, {parallel!r}
+if case == "bottleneck jam":
+    scene = sfm_env.scenarios.bottleneck(params=sfm_env.SFMParams(desired_speed=4.0), seed=0)
+else:
+    scene = sfm_env.scenarios.corridor(density=float(case.split()[-1]), seed=0)
+sim = sfm_env.Simulator(scene, dt=1e-4, parallel=parallel)
+sim.step(40000 if case == "bottleneck jam" else 200)
+n = sim.n_pedestrians
+out = {{}}
+if not parallel:
+    reps = max(1, int(200000 / n))
+    best = float("inf")
+    for _ in range(30):
+        start = time.perf_counter()
+        passes(reps, sim.bodies, sim.desire, sim.routes, sim.boundary, sim.model, sim.guards, sim.neighbor_lists)
+        best = min(best, (time.perf_counter() - start) / reps / n * 1e9)
+    out["force pass"] = best
+steps = max(5, int(300000 / n))
+best = float("inf")
+for _ in range(12):
+    start = time.perf_counter()
+    sim.step(steps)
+    best = min(best, (time.perf_counter() - start) / steps / n * 1e9)
+out["step"] = best
+print(json.dumps(out))
 """
+CASES = ("corridor rho 1", "corridor rho 7", "bottleneck jam")
 
 
-def run_build(src: Path, args, cache: Path) -> dict:
-    """One round of every benchmark on the build whose package is in ``src``; numbers by name."""
+def measure(src: Path, case: str, parallel: bool, cache: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache))
-    kernel = subprocess.run([sys.executable, str(HERE / "kernel.py"), "--densities", *map(str, args.densities),
-                             "--duration", str(args.duration), "--repeats", "1", "--parallel"],
-                            capture_output=True, text=True, check=True, env=env).stdout
-    numbers = {}
-    for row in json.loads(kernel.strip().splitlines()[-1])["results"]:
-        for kind in ("reference", "serial", "parallel"):
-            numbers[f"rho{row['density']:g}_{kind}_ns_per_ped_step"] = row[f"{kind}_ns_per_ped_step"]
-    bottleneck = subprocess.run([sys.executable, "-c", BOTTLENECK.format(duration=args.bottleneck_duration)],
-                                capture_output=True, text=True, check=True, env=env).stdout
-    numbers.update(json.loads(bottleneck.strip().splitlines()[-1]))
-    return numbers
+    out = subprocess.run([sys.executable, "-c", CASE.format(case=case, parallel=parallel)], capture_output=True,
+                         text=True, check=True, env=env).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def alternated(args, builds) -> dict:
+    cases = [(case, False) for case in CASES] + ([("corridor rho 7", True)] if args.parallel else [])
+    if args.only:
+        cases = [c for c in cases if any(word in f"{c[0]}{' two cores' if c[1] else ''}" for word in args.only)]
+    samples: dict[str, dict[str, list[float]]] = {}
+    for round_ in range(args.rounds):
+        for case, parallel in cases:
+            for name, src in builds.items():
+                for what, value in measure(src, case, parallel, args.cache / name).items():
+                    key = f"{case}{' two cores' if parallel else ''}: {what}"
+                    samples.setdefault(key, {b: [] for b in builds})[name].append(value)
+        print(f"round {round_ + 1} of {args.rounds} done", flush=True)
+    results = {}
+    print(f"{'ns per pedestrian-step':40s} {'baseline min / median':>24s} {'current min / median':>24s}  ratio")
+    for key, by_build in samples.items():
+        stats = {name: {"min": min(v), "median": statistics.median(v), "all": v} for name, v in by_build.items()}
+        old, new = stats["baseline"], stats["current"]
+        ratio = {stat: new[stat] / old[stat] for stat in ("min", "median")}
+        results[key] = {**stats, "ratio": ratio}
+        print(f"{key:40s} {old['min']:11.2f} / {old['median']:8.2f} {new['min']:11.2f} / {new['median']:8.2f}  "
+              f"{ratio['min']:.3f} / {ratio['median']:.3f}")
+    return results
+
+
+def kernel_py(args, builds) -> dict:
+    best: dict[str, dict[str, float]] = {name: {} for name in builds}
+    for round_ in range(args.rounds):
+        for name, src in builds.items():
+            env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(args.cache / name))
+            out = subprocess.run([sys.executable, str(HERE / "kernel.py"), "--densities", "1", "7", "--duration",
+                                  "0.1", "--repeats", "1", "--parallel"], capture_output=True, text=True, check=True,
+                                 env=env).stdout
+            for row in json.loads(out.strip().splitlines()[-1])["results"]:
+                for kind in ("reference", "serial", "parallel"):
+                    key = f"rho {row['density']:g} {kind}"
+                    best[name][key] = min(best[name].get(key, float("inf")), row[f"{kind}_ns_per_ped_step"])
+        print(f"round {round_ + 1} of {args.rounds} done", flush=True)
+    print(f"{'kernel.py, best of ' + str(args.rounds) + ' (ns/ped-step)':40s} {'baseline':>10s} {'current':>10s}  ratio")
+    for key in best["current"]:
+        old, new = best["baseline"][key], best["current"][key]
+        print(f"{key:40s} {old:10.1f} {new:10.1f}  {new / old:.3f}")
+    return best
 
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", type=Path, required=True, help="the src folder of the build to compare with")
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--densities", type=float, nargs="+", default=[1.0, 7.0])
-    ap.add_argument("--duration", type=float, default=0.1, help="simulated seconds per corridor timing")
-    ap.add_argument("--bottleneck-duration", type=float, default=5.0, help="simulated seconds of the bottleneck")
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--parallel", action="store_true", help="also the corridor (rho = 7) on two cores")
+    ap.add_argument("--kernel-py", action="store_true", help="benchmarks/kernel.py with the yardstick instead")
+    ap.add_argument("--only", nargs="+", default=None, help="cases whose name contains one of these words")
     ap.add_argument("--cache", type=Path, default=Path("/tmp/sfm_env_builds"), help="kernel caches, one per build")
     args = ap.parse_args(argv)
     builds = {"baseline": args.baseline.resolve(), "current": CURRENT}
-    best: dict[str, dict[str, float]] = {name: {} for name in builds}
-    for round_ in range(args.repeats):
-        for name, src in builds.items():
-            numbers = run_build(src, args, args.cache / name)
-            for key, value in numbers.items():
-                best[name][key] = min(best[name].get(key, float("inf")), value)
-            print(f"round {round_ + 1} {name}: " + ", ".join(f"{k} {v:.4g}" for k, v in numbers.items()), flush=True)
-    print(f"{'number (best of ' + str(args.repeats) + ')':48s} {'baseline':>10s} {'current':>10s} {'ratio':>7s}")
-    for key in best["current"]:
-        old, new = best["baseline"][key], best["current"][key]
-        print(f"{key:48s} {old:10.4g} {new:10.4g} {new / old:7.3f}")
-    print(json.dumps({"benchmark": "builds", "baseline": str(builds["baseline"]), "repeats": args.repeats,
-                      "best": best}))
-    return best
+    results = kernel_py(args, builds) if args.kernel_py else alternated(args, builds)
+    print(json.dumps({"benchmark": "builds", "mode": "kernel.py" if args.kernel_py else "alternated",
+                      "baseline": str(builds["baseline"]), "rounds": args.rounds, "results": results}))
+    return results
 
 
 if __name__ == "__main__":

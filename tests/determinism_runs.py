@@ -55,27 +55,29 @@ def adaptive_runs():
 
 
 def vector_episode():
-    """One batched-env episode (2 scenes x 20 agents, "velocity" actions sampled from a seeded action
-    space: headings without trigonometry), 12 control steps: observations and rewards."""
+    """Batched-env steps (2 scenes x 64 agents, "velocity" actions sampled from a seeded action
+    space: headings without trigonometry), 30 control steps (3 s: the crowd at the door, in
+    contact): observations and rewards."""
     import sfm_env
 
-    env = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, n_pedestrians=20, desired_speed=3.0,
-                           action_mode="velocity", max_cycles=12, seed=7)
+    env = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, n_pedestrians=64, desired_speed=3.0,
+                           action_mode="velocity", max_cycles=30, seed=7)
     env.action_space.seed(11)
     obs, _ = env.reset(seed=7)
     parts = [obs]
-    for _ in range(12):
+    for _ in range(30):
         obs, rewards, terminated, truncated, _ = env.step(env.action_space.sample())
         parts += [obs, rewards, terminated, truncated]
     return digest(*parts)
 
 
 def relative_episode():
-    """The PettingZoo env with "relative" actions (heading angles: the package's cos/sin), 15 cycles."""
+    """The PettingZoo env with "relative" actions (heading angles: the package's cos/sin), 30 cycles
+    of 49 agents (3 s, contacts at the door)."""
     import pettingzoo
     import sfm_env  # noqa: F401 (registers the ids)
 
-    env = pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=16, desired_speed=2.0, max_cycles=15)
+    env = pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=49, desired_speed=3.0, max_cycles=30)
     obs, _ = env.reset(seed=5)
     for agent in env.possible_agents:
         env.action_space(agent).seed(5)

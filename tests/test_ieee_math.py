@@ -36,7 +36,7 @@ def test_exp_special_values_keep_an_unstable_step_detectable():
 
 def test_the_exp_table_is_the_decimal_one():
     k = np.arange(0, ieee_math._EXP_TABLE.shape[0], 97)
-    exact = [float(CONTEXT.exp(CONTEXT.divide(decimal.Decimal(int(i) - ieee_math._EXP_OFFSET), 16))) for i in k]
+    exact = [float(CONTEXT.exp(CONTEXT.divide(decimal.Decimal(int(i) - ieee_math._EXP_OFFSET), ieee_math._EXP_STEPS))) for i in k]
     finite = np.isfinite(exact) & (np.array(exact) > 1e-300)
     assert _ulps(ieee_math._EXP_TABLE[k][finite], np.array(exact)[finite]).max() <= 2.0
 
@@ -60,10 +60,33 @@ def test_cos_sin_agree_with_the_exact_values_for_headings():
 
 
 def test_tanh_and_sigmoid():
-    xs = np.linspace(-30.0, 30.0, 6001)
-    np.testing.assert_allclose(ieee_math.tanh_of(xs), np.tanh(xs), rtol=4e-16, atol=1e-300)
-    np.testing.assert_allclose(ieee_math.sigmoid_of(xs), 1.0 / (1.0 + np.exp(-xs)), rtol=1e-15)
-    assert ieee_math.tanh(1e-300) == 1e-300
+    xs = np.linspace(-30.0, 30.0, 3001)
+    e2 = [CONTEXT.exp(2 * decimal.Decimal(float(x))) for x in xs]
+    assert _ulps(ieee_math.tanh_of(xs), [float((e - 1) / (e + 1)) for e in e2]).max() <= 3.0
+    sigmoid = [float(1 / (1 + CONTEXT.exp(-decimal.Decimal(float(x))))) for x in xs]
+    assert _ulps(ieee_math.sigmoid_of(xs), sigmoid).max() <= 4.0
+    assert ieee_math.tanh(1e-300) == 1e-300 and ieee_math.tanh(40.0) == 1.0
+
+
+def test_fma_rounds_once_and_exactly():
+    """The fused multiply-add the hot formulas are written with: a b + c correctly rounded (where a
+    separate product would have lost the cancellation entirely)."""
+    from fractions import Fraction
+
+    from numba import njit
+
+    @njit
+    def fused(a, b, c, out):
+        for i in range(a.shape[0]):
+            out[i] = ieee_math.fma(a[i], b[i], c[i])
+
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=2000) * 10.0 ** rng.integers(-5, 5, 2000)
+    b = rng.normal(size=2000)
+    c = -a * b * (1.0 + rng.normal(size=2000) * 1e-12)  # near cancellation
+    out = np.empty(2000)
+    fused(a, b, c, out)
+    assert all(out[i] == float(Fraction(a[i]) * Fraction(b[i]) + Fraction(c[i])) for i in range(2000))
 
 
 def test_dot_of_sums_in_column_order():

@@ -85,7 +85,7 @@ class LocalSteps:
     max_level : the finest class: H / 2^max_level (0: one class for everyone - velocity Verlet with
         the automatic step of the stiffest pedestrian; at most ``LOCAL_MAX_LEVELS``).
     reclassify : simulated time [s] between two classifications, at least one coarse step (the
-        look-ahead covers it; a landing step, a removal or a faster crowd classifies at once);
+        look-ahead covers it; a removal or a faster crowd classifies at once);
         default ``LOCAL_RECLASSIFY``.
     """
 

@@ -153,7 +153,8 @@ class SFMParallelEnv(ParallelEnv):
         scene = self._scene(self._next_seed)  # validates the options, fixes the agents and spaces
         self.dt, self.dt_source = self._physics_step(dt, scene)
         self.local_dt = self.dt == "local"
-        # local time stepping runs each control interval exactly (its coarse steps land on it)
+        # local time stepping runs each control interval to the first coarse-step boundary at or after
+        # its end (sim.run: the steps of one uninterrupted run, whatever the control interval)
         self.substeps = None if self.local_dt else control_steps(control_interval=self.control_interval, dt=self.dt)
         # the validated steps above 1e-4 s were validated with the step's own skin ("auto"); the
         # paper's step with the simulator's default

@@ -29,7 +29,7 @@ import math
 from numba import njit
 
 from .geometry import nearest_on_segment
-from .ieee_math import exp
+from .ieee_math import exp, fma
 
 #: the terms that depend on the velocity (the split integrators treat them by exact flows)
 DISSIPATIVE_TERMS = ("desire", "friction")
@@ -40,15 +40,16 @@ CONSERVATIVE_TERMS = ("social", "body")
 @njit(cache=True, inline="always")
 def social_magnitude(overlap, model):
     """Social force along n [N]: ``A exp(overlap/B)`` with ``overlap = R_ij - r_ij`` [m] (any sign),
-    A [N], B [m] (``model``: the :class:`~.state.Model` record)."""
-    return model.A * exp(overlap / model.B)
+    A [N], B [m] (``model``: the :class:`~.state.Model` record). ``overlap/B`` is taken as
+    ``overlap (1/B)``: one division per pass (hoisted out of the pair loop) instead of one per pair."""
+    return model.A * exp(overlap * (1.0 / model.B))
 
 
 @njit(cache=True, inline="always")
 def body_magnitude(overlap, model):
     """Body (normal contact) force along n [N] for ``overlap`` > 0 [m]: ``(k_n + k_n2 overlap) overlap``
     with k_n [kg/s^2] and k_n2 [kg/(m s^2)] (k_n2 = 0: the paper's linear spring)."""
-    return (model.k_n + model.k_n2 * overlap) * overlap
+    return fma(model.k_n2, overlap, model.k_n) * overlap
 
 
 @njit(cache=True, inline="always")
@@ -83,15 +84,16 @@ def interaction_force(rx, ry, dist, contact_distance, dvx, dvy, model, has_conta
     (R_i for a wall); ``(dvx, dvy) = v_j - v_i`` [m/s]; ``model`` the :class:`~.state.Model`;
     ``has_contact`` (:func:`has_contact_terms`) False skips the contact branch.
     """
-    nx = rx / dist
-    ny = ry / dist
+    inverse = 1.0 / dist  # one division for both components
+    nx = rx * inverse
+    ny = ry * inverse
     overlap = contact_distance - dist
     fn = social_magnitude(overlap, model)
     if has_contact and overlap > 0.0:
         fn += body_magnitude(overlap, model)
-        if friction:
-            ft = friction_coefficient(overlap, model) * (dvy * nx - dvx * ny)
-            return fn * nx - ft * ny, fn * ny + ft * nx
+        if friction:  # the products written as fused multiply-adds (kernels.ieee_math.fma)
+            ft = friction_coefficient(overlap, model) * fma(dvy, nx, -(dvx * ny))
+            return fma(fn, nx, -(ft * ny)), fma(fn, ny, ft * nx)
     return fn * nx, fn * ny
 
 
@@ -121,6 +123,7 @@ def desire_direction(px, py, kind, ax, ay, bx, by):
 
 @njit(cache=True, inline="always")
 def desire_force(mass, tau, speed, ex, ey, vx, vy):
-    """The desire force ``m (v_d e - v)/tau`` (fx, fy) [N]: mass [kg], tau [s], speed v_d [m/s]."""
-    k = mass / tau
-    return k * (speed * ex - vx), k * (speed * ey - vy)
+    """The desire force ``m (v_d e - v)/tau`` (fx, fy) [N]: mass [kg], tau [s], speed v_d [m/s]
+    (``m (1/tau)``: the division is hoisted out of the pedestrian loop; ``v_d e - v`` fused)."""
+    k = mass * (1.0 / tau)
+    return k * fma(speed, ex, -vx), k * fma(speed, ey, -vy)

@@ -97,7 +97,7 @@ def add_pair_forces(bodies, out, lists, model, guards, dissipative):
     Returns ``(code, pedestrian)``: ``UNSTABLE_OVERLAP`` if two centres came closer than
     ``min_distance_fraction * (R_i + R_j)`` (no stable step does that), else ``STABLE``.
     """
-    return add_pair_force_rows(0, bodies.x.shape[0], bodies, out, lists, model, guards, dissipative, False)
+    return add_pair_force_rows(0, bodies.x.shape[0], bodies, out, lists, model, guards, dissipative)
 
 
 #: listed pairs per block of the pair loop: gathered into contiguous buffers, then one SIMD loop
@@ -128,15 +128,33 @@ def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, model, h
 
 
 @njit(cache=True)
-def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store):
+def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative):
     """:func:`add_pair_forces` for the list rows ``start <= i < stop`` only (their partners j > i
-    anywhere); the culprit is the lowest such i. Returns ``(code, culprit)``.
+    anywhere): :func:`pair_force_rows` as the serial pass runs it."""
+    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, False)
+
+
+@njit(cache=True)
+def store_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative):
+    """:func:`pair_force_rows` as a block of the parallel pass runs it (``store``)."""
+    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, True)
+
+
+@njit(cache=True, inline="always")
+def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store):
+    """The pair forces of the list rows ``start <= i < stop`` (their partners j > i anywhere); the
+    culprit is the lowest such i. Returns ``(code, culprit)``. Inlined into the serial and the
+    parallel entry point with ``store`` a constant: compiled once with ``store`` a run-time value it
+    ran ~45 % slower (measured at rho = 7).
 
     Rows are taken in blocks of about :data:`PAIR_BLOCK` listed pairs: gather (scalar), forces
     (:func:`pair_forces_of_block`, vectorised), then i's sum ``S_i`` in list order and j's share
     (Newton's third law) scattered - the same additions, in the same order, as a plain loop over the
-    list. ``store`` (the parallel pass): nothing is added to ``out``; each pair's force goes to
-    ``lists.pair_force[k]`` and ``S_i`` to ``lists.row_sum[i]``, for :func:`sum_force_rows`."""
+    list. ``store`` (the parallel pass, one block of rows): the same, except where the order
+    needs the other blocks - a share for a row of a later block, or for a *boundary row* of this
+    one (a row that also takes shares from rows before the block: :func:`is_boundary_row`), goes to
+    its slot ``lists.pair_force[k]``, and a boundary row's own sum to ``lists.row_sum`` - for
+    :func:`finish_boundary_rows` after every block is done."""
     x = bodies.x
     v = bodies.v
     f = out
@@ -151,6 +169,13 @@ def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipat
     culprit = -1
     pair_force = lists.pair_force
     row_sum = lists.row_sum
+    boundary = lists.boundary  # store: which of the block's rows are boundary rows (looked up once)
+    if store:
+        before = ptr[start]  # the list slots of the rows before the block
+        in_ptr = lists.in_ptr
+        in_pair = lists.in_pair
+        for i in range(start, stop):
+            boundary[row(i)] = is_boundary_row(i, before, in_ptr, in_pair)
     buffers = np.empty((7, PAIR_BLOCK))
     first = start
     while first < stop:
@@ -190,7 +215,7 @@ def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipat
                             culprit = i
                             break
                     break
-        for i in range(first, last):
+        for i in range(first, last):  # i's sum in list order, j's share scattered
             u = row(i)
             fxi = 0.0
             fyi = 0.0
@@ -198,14 +223,15 @@ def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipat
                 q = row(k - k0)
                 fxi += gx[q]
                 fyi += gy[q]
-                if store:
+                j = index[row(k)]
+                if store and (j >= stop or boundary[row(j)]):
                     pair_force[row(k), 0] = gx[q]
                     pair_force[row(k), 1] = gy[q]
                 else:
-                    w = row(index[row(k)])
+                    w = row(j)
                     f[w, 0] -= gx[q]
                     f[w, 1] -= gy[q]
-            if store:
+            if store and boundary[u]:
                 row_sum[u, 0] = fxi
                 row_sum[u, 1] = fyi
             else:
@@ -237,14 +263,26 @@ def add_wall_forces(bodies, out, lists, boundary, model, crossing_dt, dissipativ
     that is the paper's wall model, not an instability. The culprit is the lowest offending
     pedestrian (a crossing before an overlap), ``wall`` its wall (-1 when stable).
     """
-    return add_wall_force_rows(0, bodies.x.shape[0], bodies, out, lists, boundary, model, crossing_dt, dissipative,
-                               False)
+    return add_wall_force_rows(0, bodies.x.shape[0], bodies, out, lists, boundary, model, crossing_dt, dissipative)
 
 
 @njit(**BORROWING)
-def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative, store):
+def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative):
+    """:func:`add_wall_forces` for the pedestrians ``start <= i < stop`` only (the serial pass)."""
+    return wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative, False)
+
+
+@njit(**BORROWING)
+def store_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative):
+    """:func:`wall_force_rows` as a block of the parallel pass runs it (``store``)."""
+    return wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative, True)
+
+
+@njit(cache=True, inline="always")
+def wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossing_dt, dissipative, store):
     """:func:`add_wall_forces` for the pedestrians ``start <= i < stop`` only; ``store`` (the parallel
-    pass): each listed wall's force goes to ``lists.wall_force[k]`` (zero where deep) instead."""
+    pass, one block): a boundary row's walls go to ``lists.wall_force[k]`` (zero where deep)
+    instead, added by :func:`finish_boundary_rows` after its pairs."""
     x = bodies.x
     v = bodies.v
     f = out
@@ -260,6 +298,7 @@ def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossi
         u = row(i)
         px = wrap(x[u, 0], period)
         py = x[u, 1]
+        later = store and lists.boundary[u]  # (set by the block's pair pass, which runs first)
         for k in range(wall_ptr[u], wall_ptr[i + 1]):
             w = wall_index[k]
             if crossing_dt > 0.0 and code != WALL_CROSSING and crosses_wall(
@@ -276,9 +315,9 @@ def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossi
                     culprit_wall = w
                 gx = 0.0
                 gy = 0.0
-                if not store:
+                if not later:
                     continue
-            if store:
+            if later:
                 lists.wall_force[k, 0] = gx
                 lists.wall_force[k, 1] = gy
             else:
@@ -287,23 +326,38 @@ def add_wall_force_rows(start, stop, bodies, out, lists, boundary, model, crossi
     return code, culprit, culprit_wall
 
 
+@njit(cache=True, inline="always")
+def is_boundary_row(i, before, in_ptr, in_pair):
+    """Whether pedestrian i takes a pair share from a row before the block whose list slots end at
+    ``before`` (its first incoming slot in the inverted list ``in_ptr`` / ``in_pair``, in list order,
+    is one of theirs): the parallel pass must then add i's force after the earlier blocks are done
+    (:func:`finish_boundary_rows`). Takes the arrays, not the lists record: reading a record's
+    array in a loop costs two atomic reference-count updates each time (~70 ns per row here)."""
+    q = in_ptr[row(i)]
+    return before > 0 and q < in_ptr[row(i + 1)] and in_pair[row(q)] < before
+
+
 @njit(**BORROWING)
-def sum_force_rows(start, stop, bodies, desire, routes, lists, tau, dissipative):
-    """The parallel pass's second half for the pedestrians ``start <= i < stop``: ``bodies.f`` from
-    the stored pair and wall forces (:func:`add_pair_force_rows`, :func:`add_wall_force_rows` with
-    ``store``), added in the serial pass's order (the module's formula), so that the bits equal it:
-    the desire (zero when not ``dissipative``), minus the shares of the earlier rows in increasing
-    row (``lists.in_ptr`` / ``in_pair``: the pairs naming i as partner, in list order), plus the
-    row's own sum, plus its walls in list order."""
+def finish_boundary_rows(start, stop, bodies, desire, routes, lists, tau, dissipative):
+    """The parallel pass's second half for one block of rows ``start <= i < stop``: the force of
+    each boundary row (:func:`is_boundary_row`) from the stored shares, in the serial pass's order
+    (the module's formula), so that the bits equal it: its desire (zero when not ``dissipative``),
+    minus every share it takes in increasing row (``lists.in_ptr`` / ``in_pair``: the earlier
+    blocks' first, then its own block's), plus its own sum, plus its walls. The other rows were
+    finished by the first half."""
     f = bodies.f
+    ptr = lists.ptr
     in_ptr = lists.in_ptr
     in_pair = lists.in_pair
     pair_force = lists.pair_force
     row_sum = lists.row_sum
     wall_ptr = lists.wall_ptr
     wall_force = lists.wall_force
+    boundary = lists.boundary
     for i in range(start, stop):
         u = row(i)
+        if not boundary[u]:
+            continue
         fx = 0.0
         fy = 0.0
         if dissipative:

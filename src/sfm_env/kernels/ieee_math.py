@@ -9,8 +9,8 @@ calls SVML where it is installed). A trajectory that went through them could dif
 bit from one CPU to the next, and a crowd turns the last bit into a different evacuation. Every
 function here is a fixed sequence of basic operations instead:
 
-* :func:`exp` - ``exp(x) = exp(k/16) exp(r)``, ``k = floor(16 x)``, from a table of ``exp(k/16)``
-  and the Taylor polynomial of ``exp(r)``, ``0 <= r < 1/16`` (the reduction is exact); at most
+* :func:`exp` - ``exp(x) = exp(k/32) exp(r)``, ``k = floor(32 x)``, from a table of ``exp(k/32)``
+  and the Taylor polynomial of ``exp(r)``, ``0 <= r < 1/32`` (the reduction is exact); at most
   3 ulp from the exact value (measured against 40-digit decimal arithmetic in the tests);
 * :func:`expm1` - ``exp(x) - 1`` without the cancellation near 0 (Taylor series for |x| < 1/2),
   at most 5 ulp;
@@ -28,23 +28,27 @@ import decimal
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-_EXP_STEPS = 16.0  # table points per unit of the argument
+_EXP_STEPS = 32  # table points per unit of the argument (a power of 2: the reduction is exact)
 _EXP_LOW = -746.0  # exp underflows to 0 below ~-745.13 ...
 _EXP_HIGH = 710.0  # ... and overflows to inf above ~709.78
 _EXP_OFFSET = int(-_EXP_LOW * _EXP_STEPS)
+_EXP_SCALE = float(_EXP_STEPS)
 
 
 def _exp_table() -> np.ndarray:
-    """``exp(k/16)`` for ``k/16`` in [-746, 711): each the product of ``exp(n)`` and ``exp(j/16)``
-    (k = 16 n + j), both correctly rounded from 28-digit decimal arithmetic (within 2 ulp of
-    exp(k/16); 1,473 decimal exponentials, ~30 ms instead of ~0.5 s for all 23,298)."""
+    """``exp(k/32)`` for ``k/32`` in [-746, 711): each the product of ``exp(n)`` and ``exp(j/32)``
+    (k = 32 n + j), both correctly rounded from 28-digit decimal arithmetic (within 2 ulp of
+    exp(k/32); 1,489 decimal exponentials, ~30 ms instead of ~1 s for all 46,594)."""
     context = decimal.Context(prec=28)
     whole = np.array([float(context.exp(decimal.Decimal(n))) for n in range(int(_EXP_LOW), int(_EXP_HIGH) + 1)])
-    sixteenths = np.array([float(context.exp(context.divide(decimal.Decimal(j), 16))) for j in range(16)])
+    parts = np.array([float(context.exp(context.divide(decimal.Decimal(j), _EXP_STEPS))) for j in range(_EXP_STEPS)])
     with np.errstate(over="ignore"):
-        return (whole[:, None] * sixteenths[None, :]).ravel()
+        return (whole[:, None] * parts[None, :]).ravel()
 
 
 _EXP_TABLE = _exp_table()
@@ -55,23 +59,47 @@ _F2, _F3, _F4, _F5, _F6, _F7, _F8 = _INVERSE_FACTORIAL[2:9]
 _F9, _F10, _F11, _F12, _F13, _F14, _F15, _F16, _F17 = _INVERSE_FACTORIAL[9:18]
 
 
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a b + c`` rounded once (IEEE-754's fused multiply-add, a basic operation: correctly rounded,
+    so the same bits everywhere): one instruction where the CPU has FMA (x86-64 since Haswell /
+    Piledriver, every ARM64), the C library's ``fma`` elsewhere (glibc, musl, macOS and the current
+    MSVC runtime round it correctly in software). Written out where it is wanted - the compiler's
+    own contraction ('contract') chose by target and so changed the bits from CPU to CPU."""
+    signature = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, sig, args):
+        function = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.DoubleType(), [ir.DoubleType()] * 3), "llvm.fma.f64")
+        return builder.call(function, args)
+
+    return signature, codegen
+
+
 @njit(cache=True, inline="always")
 def exp(x):
     """exp(x), at most 3 ulp from the exact value, branch-free so that loops calling it vectorise
     (AVX2 / AVX-512 gathers from the table): the same bits on every CPU.
 
-    ``exp(x) = exp(k/16) exp(r)`` with ``k = floor(16 x)`` and ``r = (16 x - k)/16`` (exact), the
-    first factor from a table covering exp's whole finite range, ``exp(r)``, ``0 <= r < 1/16``,
-    from its Taylor polynomial of degree 8 (truncation < 2e-16). Below -746 the result is 0 (as
+    ``exp(x) = exp(k/32) exp(r)`` with ``k = floor(32 x)`` and ``r = (32 x - k)/32`` (exact), the
+    first factor from a table covering exp's whole finite range, ``exp(r)``, ``0 <= r < 1/32``,
+    from its Taylor polynomial of degree 7 (truncation < 3e-17) in fused multiply-adds (:func:`fma`).
+    Below -746 the result is 0 (as
     exp's), above 710 inf, NaN stays NaN (the clamps are written so that a NaN passes them and
     the table index stays in range).
     """
-    y = x * _EXP_STEPS
-    y = _EXP_HIGH * _EXP_STEPS if y > _EXP_HIGH * _EXP_STEPS else y
-    y = _EXP_LOW * _EXP_STEPS if y < _EXP_LOW * _EXP_STEPS else y
+    y = x * _EXP_SCALE
+    y = _EXP_HIGH * _EXP_SCALE if y > _EXP_HIGH * _EXP_SCALE else y
+    y = _EXP_LOW * _EXP_SCALE if y < _EXP_LOW * _EXP_SCALE else y
     k = min(max(int(math.floor(y)), -_EXP_OFFSET), _EXP_K_MAX)
-    r = (y - k) / _EXP_STEPS
-    p = 1.0 + r * (1.0 + r * (_F2 + r * (_F3 + r * (_F4 + r * (_F5 + r * (_F6 + r * (_F7 + r * _F8)))))))
+    r = (y - k) / _EXP_SCALE
+    p = fma(r, _F7, _F6)  # Horner's scheme in fused multiply-adds: 7 operations
+    p = fma(p, r, _F5)
+    p = fma(p, r, _F4)
+    p = fma(p, r, _F3)
+    p = fma(p, r, _F2)
+    p = fma(p, r, 1.0)
+    p = fma(p, r, 1.0)
     return _EXP_TABLE[k + _EXP_OFFSET] * p
 
 

@@ -13,14 +13,15 @@ from __future__ import annotations
 from numba import njit
 
 from .geometry import wrapped_drift
+from .ieee_math import fma
 from .indexing import row
 
 
 @njit(cache=True, inline="always")
 def kicked(vx, vy, fx, fy, h_over_m):
-    """One kick ``v + (h/m) F`` [m/s]. Scalars in and out: a helper taking the arrays would cost
-    reference counting per pedestrian."""
-    return vx + h_over_m * fx, vy + h_over_m * fy
+    """One kick ``v + (h/m) F`` [m/s], a fused multiply-add (:func:`~.ieee_math.fma`). Scalars in and
+    out: a helper taking the arrays would cost reference counting per pedestrian."""
+    return fma(h_over_m, fx, vx), fma(h_over_m, fy, vy)
 
 
 @njit(cache=True, inline="always")
@@ -30,8 +31,8 @@ def drifted(px, py, vx, vy, dt, on, ref_x, ref_y, half_skin2, period):
     is then a period from its reference, so the lists are rebuilt with its new images), and
     whether the new position is farther than ``sqrt(half_skin2)`` [m] from the reference
     ``(ref_x, ref_y)`` of the last neighbour-list build. Scalars, as :func:`kicked`."""
-    xn = wrapped_drift(px + dt * vx, period) if on else px
-    yn = py + dt * vy if on else py
+    xn = wrapped_drift(fma(dt, vx, px), period) if on else px
+    yn = fma(dt, vy, py) if on else py
     dx = xn - ref_x
     dy = yn - ref_y
     return xn, yn, on and dx * dx + dy * dy > half_skin2
@@ -141,6 +142,6 @@ def undo_opening_rows(start, stop, x, v, f, mass, active, h, dt, period):
     for i in range(start, stop):
         u = row(i)
         if active[u]:
-            x[u, 0] = wrapped_drift(x[u, 0] - dt * v[u, 0], period)
-            x[u, 1] -= dt * v[u, 1]
+            x[u, 0] = wrapped_drift(fma(-dt, v[u, 0], x[u, 0]), period)
+            x[u, 1] = fma(-dt, v[u, 1], x[u, 1])
             v[u, 0], v[u, 1] = kicked(v[u, 0], v[u, 1], f[u, 0], f[u, 1], -h / mass[u])

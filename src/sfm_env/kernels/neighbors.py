@@ -13,7 +13,8 @@ every wall costs nothing.
 
 For the parallel force pass (``incoming`` True) the build also inverts the pair list
 (``in_ptr``, ``in_pair``: the slots k naming pedestrian j as partner, in increasing k, so in
-increasing i) and allocates the pass's buffers (``pair_force``, ``wall_force``, ``row_sum``);
+increasing i) and allocates the pass's buffers (``pair_force``, ``wall_force``, ``row_sum``,
+``boundary``);
 otherwise these are empty.
 """
 from __future__ import annotations
@@ -146,7 +147,7 @@ def finished_lists(ptr, index, shift, wall_ptr, wall_index, incoming):
     if not incoming:
         empty = np.empty(0, np.int64)
         return NeighborLists(ptr, index, shift, wall_ptr, wall_index, np.zeros(1, np.int64), empty,
-                             np.empty((0, 2)), np.empty((0, 2)), np.empty((0, 2)))
+                             np.empty((0, 2)), np.empty((0, 2)), np.empty((0, 2)), np.zeros(0, np.bool_))
     in_ptr = np.zeros(n + 1, np.int64)
     for k in range(pairs):
         in_ptr[index[k] + 1] += 1
@@ -157,7 +158,7 @@ def finished_lists(ptr, index, shift, wall_ptr, wall_index, incoming):
         in_pair[cursor[j]] = k
         cursor[j] += 1
     return NeighborLists(ptr, index, shift, wall_ptr, wall_index, in_ptr, in_pair, np.empty((pairs, 2)),
-                         np.empty((wall_index.shape[0], 2)), np.empty((n, 2)))
+                         np.empty((wall_index.shape[0], 2)), np.empty((n, 2)), np.zeros(n, np.bool_))
 
 
 @njit(cache=True)

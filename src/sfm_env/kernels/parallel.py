@@ -7,13 +7,15 @@ same :func:`interaction_force`)::
     F_i = m_i (v_d,i e_i - v_i)/tau + sum_j f_ij + sum_W f_iW        [N]
 
 in two parallel loops over ``blocks`` contiguous row ranges of about equal work
-(:func:`balanced_bounds`, from the neighbour lists alone). The first computes every listed pair's
-force once (Newton's third law) and stores it in its list slot, with each row's own sum, and every
-listed wall's force (:func:`block_forces`: the row kernels in ``store`` mode, buffers in the
-:class:`~.state.NeighborLists` of an ``incoming`` build). The second adds, for each row, the
-desire, the stored shares of the earlier rows (through the inverted list), its own sum and its
-walls in exactly the serial kernel's order (:func:`~.forces.sum_force_rows`), so that no bit
-depends on the block count or on which thread ran what.
+(:func:`balanced_bounds`, from the neighbour lists alone). The first runs the serial kernel's rows
+on each block (:func:`block_forces`: desire, pairs, walls - the row kernels in ``store`` mode, their
+buffers in the :class:`~.state.NeighborLists` of an ``incoming`` build): every row whose force takes
+shares from its own block only is finished there, in the serial order; a share for a later block,
+or for a *boundary row* (one that also takes shares from rows before its block), is stored in its
+list slot instead. The second finishes the boundary rows from the stored forces, in the serial
+order again (:func:`~.forces.finish_boundary_rows`: through the inverted list). So every force
+gets exactly the serial kernel's additions in its order: no bit depends on the block count or on
+which thread ran what, and the second loop touches the few rows near the blocks' edges.
 
 In the velocity-Verlet time loop the second loop also kicks its rows and, when the step goes on,
 opens the next step (kick and drift, :func:`forces_kick_drift_parallel`): two parallel regions
@@ -29,7 +31,8 @@ from numba import njit, prange
 
 from ..errors import InvalidParameter
 
-from .forces import STABLE, WALL_CROSSING, add_pair_force_rows, add_wall_force_rows, sum_force_rows
+from .forces import (STABLE, WALL_CROSSING, clear_rows, desire_force_rows, finish_boundary_rows,
+                     store_pair_force_rows, store_wall_force_rows)
 from .geometry import sort_into_cells
 from .indexing import row
 from .motion import close_and_open_rows, kick_drift_rows, undo_opening_rows
@@ -108,10 +111,10 @@ def balanced_bounds(ptr, wall_ptr, blocks):
 
 
 @njit(cache=True, parallel=True)
-def block_forces(bodies, boundary, model, guards, lists, blocks, dissipative, crossing_dt):
+def block_forces(bodies, desire, routes, boundary, model, guards, lists, blocks, dissipative, crossing_dt):
     """The parallel pass's first half: block b (rows ``bounds[b] <= i < bounds[b + 1]``, of about
-    equal work) stores the force of every pair of its list rows and of every wall they list in the
-    lists' buffers, and its rows' own pair sums (``store`` mode of the row kernels).
+    equal work) runs the serial kernel's rows (desire, pairs, walls) in ``store`` mode: its rows'
+    forces are finished but the boundary rows', whose shares are stored (see the module).
 
     Returns ``(bounds, code, pedestrian, wall)``: the guards as the serial kernel's (a pair overlap
     before a wall's, a wall crossing before a wall overlap, the lowest pedestrian index within each
@@ -127,14 +130,19 @@ def block_forces(bodies, boundary, model, guards, lists, blocks, dissipative, cr
     wall_code = int_zeros(blocks)
     wall_culprit = int_zeros(blocks)
     wall_hit = int_zeros(blocks)
+    f = bodies.f
     for b in prange(blocks):
         start = bounds[b]
         stop = bounds[b + 1]
-        pair_code[b], pair_culprit[b] = add_pair_force_rows(start, stop, bodies, bodies.f, lists, model, guards,
-                                                            dissipative, True)
+        if dissipative:
+            desire_force_rows(start, stop, bodies, f, desire, routes, model.tau)  # overwrites its rows
+        else:
+            clear_rows(start, stop, f)
+        pair_code[b], pair_culprit[b] = store_pair_force_rows(start, stop, bodies, f, lists, model, guards,
+                                                              dissipative)
         if has_walls:
-            wall_code[b], wall_culprit[b], wall_hit[b] = add_wall_force_rows(
-                start, stop, bodies, bodies.f, lists, boundary, model, crossing_dt, dissipative, True)
+            wall_code[b], wall_culprit[b], wall_hit[b] = store_wall_force_rows(
+                start, stop, bodies, f, lists, boundary, model, crossing_dt, dissipative)
     for b in range(blocks):
         if pair_code[b] != STABLE:
             return bounds, pair_code[b], pair_culprit[b], -1
@@ -153,10 +161,10 @@ def total_forces_parallel(bodies, desire, routes, boundary, model, guards, lists
     built with ``incoming``): :func:`block_forces`, then the sums in the serial order. Returns
     ``(code, pedestrian, wall)`` of the guards, as the serial kernel does."""
     blocks = partial.shape[0]
-    bounds, code, culprit, wall = block_forces(bodies, boundary, model, guards, lists, blocks, dissipative,
-                                               crossing_dt)
+    bounds, code, culprit, wall = block_forces(bodies, desire, routes, boundary, model, guards, lists, blocks,
+                                               dissipative, crossing_dt)
     for b in prange(blocks):
-        sum_force_rows(bounds[b], bounds[b + 1], bodies, desire, routes, lists, model.tau, dissipative)
+        finish_boundary_rows(bounds[b], bounds[b + 1], bodies, desire, routes, lists, model.tau, dissipative)
     return code, culprit, wall
 
 
@@ -179,7 +187,8 @@ def forces_kick_drift_parallel(bodies, desire, routes, boundary, model, guards, 
     ``x_ref``.
     """
     blocks = partial.shape[0]
-    bounds, code, culprit, wall = block_forces(bodies, boundary, model, guards, lists, blocks, True, crossing_dt)
+    bounds, code, culprit, wall = block_forces(bodies, desire, routes, boundary, model, guards, lists, blocks, True,
+                                               crossing_dt)
     x = bodies.x
     v = bodies.v
     f = bodies.f
@@ -190,7 +199,7 @@ def forces_kick_drift_parallel(bodies, desire, routes, boundary, model, guards, 
     firsts = int_zeros(blocks)
     moved = bool_zeros(blocks)
     for b in prange(blocks):
-        sum_force_rows(bounds[b], bounds[b + 1], bodies, desire, routes, lists, model.tau, True)
+        finish_boundary_rows(bounds[b], bounds[b + 1], bodies, desire, routes, lists, model.tau, True)
         firsts[b], moved[b] = close_and_open_rows(bounds[b], bounds[b + 1], x, v, f, mass, active, h, dt, opening,
                                                   max_speed2, x_old, keep_old, x_ref, half_skin2, period)
     first_fast = lowest_found(firsts)

@@ -22,7 +22,8 @@ Upkeep          x_ref (N, 2) [m] positions at the last neighbour-list build, ski
 NeighborLists   ptr, index, shift [m]: the half pair list (CSR, rows in increasing partner);
                 wall_ptr, wall_index: walls per pedestrian; for the parallel pass in_ptr,
                 in_pair (the inverted pair list) and its buffers pair_force (P, 2), wall_force
-                (listed walls, 2), row_sum (N, 2) [N] (empty for a serial build)
+                (listed walls, 2), row_sum (N, 2) [N], boundary (N,) bool (empty for a
+                serial build)
 ==============  ==============================================================================
 
 :func:`model_record` builds the model from an :class:`~sfm_env.SFMParams`: a new scalar field of
@@ -48,7 +49,7 @@ Model = namedtuple("Model", MODEL_FIELDS)
 Guards = namedtuple("Guards", ("max_speed", "min_distance_fraction", "max_step", "limited"))
 Upkeep = namedtuple("Upkeep", ("x_ref", "skin"))
 NeighborLists = namedtuple("NeighborLists", ("ptr", "index", "shift", "wall_ptr", "wall_index", "in_ptr", "in_pair",
-                                             "pair_force", "wall_force", "row_sum"))
+                                             "pair_force", "wall_force", "row_sum", "boundary"))
 
 
 def model_record(params: SFMParams) -> Model:
