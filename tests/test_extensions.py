@@ -3,6 +3,7 @@ body stiffness (k_n2) and a scene with a round column before the door - plus the
 scene goes through."""
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pettingzoo
@@ -191,3 +192,47 @@ def test_a_scene_file_may_build_on_any_registered_scene(tmp_path):
 def test_an_unknown_scene_names_the_registered_ones():
     with pytest.raises(sfm_env.UnknownOption, match="bottleneck_column"):
         registry.scene_spec("nope")
+
+
+# ---------------------------------------------------------------------------- validated steps
+def test_a_scene_declares_its_validated_step_in_its_own_registration(monkeypatch):
+    """The recipe: a new scene with a validated step is one decorated builder; the env's default
+    step reads the declaration (nothing in stability.py names a scene)."""
+    from sfm_env.envs.scene_env import SceneEnv
+    from sfm_env.stability import PAPER_DT, ValidatedStep, validated_dt
+
+    monkeypatch.setattr(registry, "_SCENES", dict(registry._SCENES))  # the test scene leaves with the test
+
+    @registry.register_scene(name="test_room", description="a test room",
+                             validated_steps=(ValidatedStep(5e-4, "this test", k_n_min=1e5),))
+    def test_room(*, params=None, seed=0):
+        return sfm_env.scenarios.bottleneck(params=params, seed=seed, n_pedestrians=9)
+
+    assert validated_dt(scene_name="test_room", params=SFMParams())[0] == 5e-4
+    assert validated_dt(scene_name="test_room", params=SFMParams(k_n=5e4)) == (
+        PAPER_DT, "the paper's step (no larger step validated for this scene and parameters)")
+    env = type("TestRoomEnv", (SceneEnv,), {"scene_name": "test_room"})()
+    assert env.dt == 5e-4 and "k_n >= 100000" in env.dt_source and "this test" in env.dt_source
+    source = (Path(sfm_env.__file__).parent / "stability.py").read_text()
+    assert not any(f'"{name}"' in source for name in registry.scene_names())
+
+
+@pytest.mark.parametrize("params, density, covered", [
+    (SFMParams(), 7.0, True), (SFMParams(), 9.0, False), (SFMParams(k_t=2.5e5), 7.0, False),
+    (SFMParams(k_n2=1.0), 7.0, False), (SFMParams(k_n=1e4), 7.0, False),
+])
+def test_a_validated_step_covers_exactly_its_region(params, density, covered):
+    from sfm_env.stability import ValidatedStep
+
+    step = ValidatedStep(1e-3, "test", k_n_min=1e5, k_t_max=2.4e5, density_max=8.0)
+    scene = sfm_env.scenarios.corridor(params=params, density=density, length=8.0, width=4.0)
+    assert step.covers(params, scene) is covered
+    assert not step.covers(SFMParams(), sfm_env.scenarios.bottleneck(n_pedestrians=9))  # no period, no density
+    assert step.region == "k_n >= 100000, k_t <= 240000, k_n2 = 0, density < 8"
+
+
+def test_a_validated_step_must_be_declared_as_one():
+    with pytest.raises(sfm_env.InvalidParameter, match="ValidatedStep"):
+        registry.register_scene(name="bad", description="", validated_steps=[(1e-3, "k_n >= 1.2e5")])
+    with pytest.raises(sfm_env.InvalidParameter, match="dt"):
+        sfm_env.stability.ValidatedStep(-1.0, "negative")

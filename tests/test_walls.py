@@ -6,6 +6,7 @@ the time and the position - unless it rounds a free end (a jamb's tip) within it
 walls act through the signed distance: a centre pushed beyond the line is pushed back.
 """
 import math
+import re
 
 import numpy as np
 import pytest
@@ -178,6 +179,22 @@ def test_a_centre_a_radius_beyond_a_one_sided_wall_is_unstable():
     with pytest.raises(sfm_env.SimulationUnstable, match="beyond the line of one-sided wall 0") as caught:
         sim.run(0.1)
     assert caught.value.wall == 0
+
+
+@pytest.mark.parametrize("k_n2", [0.0, 5e6])
+def test_the_diagnosis_of_a_centre_pushed_beyond_a_wall_states_the_walls_whole_push(k_n2):
+    """The hint names the wall's push when the centre reaches its line, A e^(R/B) + (k_n + k_n2 R) R:
+    every position-dependent term (once written without k_n2)."""
+    from sfm_env.kernels.forces import UNSTABLE_OVERLAP
+
+    p = SFMParams(k_t=0.0, k_n2=k_n2)
+    scene = single_pedestrian(params=p, position=(0.0, 0.5), walls=[((-5.0, 0.0), (5.0, 0.0))], wall_sides=[1],
+                              max_initial_overlap=None)
+    sim = sfm_env.Simulator(scene, dt=1e-6)
+    sim.bodies.x[0] = (0.0, -0.3)  # a centre more than its radius beyond the line, as a crowd can push it
+    push = p.A * math.exp(p.radius / p.B) + (p.k_n + p.k_n2 * p.radius) * p.radius
+    with pytest.raises(sfm_env.SimulationUnstable, match=re.escape(f"is {push:.3g} N")):
+        sim.report_instability(0, UNSTABLE_OVERLAP, 0)
 
 
 @pytest.mark.parametrize("bad", [[2], [0.5], ["left"], [True], 1, [1, 1]])

@@ -15,6 +15,7 @@ from . import stability
 from .stability import LocalSteps
 from .kernels.bookkeeping import rebuild
 from .kernels.force_pass import compute_forces
+from .kernels.force_law import normal_magnitude
 from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, UNSTABLE_STIFF,
                              WALL_CROSSING, desire_forces)
 from .kernels.geometry import ON_LINE
@@ -676,8 +677,9 @@ class Simulator:
         suggested = stability.suggest_dt(self, failed_dt=self.dt)
         where = f"at ({x[0]:.6g}, {x[1]:.6g}) m"
         hint = None
-        p = self.scene.params
-        wall_push = p.A * math.exp(p.radius / p.B) + p.k_n * p.radius  # a wall's force at d = 0 [N]
+        # a wall's force on it when its centre reaches the line (d = 0, overlap R): every
+        # position-dependent term, from the kernels' own law [N]
+        wall_push = float(normal_magnitude(float(self.bodies.radius[culprit]), self.model))
         if code == WALL_CROSSING:
             reason = (f"its centre crossed {self.scene.describe_wall(wall)} in this step and is now "
                       f"{where}, beyond it (the projection rule would push it further out: the escape would be "
@@ -693,7 +695,7 @@ class Simulator:
                 suggested = self.dt
                 hint = (f"dt = {self.dt:.3g} s is within the stability estimate of this state ({limit:.3g} s): "
                         f"the crowd pushed it through the wall, and a smaller step will not help - a wall's push "
-                        f"is bounded (A e^(R/B) + k_n R = {wall_push:.3g} N when the centre reaches the line). "
+                        f"is bounded ({wall_push:.3g} N when the centre reaches the line: social plus body force at overlap R). "
                         f"Make walls with nothing walkable behind them one-sided (Scene(wall_sides=...), "
                         f"docs/model.md 'Walls'), or lower the desired speed or the density: in this model the "
                         f"crowd's pressure exceeds what the wall can hold")
@@ -711,8 +713,8 @@ class Simulator:
             else:
                 suggested = self.dt
                 hint = (f"dt = {self.dt:.3g} s is within the stability estimate of this state ({limit:.3g} s): "
-                        f"the crowd pushed it into the wall, whose push at the line is A e^(R/B) + k_n R = "
-                        f"{wall_push:.3g} N; lower the density or the desired speed, or stiffen the body force (k_n)")
+                        f"the crowd pushed it into the wall, whose push at the line (social plus body force at "
+                        f"overlap R) is {wall_push:.3g} N; lower the density or the desired speed, or stiffen the body force (k_n)")
         elif code == UNSTABLE_OVERLAP and wall >= 0:
             reason = (f"centre on the line of {self.scene.describe_wall(wall)} (within {ON_LINE:g} m: no normal "
                       f"is defined), or more than its radius beyond a one-sided wall or inside an obstacle "

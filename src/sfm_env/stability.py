@@ -210,36 +210,75 @@ def theoretical_dt_limit(*, params, integrator: str, overlap: float, contacts: i
     return stable_dt_limit(omega2=contacts * stiffness * w, damping=damping)
 
 
-#: the largest velocity-Verlet steps validated inside the accuracy noise (docs/accuracy.md,
-#: "Speed vs accuracy" and "Caveat found by the full reproduction"), by scene family and parameter
-#: region: (scene names, condition, dt [s], evidence)
-VALIDATED_STEPS = (
-    (("bottleneck", "bottleneck_column"), "k_n >= 1.2e5 and k_t <= 2.4e5", 1e-3,
-     "1 ms vs 1e-4 over the full evacuation grid: chi-square 12.2/7 (k_n = 1.2e5) and 8.3/7 (1.2e6)"),
-    (("corridor",), "k_t <= 2.4e5 and density < 8", 1e-3,
-     "1 ms vs 1e-4 for the softest, densest runs (rho = 7, 9, k_n = 0): v_x, degree, overlap, flow to 3-4 digits"),
-    (("corridor",), "k_t <= 2.4e5 and density >= 8", 2.5e-4, "1 ms is unstable in the start transient at rho >= 8"),
-)
 PAPER_DT = 1e-4
 
 
+@dataclass(frozen=True)
+class ValidatedStep:
+    """A velocity-Verlet step ``dt`` [s] validated inside the accuracy noise against the paper's
+    1e-4 s for a region of a scene's parameters; a scene declares its own
+    (``register_scene(..., validated_steps=...)``) with the evidence's location.
+
+    The region: ``k_n >= k_n_min`` [kg/s^2], ``k_t <= k_t_max`` [kg/(m s)], ``k_n2 <= k_n2_max``
+    [kg/(m s^2)] (no step above the paper's was validated with the overlap-dependent stiffness, so
+    the default 0 keeps it out), and, for a periodic scene, a global density
+    ``N / (period x width)`` in ``[density_min, density_max)`` [p/m^2] (a region with a density bound
+    never covers a scene without a period).
+    """
+
+    dt: float
+    evidence: str  # where the evidence is and what it showed
+    k_n_min: float = 0.0
+    k_t_max: float = math.inf
+    k_n2_max: float = 0.0
+    density_min: float = 0.0
+    density_max: float = math.inf
+
+    def __post_init__(self):
+        require_positive("ValidatedStep.dt", self.dt, "s")
+
+    @property
+    def region(self) -> str:
+        """The region in words, e.g. ``"k_n >= 1.2e5, k_t <= 2.4e5"``."""
+        parts = [f"k_n >= {self.k_n_min:g}"] if self.k_n_min > 0.0 else []
+        if self.k_t_max < math.inf:
+            parts.append(f"k_t <= {self.k_t_max:g}")
+        parts.append("k_n2 = 0" if self.k_n2_max == 0.0 else f"k_n2 <= {self.k_n2_max:g}")
+        if self.density_min > 0.0:
+            parts.append(f"density >= {self.density_min:g}")
+        if self.density_max < math.inf:
+            parts.append(f"density < {self.density_max:g}")
+        return ", ".join(parts)
+
+    def covers(self, params, scene=None) -> bool:
+        """Whether ``params`` (and the built ``scene``'s density, where the region bounds it) lie in
+        the region."""
+        if params.k_n < self.k_n_min or params.k_t > self.k_t_max or params.k_n2 > self.k_n2_max:
+            return False
+        if self.density_min > 0.0 or self.density_max < math.inf:
+            density = periodic_density(scene)
+            return density is not None and self.density_min <= density < self.density_max
+        return True
+
+
+def periodic_density(scene) -> float | None:
+    """Global density ``N / (period x width)`` [p/m^2] of a periodic scene (width from its y
+    bounds), None for a scene without a period (or None)."""
+    if scene is None or not scene.periodic_x or not scene.bounds:
+        return None
+    (_, _), (y0, y1) = scene.bounds
+    return scene.n_pedestrians / (scene.periodic_x * (y1 - y0))
+
+
 def validated_dt(*, scene_name: str, params, scene=None) -> tuple[float, str]:
-    """``(dt [s], why)``: the largest step validated inside the accuracy noise for this registered
-    scene and parameter region (:data:`VALIDATED_STEPS`), else the paper's 1e-4 s (soft crowds
-    at high v_d, stiff friction, the overlap-dependent stiffness and scenes not studied: none was
-    validated at a larger step)."""
-    density = None
-    if scene is not None and scene.periodic_x:
-        (_, _), (y0, y1) = scene.bounds if scene.bounds else ((0.0, 0.0), (0.0, 1.0))
-        density = scene.n_pedestrians / (scene.periodic_x * (y1 - y0))
-    for names, condition, dt, evidence in VALIDATED_STEPS:
-        if scene_name not in names or params.k_n2 != 0.0 or params.k_t > 2.4e5:
-            continue
-        if "k_n >= 1.2e5" in condition and params.k_n < 1.2e5:
-            continue
-        if "density < 8" in condition and (density is None or density >= 8.0):
-            continue
-        if "density >= 8" in condition and (density is None or density < 8.0):
-            continue
-        return dt, f"validated for {names[0]} with {condition}: {evidence}"
+    """``(dt [s], why)``: the first of the registered scene's declared :class:`ValidatedStep` whose
+    region covers ``params`` (and the built ``scene``), else the paper's 1e-4 s (soft crowds at high
+    v_d, stiff friction, the overlap-dependent stiffness and scenes not studied: none was validated
+    at a larger step). A name that is not a registered scene (a scene file's) gets 1e-4 s."""
+    from .scenarios.registry import registered_scene
+
+    spec = registered_scene(scene_name)
+    for step in spec.validated_steps if spec is not None else ():
+        if step.covers(params, scene):
+            return step.dt, f"validated for {scene_name} with {step.region}: {step.evidence}"
     return PAPER_DT, "the paper's step (no larger step validated for this scene and parameters)"

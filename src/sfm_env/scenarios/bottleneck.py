@@ -16,6 +16,7 @@ from ..errors import (InvalidParameter, reject_unknown_options, require_at_most,
 from ..geometry import Route
 from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
 from ..scene import Door, Reinjection, Scene
+from ..stability import ValidatedStep
 from .registry import register_scene
 from ..kernels.ieee_math import norm_of
 
@@ -67,10 +68,17 @@ def bottleneck_walls(*, room_size: float = ROOM_SIZE, door_width: float = DOOR_W
     ]
 
 
+#: the steps validated for the bottleneck family (this scene and the column bottleneck)
+STIFF_CROWD_STEPS = (
+    ValidatedStep(1e-3, "docs/accuracy.md, 'Speed vs accuracy': 1 ms vs 1e-4 over the full evacuation grid, "
+                        "chi-square 12.2/7 (k_n = 1.2e5) and 8.3/7 (1.2e6)", k_n_min=1.2e5, k_t_max=2.4e5),
+)
+
+
 @register_scene(name="bottleneck", env_id="sfm_env/Bottleneck-v0",
                 description="A 20 m x 20 m room with a 0.92 m door; 225 pedestrians (``n_pedestrians``) start on a "
                             "lattice and leave through the door. Agents terminate when their centre crosses x = 20 m.",
-                env_defaults={"max_cycles": 3000, "reward": "time"})
+                env_defaults={"max_cycles": 3000, "reward": "time"}, validated_steps=STIFF_CROWD_STEPS)
 @reject_unknown_options
 def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians: int = 225,
                reinject: bool = False, door_width: float = DOOR_WIDTH, wall_model: str = "projection",

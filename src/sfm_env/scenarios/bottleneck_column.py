@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import InvalidParameter, reject_unknown_options, require_finite, require_positive
 from ..params import SFMParams
 from ..scene import Scene
-from .bottleneck import DOOR_WIDTH, ROOM_SIZE, bottleneck
+from .bottleneck import DOOR_WIDTH, ROOM_SIZE, STIFF_CROWD_STEPS, bottleneck
 from .registry import register_scene
 from ..kernels.ieee_math import norm_of
 
@@ -25,7 +25,7 @@ START_CLEARANCE = 0.05  # gap [m] between the column and a start position moved 
 @register_scene(name="bottleneck_column", env_id="sfm_env/BottleneckColumn-v0",
                 description="The paper's bottleneck (20 m x 20 m room, 0.92 m door, 225 pedestrians) with a round "
                             "column of ``column_diameter`` centred ``column_distance`` before the door.",
-                env_defaults={"max_cycles": 3000, "reward": "time"})
+                env_defaults={"max_cycles": 3000, "reward": "time"}, validated_steps=STIFF_CROWD_STEPS)
 @reject_unknown_options
 def bottleneck_column(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians: int = 225,
                       column_diameter: float = COLUMN_DIAMETER, column_distance: float = COLUMN_DISTANCE,

@@ -13,6 +13,7 @@ from ..errors import (InvalidParameter, reject_unknown_options, require_at_most,
 from ..geometry import Direction
 from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
 from ..scene import MAX_COORDINATE, MAX_PEDESTRIANS, Scene
+from ..stability import ValidatedStep
 from .registry import register_scene
 
 LENGTH = 28.0  # corridor period [m]
@@ -32,10 +33,19 @@ def corridor_lattice(*, n: int, length: float, width: float, rng: np.random.Gene
     return np.c_[gx.ravel(), gy.ravel()][:n] + rng.uniform(-jitter, jitter, (n, 2))
 
 
+#: the steps validated for the corridor (docs/accuracy.md)
+CORRIDOR_STEPS = (
+    ValidatedStep(1e-3, "docs/accuracy.md: 1 ms vs 1e-4 for the softest, densest runs (rho = 7, 9, k_n = 0): "
+                        "v_x, degree, overlap, flow to 3-4 digits", k_t_max=2.4e5, density_max=8.0),
+    ValidatedStep(2.5e-4, "docs/accuracy.md: 1 ms is unstable in the start transient at rho >= 8",
+                  k_t_max=2.4e5, density_min=8.0),
+)
+
+
 @register_scene(name="corridor", env_id="sfm_env/Corridor-v0",
                 description="A 28 m x 22 m corridor, periodic in x, everyone heading +x at global density ``density`` "
                             "(p/m^2). Without exits an episode only truncates.",
-                env_defaults={"max_cycles": 500, "reward": "progress"})
+                env_defaults={"max_cycles": 500, "reward": "progress"}, validated_steps=CORRIDOR_STEPS)
 @reject_unknown_options
 def corridor(*, params: SFMParams | None = None, density: float = 1.0, seed: int = 0,
              length: float = LENGTH, width: float = WIDTH, wall_model: str = "projection",

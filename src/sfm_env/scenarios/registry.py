@@ -5,13 +5,17 @@ the PettingZoo ids, the sweeps' experiments (``scene=NAME``) and the docs all re
 A new scene is one module in :mod:`sfm_env.scenarios` with a decorated builder::
 
     @register_scene(name="bottleneck_column", env_id="sfm_env/BottleneckColumn-v0",
-                    description="...", env_defaults={"max_cycles": 3000})
+                    description="...", env_defaults={"max_cycles": 3000},
+                    validated_steps=(ValidatedStep(1e-3, "docs/accuracy.md ...", k_n_min=1.2e5),))
     @reject_unknown_options
     def bottleneck_column(*, params=None, seed=0, ...) -> Scene: ...
 
 (the package imports every module it holds, so nothing else needs an edit). A builder is
 keyword-only, takes ``params`` (an :class:`~sfm_env.SFMParams` or None) and ``seed``, and its
-other keyword arguments are the scene's options, with their defaults.
+other keyword arguments are the scene's options, with their defaults. ``validated_steps`` are
+the larger-than-paper steps validated for the scene (:class:`sfm_env.stability.ValidatedStep`,
+each with its parameter region and the evidence's location): the envs' default step reads them
+(:func:`sfm_env.stability.validated_dt`); a scene that declares none runs at the paper's 1e-4 s.
 """
 from __future__ import annotations
 
@@ -31,6 +35,7 @@ class SceneSpec:
     env_id: str | None
     description: str
     env_defaults: dict = field(default_factory=dict)
+    validated_steps: tuple = ()  # of sfm_env.stability.ValidatedStep, tried in order
 
     @property
     def options(self) -> dict:
@@ -46,13 +51,23 @@ class SceneSpec:
 _SCENES: dict[str, SceneSpec] = {}
 
 
-def register_scene(*, name: str, description: str, env_id: str | None = None, env_defaults: dict | None = None):
-    """Decorator: register a scene builder under ``name`` (and, with ``env_id``, as a PettingZoo env)."""
+def register_scene(*, name: str, description: str, env_id: str | None = None, env_defaults: dict | None = None,
+                   validated_steps=()):
+    """Decorator: register a scene builder under ``name`` (and, with ``env_id``, as a PettingZoo env),
+    with the steps validated for it (:class:`sfm_env.stability.ValidatedStep`, first match wins)."""
+    from ..stability import ValidatedStep
+
+    validated_steps = tuple(validated_steps)
+    for step in validated_steps:
+        if not isinstance(step, ValidatedStep):
+            raise InvalidParameter(f"scene {name!r}: validated_steps must be sfm_env.stability.ValidatedStep, "
+                                   f"got {step!r}")
+
     def decorator(builder):
         if name in _SCENES and _SCENES[name].builder is not builder:
             raise InvalidParameter(f"scene {name!r} is registered twice")
         _SCENES[name] = SceneSpec(name=name, builder=builder, env_id=env_id, description=description,
-                                  env_defaults=dict(env_defaults or {}))
+                                  env_defaults=dict(env_defaults or {}), validated_steps=validated_steps)
         return builder
 
     return decorator
@@ -68,6 +83,14 @@ def scene_spec(name: str) -> SceneSpec:
     if not isinstance(name, str) or name not in _SCENES:
         raise UnknownOption(f"unknown scene {name!r}; registered scenes: {scene_names()}")
     return _SCENES[name]
+
+
+def registered_scene(name) -> SceneSpec | None:
+    """The registered scene ``name``, or None (a scene file's name, say); the built-in scenes are
+    registered on first use."""
+    import sfm_env.scenarios  # noqa: F401  (imports every scene module: each registers itself)
+
+    return _SCENES.get(name) if isinstance(name, str) else None
 
 
 def build_scene(name: str, *, params=None, seed: int = 0, **options):
