@@ -4,7 +4,7 @@
     python baselines/policy_behaviour.py --task stiff --cem runs/cem-stiff
     python baselines/policy_behaviour.py --task stiff --density 3 0.3      # DensityAwarePolicy(3, 0.3)
 
-Runs the policy on held-out seeds (``rl_tasks.EVAL_SEEDS``, the first ``--seeds``) until 80 % are out
+Runs the policy on held-out seeds (the task's test seeds, the first ``--seeds``) until 80 % are out
 and bins every agent decision by the agent's distance to the door's nearest point (observation
 column ``TARGET_DISTANCE``). Per bin: the number of decisions, the desired speed as a multiple of
 v_d (the plain SFM: x1.00), the mean |heading offset| from the direction to the door [deg] (the
@@ -24,8 +24,7 @@ import sfm_env
 from sfm_env.envs.observations import LOCAL_DENSITY, PREFERRED_SPEED, TARGET_DISTANCE, TARGET_VECTOR
 from sfm_env.envs.task import RESIDUAL_HEADING
 from sfm_env.policies import DensityAwarePolicy, DesireForcePolicy
-
-import rl_tasks
+from sfm_env.tasks import get_task, task_names
 
 BINS = (0.0, 1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 30.0)  # distance to the door [m]
 
@@ -33,7 +32,7 @@ BINS = (0.0, 1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 30.0)  # distance to the door [m]
 def decisions(policy, task: str, seeds, action_mode: str, fraction: float = 0.8) -> np.ndarray:
     """Rows (distance [m], density [p/m^2], speed / v_d, heading offset [rad], outward sign) of every
     agent decision until ``fraction`` of the crowd is out, over ``seeds``."""
-    env = sfm_env.envs.make(rl_tasks.ENV_ID, **rl_tasks.task_kwargs(task, action_mode=action_mode))
+    env = sfm_env.envs.make(task=task, action_mode=action_mode)
     rows = []
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
@@ -75,7 +74,7 @@ def table(rows: np.ndarray) -> list[dict]:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--task", choices=sorted(rl_tasks.TASKS), default="stiff")
+    ap.add_argument("--task", choices=task_names(), default="stiff")
     ap.add_argument("--ppo", type=Path, default=None, help="folder of a train_ppo.py run (its final model)")
     ap.add_argument("--cem", type=Path, default=None, help="folder of a train_cem.py run")
     ap.add_argument("--density", type=float, nargs=2, default=None, metavar=("THRESHOLD", "FACTOR"),
@@ -83,7 +82,7 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=2, help="how many of the held-out seeds")
     ap.add_argument("--json", type=Path, default=None, help="also write the table here")
     args = ap.parse_args(argv)
-    seeds = rl_tasks.EVAL_SEEDS[:args.seeds]
+    seeds = get_task(args.task).test_seeds[:args.seeds]
     if args.ppo:
         from policy_benchmark import ppo_policy
 

@@ -34,11 +34,11 @@ def shared_return(env, policy, seeds) -> float:
 
 
 def train(*, n_pedestrians=40, horizon=100, iterations=6, population=10, elite=0.3, sigma=0.5, seeds=(0, 1),
-          desired_speed=2.0, seed=0, log=print, env_kwargs=None):
-    """CEM on the bottleneck (``env_kwargs``: a benchmark task's settings, :mod:`rl_tasks`, instead
+          desired_speed=2.0, seed=0, log=print, env_kwargs=None, env_id="sfm_env/Bottleneck-v0"):
+    """CEM on ``env_id`` (``env_kwargs``: a benchmark task's settings, :mod:`sfm_env.tasks`, instead
     of ``n_pedestrians``/``desired_speed``); returns ``(default score, best score, best params)``."""
     settings = dict(n_pedestrians=n_pedestrians, desired_speed=desired_speed) if env_kwargs is None else env_kwargs
-    env = sfm_env.envs.make("sfm_env/Bottleneck-v0", **{**settings, "max_cycles": horizon, "reward": "shared"})
+    env = sfm_env.envs.make(env_id, **{**settings, "max_cycles": horizon, "reward": "shared"})
     scale = np.maximum(np.abs(env.obs_high.astype(float)), 1e-6)
     size = LinearPolicy.n_params(len(scale))
     rng = np.random.default_rng(seed)
@@ -71,18 +71,20 @@ def main(argv=None):
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--desired-speed", type=float, default=2.0)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--task", default=None, help="a benchmark task of rl_tasks.py (its env settings)")
+    parser.add_argument("--task", default=None, help="a task of sfm_env.tasks (its env and settings)")
     parser.add_argument("--out", default=None, help="folder for params.npy and result.json")
     args = parser.parse_args(argv)
-    env_kwargs = None
+    env_kwargs, env_id = None, "sfm_env/Bottleneck-v0"
     if args.task:
-        import rl_tasks
+        from sfm_env.tasks import get_task
 
-        env_kwargs = {k: v for k, v in rl_tasks.task_kwargs(args.task).items() if k != "max_cycles"}
+        task = get_task(args.task)
+        env_kwargs, env_id = {k: v for k, v in task.kwargs().items() if k != "max_cycles"}, task.env_id
     t0 = time.perf_counter()
     baseline, best, params = train(n_pedestrians=args.n_pedestrians, horizon=args.horizon, iterations=args.iterations,
                                    population=args.population, sigma=args.sigma, seeds=args.seeds,
-                                   desired_speed=args.desired_speed, seed=args.seed, env_kwargs=env_kwargs)
+                                   desired_speed=args.desired_speed, seed=args.seed, env_kwargs=env_kwargs,
+                                   env_id=env_id)
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

@@ -6,16 +6,19 @@
 
 Needs the ``[rl]`` extra (``pip install 'sfm_env[rl]'``, CPU build of torch first).
 
-Set-up: ``sfm_env.make_vec`` (B scenes of the task, :mod:`rl_tasks`) -> :func:`sfm_env.rl.sb3.sb3_vec_env`
-(B x 225 agent slots) -> ``VecNormalize`` (observations and rewards) -> ``PPO("MlpPolicy")``.
+Set-up: ``sfm_env.make_vec(task=...)`` (B scenes of the task, :mod:`sfm_env.tasks`) ->
+:func:`sfm_env.rl.sb3.sb3_vec_env` (B x 225 agent slots; B x 10 for ``guides``) -> ``VecNormalize``
+(observations and rewards) -> ``PPO("MlpPolicy")``.
 Actions are ``action_mode="residual"``: zero is the plain SFM, so the policy starts at the SFM with
 a small exploration noise (``log_std_init``). Rewards: ``shared`` (every agent gets minus the
 crowd's time inside: the evacuation objective) or ``time`` (minus one's own time inside: selfish).
 
-Every ``--eval-every`` agent decisions the deterministic policy is scored on the task's held-out
-seeds (``rl_tasks.EVAL_SEEDS``) by its evacuation time; the curve (decisions, wall time, t_e) goes
-to ``<out>/curve.csv``, the model and the normalisation to ``<out>/model.zip`` and
-``<out>/vecnormalize.pkl``, the best evaluation's to ``<out>/best_*``, a summary to ``<out>/result.json``.
+Every ``--eval-every`` agent decisions the deterministic policy is scored on the task's
+validation seeds (``--eval-on validation``, default; the test seeds are for the final table) by its
+evacuation time; the curve (decisions, wall time, t_e) goes to ``<out>/curve.csv``, the model and
+the normalisation to ``<out>/model.zip`` and ``<out>/vecnormalize.pkl``, the best evaluation's to
+``<out>/best_*`` (a selection on the validation seeds), a summary to ``<out>/result.json``. A folder
+is a policy for ``sfm-env evaluate --policy ppo:FOLDER`` (:func:`sfm_env.rl.sb3.load_ppo_policy`).
 """
 from __future__ import annotations
 
@@ -28,22 +31,8 @@ from pathlib import Path
 import numpy as np
 
 import sfm_env
-from sfm_env.policies import BatchPolicy
-
-import rl_tasks
-
-
-class SB3Policy(BatchPolicy):
-    """A trained SB3 model as an sfm_env policy (observations normalised as in training)."""
-
-    def __init__(self, model, normalizer):
-        self.model = model
-        self.normalizer = normalizer
-
-    def act(self, observations):
-        obs = self.normalizer.normalize_obs(np.asarray(observations, np.float32))
-        actions, _ = self.model.predict(obs, deterministic=True)
-        return actions
+from sfm_env.rl.sb3 import PPO_ACTION_MODE, SB3Policy  # noqa: F401  (SB3Policy: for older imports)
+from sfm_env.tasks import get_task, task_names
 
 
 def build(args):
@@ -52,8 +41,8 @@ def build(args):
 
     from sfm_env.rl.sb3 import sb3_vec_env
 
-    kwargs = rl_tasks.task_kwargs(args.task, action_mode="residual", reward=args.reward)
-    vec = sfm_env.make_vec(rl_tasks.ENV_ID, num_envs=args.scenes, seed=0, **kwargs)
+    vec = sfm_env.make_vec(task=args.task, num_envs=args.scenes, seed=0, action_mode=PPO_ACTION_MODE,
+                           reward=args.reward)
     venv = VecNormalize(sb3_vec_env(vec), norm_obs=True, norm_reward=True, gamma=args.gamma)
     model = PPO("MlpPolicy", venv, n_steps=args.n_steps, batch_size=args.batch_size, n_epochs=args.epochs,
                 learning_rate=args.learning_rate, gamma=args.gamma, gae_lambda=0.95, clip_range=0.2,
@@ -65,7 +54,7 @@ def build(args):
 def evaluate_policy(model, venv, task, seeds):
     venv.training = False
     try:
-        return rl_tasks.score(SB3Policy(model, venv), task, seeds=seeds, action_mode="residual")
+        return get_task(task).score(SB3Policy(model, venv), seeds=seeds)
     finally:
         venv.training = True
 
@@ -79,7 +68,7 @@ def train(args) -> dict:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     model, venv = build(args)
-    seeds = rl_tasks.EVAL_SEEDS[:args.eval_seeds]
+    seeds = get_task(args.task).seeds(args.eval_on)[:args.eval_seeds]
     curve = []
     start = time.perf_counter()
     best = {"mean": np.inf}
@@ -121,7 +110,8 @@ def train(args) -> dict:
     model.save(out / "model.zip")
     venv.save(str(out / "vecnormalize.pkl"))
     total = time.perf_counter() - start
-    result = {"task": args.task, "reward": args.reward, "decisions": int(model.num_timesteps),
+    result = {"task": args.task, "reward": args.reward, "action_mode": PPO_ACTION_MODE,
+              "eval_seeds": list(seeds), "decisions": int(model.num_timesteps),
               "wall_s": round(total, 1), "best": best, "final": curve[-1], "args": vars(args)}
     (out / "result.json").write_text(json.dumps(result, indent=1, default=str))
     print(json.dumps({k: result[k] for k in ("task", "reward", "decisions", "wall_s")}), flush=True)
@@ -130,7 +120,7 @@ def train(args) -> dict:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--task", choices=sorted(rl_tasks.TASKS), default="stiff")
+    ap.add_argument("--task", choices=task_names(), default="stiff")
     ap.add_argument("--reward", choices=("shared", "time"), default="shared")
     ap.add_argument("--decisions", type=float, default=20e6, help="agent decisions of training (SB3 timesteps)")
     ap.add_argument("--scenes", type=int, default=4, help="scenes stepped together (B); slots = B x 225")
@@ -141,7 +131,9 @@ def main(argv=None):
     ap.add_argument("--gamma", type=float, default=0.99)
     ap.add_argument("--log-std-init", type=float, default=-1.0)
     ap.add_argument("--eval-every", type=float, default=2e6, help="agent decisions between evaluations")
-    ap.add_argument("--eval-seeds", type=int, default=10)
+    ap.add_argument("--eval-seeds", type=int, default=10, help="how many of the --eval-on seeds")
+    ap.add_argument("--eval-on", choices=("validation", "test"), default="validation",
+                    help="the seed set of the learning curve (and of best_model.zip's selection)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1, help="torch threads (1: two runs share the 2 cores)")
     ap.add_argument("--out", default="runs/ppo")

@@ -16,11 +16,12 @@ from .simulator import Simulator
 from . import envs  # registers the PettingZoo ids (sfm_env/Bottleneck-v0, ...)
 from .evaluation import evaluate
 from .vector import make_vec
+from . import tasks
 
 __version__ = "0.1.0"
 
 __all__ = [
     "SFMParams", "Scene", "Simulator", "Route", "Direction", "Reinjection", "scenarios",
     "SFMError", "InvalidParameter", "UnknownOption", "SimulationUnstable", "PolicyError", "__version__",
-    "envs", "evaluate", "make_vec",
+    "envs", "evaluate", "make_vec", "tasks",
 ]

@@ -143,11 +143,21 @@ POLICIES = {"desire": DesireForcePolicy, "random": RandomPolicy, "density": Dens
             "constant": ConstantSpeedPolicy}
 
 
+#: ``make_policy("ppo:FOLDER")``: a trained PPO folder (:func:`sfm_env.rl.sb3.load_ppo_policy`)
+PPO_PREFIX = "ppo:"
+
+
 def make_policy(name: str, **kwargs) -> BatchPolicy:
-    """A policy by name - ``"desire"`` (default), ``"random"``, ``"density"``, ``"constant"`` - or
-    ``"module:Class"`` / ``"path/to/file.py:Class"`` for your own (any object with ``act``)."""
+    """A policy by name - ``"desire"`` (default), ``"random"``, ``"density"``, ``"constant"`` -,
+    ``"ppo:FOLDER"`` for a trained PPO folder of ``baselines/train_ppo.py`` (``kwargs``: ``best=True``
+    for its best model; needs the ``[rl]`` extra, loaded only then), or ``"module:Class"`` /
+    ``"path/to/file.py:Class"`` for your own (any object with ``act``)."""
     if not isinstance(name, str):
         raise InvalidParameter(f"policy must be a name or 'module:Class', got {name!r}")
+    if name.startswith(PPO_PREFIX):
+        from .rl.sb3 import load_ppo_policy
+
+        return load_ppo_policy(name[len(PPO_PREFIX):], **kwargs)
     if ":" in name:
         return _import_policy(name)(**kwargs)
     if name not in POLICIES:

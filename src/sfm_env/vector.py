@@ -21,6 +21,7 @@ from numba.typed import List
 import gymnasium
 from gymnasium.vector.utils import batch_space
 
+from .envs.crowd import background_actions, merged_desire
 from .envs.task import describe_value, real_array
 from .errors import InvalidParameter, InvalidType, require_integer, require_positive, require_seed
 from .kernels.integrators import VELOCITY_VERLET
@@ -299,6 +300,12 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
     ``infos["_final_obs"]``). Scene seeds: ``seed, seed + 1, ...`` at the first reset, then the next
     integers, one per new episode.
 
+    Learners inside a crowd: with the env's ``controlled=k`` (or a fraction, or indices;
+    :mod:`sfm_env.envs.crowd`) only k pedestrians per scene are agents: ``num_envs = B k``, slot
+    ``b k + j`` is learner j of scene b, pedestrian ``controlled_indices[b, j]`` (chosen from the scene's
+    seed, as the PettingZoo env chooses them; ``infos["pedestrians"]``); the others are driven by the
+    env's ``background`` (default the plain SFM), and a scene ends when none of its learners is alive.
+
     Parameters: ``env_id`` (an sfm_env id) and its keyword arguments; ``num_envs`` B (scenes);
     ``seed``; ``parallel`` spreads the scenes (and their observations) over the cores;
     ``on_unstable``: ``"truncate"`` (default: the scene ends, ``infos["unstable"]``) or ``"raise"``
@@ -325,7 +332,12 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
                                    "chooses its steps per scene: use the PettingZoo env)")
         _refuse_capped(self.template.integrator)
         self.task = self.template.task
+        self.background = self.template.background
+        self.background_task = self.template.background_task
+        #: learners per scene (k; every pedestrian when the env has no ``controlled``)
         self.n_agents = len(self.template.possible_agents)
+        #: pedestrians per scene (N)
+        self.n_pedestrians = self.template.task.n_agents
         self.num_envs = self.n_scenes * self.n_agents
         self.single_observation_space = self.task.observation_space
         self.single_action_space = self.task.action_space
@@ -345,12 +357,15 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         sims = [self.template.new_simulator(s, parallel=False) for s in seeds]
         self.batch = BatchedSimulator.from_simulators(sims, parallel=self.parallel)
         self.seeds = np.array(seeds)
-        self.alive = np.ones((self.n_scenes, self.n_agents), dtype=bool)
+        #: (B, k) pedestrian index of every learner slot (``np.arange(N)`` per scene without ``controlled``)
+        self.controlled_indices = np.stack([self.template._choose_controlled(s) for s in seeds])
+        self._scene_rows = np.arange(self.n_scenes)[:, None]
+        self.alive = np.ones((self.n_scenes, self.n_pedestrians), dtype=bool)  # every pedestrian
         self.cycles = np.zeros(self.n_scenes, np.int64)
         self.default_speed = np.stack([sim.scene.desired_speeds for sim in sims])
         self._last = self._observe()
-        return self._last.reshape(self.num_envs, -1).copy(), {"alive": self.alive.ravel().copy(),
-                                                             "seeds": self.seeds.copy()}
+        return self._slots(self._last).reshape(self.num_envs, -1).copy(), self._infos(
+            {"alive": self._slots(self.alive).ravel().copy(), "seeds": self.seeds.copy()})
 
     def step(self, actions):
         """One control step of every scene: ``actions`` exactly (B N, 2) real numbers, row b N + i the
@@ -360,18 +375,34 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         observations and rewards)."""
         if self.batch is None:
             raise InvalidParameter("call reset() before step()")
-        b_n = (self.n_scenes, self.n_agents)
+        b_n = (self.n_scenes, self.n_pedestrians)
         values = real_array(actions)
         if values is None or values.shape != (self.num_envs, 2):
             error = InvalidType if values is None else InvalidParameter
-            raise error(f"actions must be a ({self.num_envs}, 2) array of real numbers (row b N + i: agent ped_i of "
-                        f"scene b; {self.single_action_space} per row), got {describe_value(actions)}")
-        actions = values.reshape(b_n + (2,))
+            raise error(f"actions must be a ({self.num_envs}, 2) array of real numbers (row b k + j: learner j of "
+                        f"scene b, k = {self.n_agents}; {self.single_action_space} per row), got "
+                        f"{describe_value(actions)}")
         task, batch, template = self.task, self.batch, self.template
-        given = self.alive.copy()
-        values = task.check_actions(np.where(given[..., None], actions, np.nan), given,
-                                    lambda b, i: f"scene {b} ped_{i}")
-        speed, heading, mode = task.desire(values, given, self.default_speed, self._target_directions)
+        if self.template.controlled is None:
+            actions = values.reshape(b_n + (2,))
+            given = self.alive.copy()
+        else:
+            actions = np.full(b_n + (2,), np.nan)
+            actions[self._scene_rows, self.controlled_indices] = values.reshape(self.n_scenes, self.n_agents, 2)
+            given = np.zeros(b_n, dtype=bool)
+            given[self._scene_rows, self.controlled_indices] = self._slots(self.alive)
+        if self.background is None:
+            values = task.check_actions(np.where(given[..., None], actions, np.nan), given, self._pedestrian_name)
+            speed, heading, mode = task.desire(values, given, self.default_speed, self._target_directions)
+        else:
+            background_given = self.alive & ~given
+            theirs = np.full(b_n + (2,), np.nan)
+            theirs[background_given] = background_actions(self.background, self._last[background_given])
+            speed, heading, mode = merged_desire(
+                task, self.background_task, learner_values=np.where(given[..., None], actions, np.nan),
+                learner_given=given, background_values=theirs, background_given=background_given,
+                default_speed=self.default_speed, target_directions=self._target_directions,
+                name_of=self._pedestrian_name)
         batch.set_desire(speed=speed, heading=heading, mode=mode)
         progress = task.reward == "progress"
         start = task.step_start(time=batch.times, alive=self.alive, positions=batch.positions if progress else None,
@@ -385,32 +416,37 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         observations[~self.alive] = self._last[~self.alive]  # frozen once out
         self.alive &= ~exited
         self.cycles += 1
+        learners_alive = self._slots(self.alive)
         truncated_scene = (self.cycles >= template.max_cycles) | unstable
-        ended = truncated_scene | ~self.alive.any(axis=1)
-        terminations = exited.copy()
-        truncations = self.alive & truncated_scene[:, None]
-        infos = {"alive": self.alive.ravel().copy(), "exit_time": a["exits.exit_time"].ravel().copy(),
+        ended = truncated_scene | ~learners_alive.any(axis=1)
+        terminations = self._slots(exited).copy()
+        truncations = learners_alive & truncated_scene[:, None]
+        slot_rewards = self._slots(rewards)
+        infos = {"alive": learners_alive.ravel().copy(), "exit_time": self._slots(a["exits.exit_time"]).ravel().copy(),
                  "unstable": unstable.copy(), "seeds": self.seeds.copy()}
         self._last = observations
+        slot_observations = self._slots(observations)
         if ended.any():
-            final = np.zeros(b_n, dtype=bool)
+            final = np.zeros((self.n_scenes, self.n_agents), dtype=bool)
             final[ended] = True
-            infos["final_obs"] = observations.reshape(self.num_envs, -1).copy()
+            infos["final_obs"] = slot_observations.reshape(self.num_envs, -1).copy()
             infos["_final_obs"] = final.ravel()
             for b in np.flatnonzero(ended):
                 (new_seed,) = self._take_seeds(1)
                 batch.replace(int(b), self.template.new_simulator(new_seed, parallel=False))
                 self.seeds[b] = new_seed
+                self.controlled_indices[b] = self.template._choose_controlled(new_seed)
                 self.alive[b] = True
                 self.cycles[b] = 0
                 self.default_speed[b] = batch.sims[b].scene.desired_speeds
             fresh = self._observe()
             observations[ended] = fresh[ended]
             self._last = observations
-            infos["alive"] = self.alive.ravel().copy()
+            slot_observations = self._slots(observations)
+            infos["alive"] = self._slots(self.alive).ravel().copy()
             infos["seeds"] = self.seeds.copy()
-        return (observations.reshape(self.num_envs, -1).copy(), rewards.ravel().astype(np.float32),
-                terminations.ravel(), truncations.ravel(), infos)
+        return (slot_observations.reshape(self.num_envs, -1).copy(), slot_rewards.ravel().astype(np.float32),
+                terminations.ravel(), truncations.ravel(), self._infos(infos))
 
     def close(self, **kwargs):
         self.batch = None
@@ -421,6 +457,26 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         seeds = list(range(self._next_seed, self._next_seed + count))
         self._next_seed += count
         return seeds
+
+    def _slots(self, per_pedestrian: np.ndarray) -> np.ndarray:
+        """(B, k, ...) the learners' rows of a (B, N, ...) per-pedestrian array (the array itself when
+        every pedestrian is a learner)."""
+        if self.template.controlled is None:
+            return per_pedestrian
+        return per_pedestrian[self._scene_rows, self.controlled_indices]
+
+    def _infos(self, infos: dict) -> dict:
+        """``infos`` with ``"pedestrians"`` (B, k), the learners' pedestrian indices, when ``controlled``."""
+        if self.template.controlled is not None:
+            infos["pedestrians"] = self.controlled_indices.copy()
+        return infos
+
+    def _pedestrian_name(self, b: int, i: int) -> str:
+        """Pedestrian i of scene b as error messages name it (its learner slot, or the background)."""
+        if self.template.controlled is None:
+            return f"scene {b} ped_{i}"
+        slot = np.flatnonzero(self.controlled_indices[b] == i)
+        return f"scene {b} learner_{int(slot[0])}" if len(slot) else f"scene {b} background pedestrian {i}"
 
     def _target_directions(self) -> np.ndarray:
         return np.stack([sim.target_directions() for sim in self.batch.sims])
@@ -437,8 +493,16 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
                                  parallel=self.parallel)
 
 
-def make_vec(env_id: str, num_envs: int = 1, **env_kwargs) -> SFMVectorEnv:
+def make_vec(env_id: str | None = None, num_envs: int = 1, *, task: str | None = None, **env_kwargs) -> SFMVectorEnv:
     """``num_envs`` scenes of ``env_id`` as one :class:`gymnasium.vector.VectorEnv` of B x N agent
-    slots (:class:`SFMVectorEnv`); the keyword arguments are the env's (as for ``pettingzoo.make``)
-    plus ``seed`` and ``parallel``."""
+    slots (B x k with ``controlled=k``; :class:`SFMVectorEnv`); the keyword arguments are the env's
+    (as for ``pettingzoo.make``) plus ``seed`` and ``parallel``. ``task="stiff"`` (a name of
+    :mod:`sfm_env.tasks`) takes the task's env id and settings, the keyword arguments overriding them."""
+    if task is not None:
+        from .tasks import get_task
+
+        env_id, env_kwargs = get_task(task).resolve(env_id, env_kwargs)
+    elif env_id is None:
+        raise InvalidParameter("make_vec needs an env id (e.g. 'sfm_env/Bottleneck-v0') or task= (a name of "
+                               "sfm_env.tasks)")
     return SFMVectorEnv(env_id, num_envs=num_envs, **env_kwargs)

@@ -33,11 +33,12 @@ def test_policy_benchmark_scores_every_policy_on_the_held_out_seeds_with_changed
     policy's env, the JSON the docs' table is built from (no extra needed: CEM/PPO rows not asked)."""
     monkeypatch.syspath_prepend(str(BASELINES))
     import policy_benchmark
-    import rl_tasks
+    from sfm_env.tasks import TASKS, BenchmarkTask
 
-    monkeypatch.setitem(rl_tasks.TASKS, "tiny", dict(n_pedestrians=20, desired_speed=4.0, k_n=1.2e5,
-                                                      start="jittered", max_cycles=400))
-    monkeypatch.setattr(rl_tasks, "EVAL_SEEDS", (1_000_000, 1_000_001))
+    tiny = BenchmarkTask(name="tiny", env_id="sfm_env/Bottleneck-v0", max_time=40.0,
+                         env_kwargs=dict(n_pedestrians=20, desired_speed=4.0, k_n=1.2e5, start="jittered"),
+                         test_seeds=(1_000_000, 1_000_001))
+    monkeypatch.setitem(TASKS, "tiny", tiny)
     monkeypatch.setattr(policy_benchmark, "SPEEDS", (1.0, 2.0))
     monkeypatch.setattr(policy_benchmark, "DENSITY_SETTINGS", ((3.0, 0.3),))
     out = tmp_path / "tiny.json"
@@ -52,5 +53,24 @@ def test_policy_benchmark_scores_every_policy_on_the_held_out_seeds_with_changed
         assert len(row["times"]) == 2 and all(0.0 < t < 40.0 for t in row["times"])
         assert row["mean"] == pytest.approx(sum(row["times"]) / 2, abs=1e-3)
     # the override changed the physics: the paper's walls give other evacuation times
-    plain = rl_tasks.score(policy_benchmark.DesireForcePolicy(), "tiny")
+    plain = tiny.score(policy_benchmark.DesireForcePolicy())
     assert plain["times"] != rows["SFM (v_d everywhere)"]["times"]
+
+
+def test_policy_benchmark_only_some_rows_on_given_seeds_and_its_default_out_is_outside_docs(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(BASELINES))
+    import policy_benchmark
+    from sfm_env.tasks import TASKS, BenchmarkTask
+
+    monkeypatch.setitem(TASKS, "tiny", BenchmarkTask(name="tiny", env_id="sfm_env/Bottleneck-v0", max_time=40.0,
+                                                     env_kwargs=dict(n_pedestrians=20, desired_speed=4.0)))
+    monkeypatch.setattr(policy_benchmark, "SPEEDS", (1.5,))
+    assert policy_benchmark.DEFAULT_OUT.parts[-2:] == ("runs", "benchmark")
+    monkeypatch.setattr(policy_benchmark, "DEFAULT_OUT", tmp_path / "runs")
+    policy_benchmark.main(["--task", "tiny", "--only", "constant", "--seeds", "3", "4", "5"])
+    result = json.loads((tmp_path / "runs" / "tiny.json").read_text())
+    assert result["eval_seeds"] == [3, 4, 5] and list(result["policies"]) == ["best constant speed (1.5 m/s of 1)"]
+    policy_benchmark.main(["--task", "tiny", "--only", "sfm", "--seeds", "validation", "--out", str(tmp_path / "v.json")])
+    assert json.loads((tmp_path / "v.json").read_text())["eval_seeds"] == list(range(500_000, 500_010))
+    with pytest.raises(SystemExit, match="nothing to score"):
+        policy_benchmark.main(["--task", "tiny", "--only", "ppo", "--out", str(tmp_path / "x.json")])

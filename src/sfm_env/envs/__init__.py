@@ -3,6 +3,7 @@
     >>> import pettingzoo, sfm_env
     >>> env = pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=50)
     >>> env = sfm_env.envs.make("sfm_env/SceneFile-v0", scene="envs/wide_door.toml")
+    >>> env = sfm_env.envs.make(task="guides")   # a task of sfm_env.tasks: 10 learners in a 225 crowd
 
 Entry points are strings, so the env classes (and gymnasium's spaces) load on first ``make``.
 Scene files in the repository's ``envs/`` folder that declare an ``id`` are registered too.
@@ -127,9 +128,19 @@ def registered_ids() -> list[str]:
     return sorted(_REGISTERED)
 
 
-def make(env_id: str, **kwargs):
+def make(env_id: str | None = None, *, task: str | None = None, **kwargs):
     """``pettingzoo.make("parallel", env_id, **kwargs)`` for an sfm_env id (an unknown id is an
-    :class:`~sfm_env.UnknownOption` listing the registered ones)."""
+    :class:`~sfm_env.UnknownOption` listing the registered ones). ``task="stiff"`` (a name of
+    :mod:`sfm_env.tasks`) takes the task's env id and settings, ``kwargs`` overriding them."""
+    if task is not None:
+        from ..tasks import get_task
+
+        env_id, kwargs = get_task(task).resolve(env_id, kwargs)
+    elif env_id is None:
+        from ..errors import InvalidParameter
+
+        raise InvalidParameter("make needs an env id (e.g. 'sfm_env/Bottleneck-v0') or task= (a name of "
+                               "sfm_env.tasks)")
     if env_id not in _REGISTERED:
         from ..errors import UnknownOption
 

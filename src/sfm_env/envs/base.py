@@ -20,6 +20,8 @@ from ..params import SFMParams
 from ..scene import Scene
 from ..simulator import DEFAULT_SKIN, INTEGRATORS, Simulator
 from ..stability import PAPER_DT, validated_dt
+from .crowd import (LEARNER_NAME, ControlledSpec, background_actions, background_task_for, check_background,
+                    merged_desire)
 from .task import ACTION_MODES, EXIT_MODES, REWARDS, Task, describe_value, real_array
 
 PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(SFMParams))
@@ -95,6 +97,11 @@ DOCSTRING_TEMPLATE = """
     exactly - :class:`~sfm_env.Simulator`'s ``dt="local"``),
     ``integrator``, ``skin`` (neighbour-list skin; default: ``"auto"`` above dt = 1e-4 s, as the
     validated steps were run, else 0.06 m), ``parallel`` (the two-core kernel), ``max_cycles`` (default {max_cycles}),
+    ``controlled`` (None: every pedestrian is an agent; an int k, a fraction in (0, 1] or explicit
+    pedestrian indices: only those are agents, ``learner_0``..., chosen from the reset seed;
+    :mod:`sfm_env.envs.crowd`), ``background`` (what drives the other pedestrians: None, the plain
+    SFM; or a policy object), ``background_action_mode`` (how the background's actions are read;
+    default the policy's ``action_mode`` attribute if it has one, else the env's ``action_mode``),
     ``render_mode`` (``"rgb_array"``, ``"human"``), ``action_mode``, ``exit_mode``, ``reward``
     (default ``"{reward}"``), ``n_neighbors`` (at most ``sfm_env.envs.task.MAX_NEIGHBORS`` = 256),
     ``sensing_radius``, ``max_desired_speed`` (v_max, default 2 x the largest v_d), ``on_unstable``,
@@ -126,7 +133,8 @@ class SFMParallelEnv(ParallelEnv):
                  action_mode: str = "relative", reward: str | None = None, exit_mode: str = "remove",
                  n_neighbors: int = 6, sensing_radius: float = 3.0, max_desired_speed: float | None = None,
                  color_by: str = "speed", seed: int = 0, parallel: bool | str = False, on_unstable: str = "raise",
-                 skin: float | str | None = None, **scene_options):
+                 skin: float | str | None = None, controlled=None, background=None,
+                 background_action_mode: str | None = None, **scene_options):
         self.control_interval = require_at_most(
             "control_interval", require_positive("control_interval", control_interval, "s"), MAX_CONTROL_INTERVAL,
             "s", "sfm_env.envs.base.MAX_CONTROL_INTERVAL: one decision per simulated minute at most")
@@ -160,12 +168,30 @@ class SFMParallelEnv(ParallelEnv):
         # paper's step with the simulator's default
         self.skin = ("auto" if self.local_dt or self.dt > PAPER_DT else DEFAULT_SKIN) if skin is None else skin
         n = scene.n_pedestrians
-        self.possible_agents = [f"ped_{i}" for i in range(n)]
+        #: the checked ``controlled=`` (None: every pedestrian is an agent)
+        self.controlled = None if controlled is None else ControlledSpec(controlled, n)
+        if self.controlled is None:
+            self.possible_agents = [f"ped_{i}" for i in range(n)]
+        else:
+            self.possible_agents = [LEARNER_NAME.format(j) for j in range(self.controlled.count)]
+        #: agent name -> its slot j (learner j is pedestrian ``controlled_indices[j]`` of the episode)
         self.agent_index = {a: i for i, a in enumerate(self.possible_agents)}
+        #: (k,) pedestrian index of each agent in the current episode (every pedestrian when not ``controlled``)
+        self.controlled_indices = self._choose_controlled(self._next_seed)
         probe = Simulator(scene, dt=self.dt, integrator=self.integrator, skin=self.skin)
-        self.task = Task(scene, speed_limit=probe.max_speed, action_mode=action_mode,
-                         reward=self.default_reward if reward is None else reward, exit_mode=exit_mode,
-                         n_neighbors=n_neighbors, sensing_radius=sensing_radius, max_desired_speed=max_desired_speed)
+
+        def task_with(mode):
+            return Task(scene, speed_limit=probe.max_speed, action_mode=mode,
+                        reward=self.default_reward if reward is None else reward, exit_mode=exit_mode,
+                        n_neighbors=n_neighbors, sensing_radius=sensing_radius, max_desired_speed=max_desired_speed)
+
+        self.task = task_with(action_mode)
+        #: the policy driving the pedestrians that are not agents (None: the plain SFM desire force)
+        self.background = check_background(background)
+        #: the task reading the background's actions (the learners' own unless ``background_action_mode``)
+        if background_action_mode is None and self.background is not None:
+            background_action_mode = getattr(self.background, "action_mode", None)  # a PPO policy: "residual"
+        self.background_task = background_task_for(self.task, background_action_mode, task_with)
         self.default_speed = self.task.default_speed
         self.max_desired_speed = self.task.max_desired_speed
         self.speed_limit = self.task.speed_limit
@@ -200,6 +226,12 @@ class SFMParallelEnv(ParallelEnv):
     @property
     def sensing_radius(self) -> float:
         return self.task.sensing_radius
+
+    def _choose_controlled(self, seed: int) -> np.ndarray:
+        """The agents' pedestrian indices (k,) of the episode of ``seed``."""
+        if self.controlled is None:
+            return np.arange(len(self.possible_agents), dtype=np.int64)
+        return self.controlled.choose(seed)
 
     def _physics_step(self, dt, scene) -> tuple[float, str]:
         if dt is None:
@@ -242,10 +274,15 @@ class SFMParallelEnv(ParallelEnv):
         self._next_seed = self.seed_used + 1
         self.sim = self.new_simulator(self.seed_used)
         self.agents = list(self.possible_agents)
-        self._alive = np.ones(len(self.possible_agents), dtype=bool)
+        self.controlled_indices = self._choose_controlled(self.seed_used)
+        self._is_learner = np.zeros(self.sim.n_pedestrians, dtype=bool)
+        self._is_learner[self.controlled_indices] = True
+        self._alive = np.ones(self.sim.n_pedestrians, dtype=bool)  # every pedestrian, learner or not
+        self._unstable = False
         self.cycles = 0
         self._last_obs = self._observe()
-        return ({a: self._last_obs[i] for i, a in enumerate(self.agents)}, {a: {} for a in self.agents})
+        return ({a: self._last_obs[i] for a, i in zip(self.agents, self.controlled_indices)},
+                {a: {} for a in self.agents})
 
     def step(self, actions: dict):
         """Advance ``control_interval`` seconds of physics with the agents' desires."""
@@ -257,7 +294,10 @@ class SFMParallelEnv(ParallelEnv):
         if not self.agents:
             return {}, {}, {}, {}, {}
         sim, task = self.sim, self.task
-        listed = np.flatnonzero(self._alive) if task.exit_mode == "remove" else np.arange(len(self._alive))
+        learners = self.controlled_indices
+        slots = (np.flatnonzero(self._alive[learners]) if task.exit_mode == "remove"
+                 else np.arange(len(learners)))  # the slots of self.agents
+        listed = learners[slots]  # their pedestrians
         self._apply_actions(actions, listed)
         start = task.step_start(time=[sim.time], alive=self._alive[None],
                                 positions=sim.positions[None] if task.reward == "progress" else None,
@@ -272,6 +312,7 @@ class SFMParallelEnv(ParallelEnv):
             if self.on_unstable == "raise":
                 raise
             unstable = str(error)
+            self._unstable = True
         self.cycles += 1
         rewards, exited = task.outcome(start, time=[sim.time], exit_time=sim.exit_times[None],
                                        evacuated=sim.evacuated[None],
@@ -283,7 +324,7 @@ class SFMParallelEnv(ParallelEnv):
         self._last_obs = observations
         self._alive &= ~exited
         truncate = self.cycles >= self.max_cycles or unstable is not None
-        everyone_out = not self._alive.any()
+        everyone_out = not self._alive[learners].any()
         absorb = task.exit_mode == "absorb"
         names = self.agents
         obs = dict(zip(names, observations[listed]))
@@ -297,23 +338,24 @@ class SFMParallelEnv(ParallelEnv):
             term = dict(zip(names, gone))
             trunc = dict(zip(names, [truncate and not g for g in gone])) if truncate else dict.fromkeys(names, False)
             infos = {name: {} for name in names}
-        for i in np.flatnonzero(exited):
-            infos[self.possible_agents[i]]["exit_time"] = float(sim.exit_times[i])
+        for j in np.flatnonzero(exited[learners]):
+            infos[self.possible_agents[j]]["exit_time"] = float(sim.exit_times[learners[j]])
         if unstable is not None:
             for info in infos.values():
                 info["unstable"] = unstable
         if truncate or (absorb and everyone_out):
             self.agents = []
         elif not absorb:
-            self.agents = [self.possible_agents[i] for i in np.flatnonzero(self._alive)]
+            self.agents = [self.possible_agents[j] for j in np.flatnonzero(self._alive[learners])]
         if self.render_mode == "human":
             self.render()
         return obs, rew, term, trunc, infos
 
     # ------------------------------------------------------------------ actions
     def _apply_actions(self, actions: dict, listed: np.ndarray) -> None:
-        """Set the desire from the action dict; ``listed`` are the indices of ``self.agents``."""
-        n = len(self.possible_agents)
+        """Set the desire from the action dict and the background; ``listed`` are the pedestrian indices
+        of ``self.agents``."""
+        n = self.sim.n_pedestrians
         values = np.full((n, 2), np.nan)
         given = np.zeros(n, dtype=bool)
         if actions:
@@ -321,10 +363,11 @@ class SFMParallelEnv(ParallelEnv):
                 idx = listed  # the usual case: one action per listed agent, in order
             else:
                 try:
-                    idx = np.fromiter((self.agent_index[a] for a in actions), np.int64, len(actions))
+                    idx = self.controlled_indices[np.fromiter((self.agent_index[a] for a in actions), np.int64,
+                                                              len(actions))]
                 except (KeyError, TypeError) as err:
-                    raise InvalidParameter(f"unknown agent {err.args[0]!r} in actions (agents are 'ped_0'...'ped_"
-                                           f"{n - 1}')") from None
+                    raise InvalidParameter(f"unknown agent {err.args[0]!r} in actions (agents are "
+                                           f"{self.possible_agents[0]!r}...{self.possible_agents[-1]!r})") from None
             given_actions = list(actions.values())
             stacked = real_array(given_actions)
             if stacked is None or stacked.shape != (len(idx), 2):
@@ -337,10 +380,62 @@ class SFMParallelEnv(ParallelEnv):
             keep = self._alive[idx]
             values[idx[keep]] = stacked[keep]
             given[idx[keep]] = True
-        values = self.task.check_actions(values[None], given[None], lambda b, i: self.possible_agents[i])
-        speed, heading, mode = self.task.desire(values, given[None], self.default_speed[None],
-                                                lambda: self.sim.target_directions()[None])
+        name_of = self._pedestrian_name
+        if self.background is None:
+            values = self.task.check_actions(values[None], given[None], name_of)
+            speed, heading, mode = self.task.desire(values, given[None], self.default_speed[None],
+                                                    lambda: self.sim.target_directions()[None])
+        else:
+            driven = np.flatnonzero(self._alive & ~self._is_learner)
+            theirs = np.full((n, 2), np.nan)
+            theirs[driven] = background_actions(self.background, self._last_obs[driven])
+            background_given = np.zeros(n, dtype=bool)
+            background_given[driven] = True
+            speed, heading, mode = merged_desire(
+                self.task, self.background_task, learner_values=values[None], learner_given=given[None],
+                background_values=theirs[None], background_given=background_given[None],
+                default_speed=self.default_speed[None], target_directions=lambda: self.sim.target_directions()[None],
+                name_of=name_of)
         self.sim.set_desire(speed=speed[0], heading=heading[0], mode=mode)
+
+    def _pedestrian_name(self, b: int, i: int) -> str:
+        """The agent name of pedestrian i (or ``background pedestrian i``), for error messages."""
+        if not self._is_learner[i]:
+            return f"background pedestrian {i}"
+        return self.possible_agents[int(np.flatnonzero(self.controlled_indices == i)[0])]
+
+    # ------------------------------------------------------------------ the crowd after the learners
+    def step_crowd(self) -> bool:
+        """After an episode whose agents all left (``env.agents`` empty, neither truncated nor
+        unstable): one more control interval of the pedestrians still inside - the background,
+        driven as in the episode. Returns False, without stepping, when there is nothing to step
+        (nobody inside, ``max_cycles`` control steps spent, or the episode blew up); the scoring of
+        learners inside a crowd (:func:`sfm_env.evaluate`) uses it to run the crowd to its
+        evacuation time."""
+        if self.sim is None:
+            raise InvalidParameter("call reset() before step_crowd()")
+        if self.agents:
+            raise InvalidParameter(f"step_crowd() continues an episode whose agents are all out; {len(self.agents)} "
+                                   f"are still in env.agents: step() them")
+        if self._unstable or self.cycles >= self.max_cycles or not self._alive.any():
+            return False
+        sim = self.sim
+        self._apply_actions({}, np.zeros(0, np.int64))
+        try:
+            if self.local_dt:
+                sim.run(self.control_interval)
+            else:
+                sim.step(self.substeps)
+        except SimulationUnstable:
+            if self.on_unstable == "raise":
+                raise
+            self._unstable = True
+        self.cycles += 1
+        observations = self._observe()
+        observations[~self._alive] = self._last_obs[~self._alive]
+        self._last_obs = observations
+        self._alive &= ~sim.evacuated
+        return True
 
     # ------------------------------------------------------------------ observations
     def _observe(self) -> np.ndarray:

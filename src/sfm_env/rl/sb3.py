@@ -19,11 +19,24 @@ live agent at the door).
 :func:`supersuit_vec_env` is the SuperSuit chain for the PettingZoo env (``black_death_v3`` ->
 ``pettingzoo_env_to_vec_env_v1`` -> ``concat_vec_envs_v1``) with the ``seed`` method SB3 calls when
 ``PPO(seed=...)`` is given (SuperSuit's ``ConcatVecEnv`` has none and crashes there).
+With ``controlled=k`` in ``make_vec`` (learners inside a crowd) the slots are the B k learners only.
+
+:func:`load_ppo_policy` makes a folder of ``baselines/train_ppo.py`` (``model.zip`` and
+``vecnormalize.pkl``) an sfm_env policy (:class:`SB3Policy`, ``action_mode = "residual"``), as
+``sfm-env evaluate --policy ppo:FOLDER`` and ``make_policy("ppo:FOLDER")`` do.
+
 Needs the ``[rl]`` extra (``pip install 'sfm_env[rl]'``; install the CPU build of torch first).
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
+from ..errors import InvalidParameter
+
+#: what the PPO folders' policies act in (baselines/train_ppo.py trains with action_mode="residual")
+PPO_ACTION_MODE = "residual"
 
 
 def _vec_env_base():
@@ -128,3 +141,57 @@ def supersuit_vec_env(env, copies: int = 1):
 
     chain = ss.pettingzoo_env_to_vec_env_v1(ss.black_death_v3(env))
     return Seedable(ss.concat_vec_envs_v1(chain, copies, num_cpus=1, base_class="stable_baselines3"))
+
+
+class SB3Policy:
+    """A trained SB3 model as an sfm_env policy: ``act`` normalises the observations as in training
+    (``normalizer``: the run's ``VecNormalize``, only its ``normalize_obs`` is used) and returns the
+    model's deterministic actions, in ``action_mode`` (default ``"residual"``, as trained)."""
+
+    def __init__(self, model, normalizer=None, *, action_mode: str = PPO_ACTION_MODE):
+        self.model = model
+        self.normalizer = normalizer
+        self.action_mode = action_mode
+
+    def act(self, observations):
+        obs = np.asarray(observations, np.float32)
+        if self.normalizer is not None:
+            obs = self.normalizer.normalize_obs(obs)
+        actions, _ = self.model.predict(obs, deterministic=True)
+        return actions
+
+    def __call__(self, observations: dict) -> dict:
+        from ..policies import act_on_dict
+
+        return act_on_dict(self, observations)
+
+
+def load_ppo_policy(folder, *, best: bool = False) -> SB3Policy:
+    """The PPO policy of a ``baselines/train_ppo.py`` folder: ``model.zip`` with ``vecnormalize.pkl``
+    (``best=True``: ``best_model.zip`` / ``best_vecnormalize.pkl``), on the CPU; its action mode is
+    the one ``result.json`` records (default ``"residual"``). A folder without the files is an
+    :class:`~sfm_env.InvalidParameter` naming it; without stable-baselines3 (or torch) an
+    ImportError naming the ``[rl]`` extra."""
+    import json
+    import pickle
+
+    folder = Path(folder)
+    prefix = "best_" if best else ""
+    model_path, normalizer_path = folder / f"{prefix}model.zip", folder / f"{prefix}vecnormalize.pkl"
+    missing = [str(p) for p in (model_path, normalizer_path) if not p.is_file()]
+    if missing:
+        raise InvalidParameter(f"PPO folder {str(folder)!r} lacks {', '.join(missing)} (a folder of "
+                               f"baselines/train_ppo.py holds model.zip and vecnormalize.pkl)")
+    try:
+        from stable_baselines3 import PPO
+    except ImportError as error:
+        raise ImportError(f"loading the PPO policy {str(folder)!r} needs stable-baselines3 and torch: pip install "
+                          f"'sfm_env[rl]' (install the CPU build of torch first, e.g. pip install torch==2.13.0 on "
+                          f"this project's machines)") from error
+    with open(normalizer_path, "rb") as f:
+        normalizer = pickle.load(f)  # only normalize_obs is used: no env needed
+    normalizer.training = False
+    result_path = folder / "result.json"
+    recorded = json.loads(result_path.read_text()) if result_path.is_file() else {}
+    mode = recorded.get("action_mode", PPO_ACTION_MODE)
+    return SB3Policy(PPO.load(model_path, device="cpu"), normalizer, action_mode=mode)
