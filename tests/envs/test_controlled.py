@@ -1,5 +1,7 @@
 """Learners inside a crowd (``controlled=``, ``background=``): slot counts, the seeded choice, B = 1
 equality of the dict env and make_vec, the background policy at work, bad values, the PettingZoo API."""
+import importlib.util
+
 import numpy as np
 import pettingzoo
 import pytest
@@ -223,3 +225,22 @@ def test_pettingzoo_make_takes_controlled():
     env = pettingzoo.make("parallel", ENV_ID, controlled=10, **ROOM)
     env.reset(seed=0)
     assert len(env.agents) == 10
+
+
+HAS_SB3 = importlib.util.find_spec("stable_baselines3") is not None
+
+
+@pytest.mark.skipif(not HAS_SB3, reason="stable-baselines3 is not installed (pip install 'sfm_env[rl]')")
+def test_the_sb3_adapter_and_the_supersuit_recipe_see_only_the_learners():
+    from stable_baselines3 import PPO
+
+    from sfm_env.rl.sb3 import sb3_vec_env, supersuit_vec_env
+
+    venv = sb3_vec_env(sfm_env.make_vec(ENV_ID, num_envs=2, controlled=3, action_mode="residual", reward="shared",
+                                        **ROOM))
+    assert venv.num_envs == 6 and venv.reset().shape == (6, 39)
+    PPO("MlpPolicy", venv, n_steps=8, batch_size=24, n_epochs=1, seed=0, device="cpu").learn(48)
+    chain = supersuit_vec_env(sfm_env.envs.make(ENV_ID, controlled=3, action_mode="residual", **ROOM), copies=2)
+    assert chain.num_envs == 6 and chain.reset().shape == (6, 39)
+    _, rewards, _, _ = chain.step(np.zeros((6, 2), np.float32))
+    assert rewards.shape == (6,) and (rewards < 0).all()

@@ -19,6 +19,8 @@ DOC = Path(__file__).resolve().parents[2] / "docs" / "environment.md"
 NEEDS = {
     "pettingzoo": (),
     "make_vec": (),
+    "crowd": (),
+    "tasks": (),
     "sb3-vector": (("stable_baselines3", "rl"),),
     "sb3-supersuit": (("stable_baselines3", "rl"), ("supersuit", "rl")),
     "torchrl": (("torchrl", "torchrl"),),
