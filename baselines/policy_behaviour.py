@@ -36,7 +36,7 @@ def decisions(policy, task: str, seeds, action_mode: str, fraction: float = 0.8)
     rows = []
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
-        goal = fraction * len(env.possible_agents)
+        goal = fraction * env.sim.n_pedestrians  # the whole crowd (learners and background with controlled=)
         while env.agents and env.sim.n_evacuated < goal:
             names = list(obs)
             o = np.array([obs[a] for a in names])

@@ -29,9 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .analysis.evacuation import evacuated_needed, evacuation_time
-from .envs.task import describe_value, real_array
 from .errors import InvalidParameter, PolicyError, SFMError, require_finite, require_seed
-from .policies import POLICIES, Policy, act_on_dict, make_policy
+from .policies import POLICIES, Policy, act_on_dict, checked_act, make_policy
 
 
 #: the env ``sfm-env evaluate`` scores on without an env id or a task
@@ -54,17 +53,7 @@ class CheckedPolicy:
             self.action_mode = policy.action_mode
 
     def act(self, observations: np.ndarray) -> np.ndarray:
-        try:
-            actions = self.policy.act(observations)
-        except SFMError:
-            raise
-        except Exception as error:
-            raise PolicyError(f"policy {self.name} raised in act(): {_one_line(error)}") from error
-        values = real_array(actions)
-        if values is None or values.shape != (len(observations), 2):
-            raise PolicyError(f"policy {self.name}: act() must return ({len(observations)}, 2) real numbers, one "
-                              f"action per agent (one row per observation row), got {describe_value(actions)}")
-        return values
+        return checked_act(self.policy, observations, name=self.name)
 
 
 @dataclass

@@ -11,7 +11,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .errors import InvalidParameter, PolicyError, require_non_negative, require_positive
+from .errors import InvalidParameter, PolicyError, SFMError, require_non_negative, require_positive
 
 from .envs.observations import LOCAL_DENSITY, PREFERRED_SPEED  # named observation columns
 from .envs.task import describe_value, real_array
@@ -23,6 +23,25 @@ class Policy(Protocol):
     """Anything with ``act((B, obs_size) observations) -> (B, 2) actions``."""
 
     def act(self, observations: np.ndarray) -> np.ndarray: ...
+
+
+def checked_act(policy: Policy, observations: np.ndarray, *, name: str, role: str = "policy") -> np.ndarray:
+    """``policy.act(observations)`` as a float array of one action (2 real numbers) per observation
+    row: a policy that raises (other than an :class:`~sfm_env.SFMError`), or returns None, too few or
+    too many rows, strings..., is a :class:`PolicyError` naming it (``role`` and ``name``), with the
+    policy's own error as the cause."""
+    try:
+        actions = policy.act(observations)
+    except SFMError:
+        raise
+    except Exception as error:
+        raise PolicyError(f"{role} {name} raised in act(): {' '.join(f'{type(error).__name__}: {error}'.split())}"
+                          ) from error
+    values = real_array(actions)
+    if values is None or values.shape != (len(observations), 2):
+        raise PolicyError(f"{role} {name}: act() must return ({len(observations)}, 2) real numbers, one action per "
+                          f"agent (one row per observation row), got {describe_value(actions)}")
+    return values
 
 
 def act_on_dict(policy: Policy, observations: dict) -> dict:

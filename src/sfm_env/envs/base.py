@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+from typing import TYPE_CHECKING
 
 import numpy as np
 from gymnasium import spaces
@@ -23,6 +24,9 @@ from ..stability import PAPER_DT, validated_dt
 from .crowd import (LEARNER_NAME, ControlledSpec, background_actions, background_task_for, check_background,
                     merged_desire)
 from .task import ACTION_MODES, EXIT_MODES, REWARDS, Task, describe_value, real_array
+
+if TYPE_CHECKING:
+    from ..policies import Policy
 
 PARAM_FIELDS = tuple(f.name for f in dataclasses.fields(SFMParams))
 ON_UNSTABLE = ("raise", "truncate")
@@ -133,8 +137,8 @@ class SFMParallelEnv(ParallelEnv):
                  action_mode: str = "relative", reward: str | None = None, exit_mode: str = "remove",
                  n_neighbors: int = 6, sensing_radius: float = 3.0, max_desired_speed: float | None = None,
                  color_by: str = "speed", seed: int = 0, parallel: bool | str = False, on_unstable: str = "raise",
-                 skin: float | str | None = None, controlled=None, background=None,
-                 background_action_mode: str | None = None, **scene_options):
+                 skin: float | str | None = None, controlled: int | float | list | None = None,
+                 background: Policy | None = None, background_action_mode: str | None = None, **scene_options):
         self.control_interval = require_at_most(
             "control_interval", require_positive("control_interval", control_interval, "s"), MAX_CONTROL_INTERVAL,
             "s", "sfm_env.envs.base.MAX_CONTROL_INTERVAL: one decision per simulated minute at most")

@@ -25,7 +25,7 @@ import numbers
 
 import numpy as np
 
-from ..errors import InvalidParameter, InvalidType, PolicyError, SFMError
+from ..errors import InvalidParameter, InvalidType
 from .task import describe_value, real_array
 
 #: the stream of the seeded choice of the learners: ``default_rng([seed, CONTROLLED_STREAM])``,
@@ -104,18 +104,9 @@ def check_background(background):
 def background_actions(background, observations: np.ndarray) -> np.ndarray:
     """``background.act(observations)`` checked: (n, 2) real numbers (else a :class:`PolicyError`
     naming the policy); a policy that raises is a :class:`PolicyError` with its error as the cause."""
-    name = type(background).__qualname__
-    try:
-        given = background.act(observations)
-    except SFMError:
-        raise
-    except Exception as error:
-        raise PolicyError(f"background policy {name} raised in act(): {type(error).__name__}: {error}") from error
-    actions = real_array(given)
-    if actions is None or actions.shape != (len(observations), 2):
-        raise PolicyError(f"background policy {name}: act() must return ({len(observations)}, 2) real numbers, one "
-                          f"action per background pedestrian, got {describe_value(given)}")
-    return actions
+    from ..policies import checked_act
+
+    return checked_act(background, observations, name=type(background).__qualname__, role="background policy")
 
 
 def merged_desire(learner_task, background_task, *, learner_values, learner_given, background_values,
