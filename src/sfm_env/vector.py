@@ -358,7 +358,7 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         self.batch = BatchedSimulator.from_simulators(sims, parallel=self.parallel)
         self.seeds = np.array(seeds)
         #: (B, k) pedestrian index of every learner slot (``np.arange(N)`` per scene without ``controlled``)
-        self.controlled_indices = np.stack([self.template._choose_controlled(s) for s in seeds])
+        self.controlled_indices = np.stack([self.template.controlled_for_seed(s) for s in seeds])
         self._scene_rows = np.arange(self.n_scenes)[:, None]
         self.alive = np.ones((self.n_scenes, self.n_pedestrians), dtype=bool)  # every pedestrian
         self.cycles = np.zeros(self.n_scenes, np.int64)
@@ -368,8 +368,9 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
             {"alive": self._slots(self.alive).ravel().copy(), "seeds": self.seeds.copy()})
 
     def step(self, actions):
-        """One control step of every scene: ``actions`` exactly (B N, 2) real numbers, row b N + i the
-        action of agent ped_i of scene b, clipped into the action space (dead slots ignored; any other
+        """One control step of every scene: ``actions`` exactly (B k, 2) real numbers (k = N without
+        ``controlled``), row b k + j the action of agent j of scene b (``ped_j``, or ``learner_j``),
+        clipped into the action space (dead slots ignored; any other
         shape or dtype is an :class:`~sfm_env.InvalidParameter` naming both). Returns ``(observations,
         rewards, terminations, truncations, infos)`` as arrays of ``num_envs`` slots (float32
         observations and rewards)."""
@@ -379,8 +380,9 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         values = real_array(actions)
         if values is None or values.shape != (self.num_envs, 2):
             error = InvalidType if values is None else InvalidParameter
-            raise error(f"actions must be a ({self.num_envs}, 2) array of real numbers (row b k + j: learner j of "
-                        f"scene b, k = {self.n_agents}; {self.single_action_space} per row), got "
+            agent = "ped_i" if self.template.controlled is None else "learner_i"
+            raise error(f"actions must be a ({self.num_envs}, 2) array of real numbers (row b {self.n_agents} + i: "
+                        f"agent {agent} of scene b; {self.single_action_space} per row), got "
                         f"{describe_value(actions)}")
         task, batch, template = self.task, self.batch, self.template
         if self.template.controlled is None:
@@ -435,7 +437,7 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
                 (new_seed,) = self._take_seeds(1)
                 batch.replace(int(b), self.template.new_simulator(new_seed, parallel=False))
                 self.seeds[b] = new_seed
-                self.controlled_indices[b] = self.template._choose_controlled(new_seed)
+                self.controlled_indices[b] = self.template.controlled_for_seed(new_seed)
                 self.alive[b] = True
                 self.cycles[b] = 0
                 self.default_speed[b] = batch.sims[b].scene.desired_speeds

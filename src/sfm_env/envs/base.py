@@ -181,7 +181,7 @@ class SFMParallelEnv(ParallelEnv):
         #: agent name -> its slot j (learner j is pedestrian ``controlled_indices[j]`` of the episode)
         self.agent_index = {a: i for i, a in enumerate(self.possible_agents)}
         #: (k,) pedestrian index of each agent in the current episode (every pedestrian when not ``controlled``)
-        self.controlled_indices = self._choose_controlled(self._next_seed)
+        self.controlled_indices = self.controlled_for_seed(self._next_seed)
         probe = Simulator(scene, dt=self.dt, integrator=self.integrator, skin=self.skin)
 
         def task_with(mode):
@@ -231,8 +231,9 @@ class SFMParallelEnv(ParallelEnv):
     def sensing_radius(self) -> float:
         return self.task.sensing_radius
 
-    def _choose_controlled(self, seed: int) -> np.ndarray:
-        """The agents' pedestrian indices (k,) of the episode of ``seed``."""
+    def controlled_for_seed(self, seed: int) -> np.ndarray:
+        """The agents' pedestrian indices (k,) of the episode of ``seed`` (``np.arange(N)`` without
+        ``controlled``; the batched env asks it for each scene's seed)."""
         if self.controlled is None:
             return np.arange(len(self.possible_agents), dtype=np.int64)
         return self.controlled.choose(seed)
@@ -278,7 +279,7 @@ class SFMParallelEnv(ParallelEnv):
         self._next_seed = self.seed_used + 1
         self.sim = self.new_simulator(self.seed_used)
         self.agents = list(self.possible_agents)
-        self.controlled_indices = self._choose_controlled(self.seed_used)
+        self.controlled_indices = self.controlled_for_seed(self.seed_used)
         self._is_learner = np.zeros(self.sim.n_pedestrians, dtype=bool)
         self._is_learner[self.controlled_indices] = True
         self._alive = np.ones(self.sim.n_pedestrians, dtype=bool)  # every pedestrian, learner or not

@@ -15,8 +15,11 @@ pedestrian ``env.controlled_indices[j]`` of the current episode. The other pedes
 the target, what a pedestrian missing from the action dict always got); a policy object (anything
 with ``act((n, obs size) observations) -> (n, 2) actions``, :class:`sfm_env.policies.Policy`) acts for
 them every control step on their own observations, its actions read in ``background_action_mode``
-(default: the env's ``action_mode``). Observations and rewards of the learners are the task's
-(:mod:`.task`): the ``"shared"`` reward is minus the whole crowd's time inside, background included.
+(default: the policy's ``action_mode`` attribute if it has one, else the env's ``action_mode``).
+Observations and rewards of the learners are the task's (:mod:`.task`): the ``"shared"`` reward is
+minus the whole crowd's time inside, background included. An episode ends when every learner is out
+(or at ``max_cycles``); :meth:`~sfm_env.envs.base.SFMParallelEnv.step_crowd` runs the background on
+after that (:func:`sfm_env.evaluate` does, to score the whole crowd's evacuation).
 """
 from __future__ import annotations
 
