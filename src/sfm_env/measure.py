@@ -35,7 +35,7 @@ from .analysis import (
 )
 from .analysis.contacts import GIANT_COMPONENT_FRACTION, MEAN_DEGREE, MEAN_OVERLAP, TRIANGLES_PER_NODE
 from .analysis.evacuation import evacuated_needed
-from .errors import InvalidParameter, require_positive
+from .errors import InvalidParameter, require_non_negative, require_positive
 from .params import SFMParams
 from .simulator import Simulator
 from .trajectories import TrajectoryRecorder, run_recorded
@@ -193,7 +193,7 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
                  length: float = 28.0, width: float = 22.0, measuring_radius: float = 1.0, dt: float = 1e-4,
                  skin: float | str | None = None, trajectory_path=None, frame_interval: float = 0.1,
                  one_sided_walls: bool = True, integrator: str = "velocity_verlet", scene: str = "corridor",
-                 **scene_options) -> dict:
+                 time_series_from: float | None = None, **scene_options) -> dict:
     """Periodic corridor (paper Figs. degree_dens, overlap_dens, kn_vs_vx_corridor, vx_profile,
     strain_rate_vs_kn, flow_density). ``one_sided_walls`` as in :func:`~sfm_env.scenarios.corridor`
     (False: the paper's two-sided walls, where a crowd that pushes someone through raises).
@@ -207,19 +207,37 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
     ``skin`` is the neighbour-list skin of :class:`~sfm_env.Simulator` (None: its default; "auto" for
     large dt). ``dt`` may be ``"local"`` (local time stepping).
     ``integrator`` its integrator. With ``"velocity_verlet_limited"`` (the authors' capped method)
-    the result also holds ``limited_velocities``: how many velocities the cap rescaled in the run.
+    the result also holds ``limited_velocities``: how many velocities the cap rescaled in the run, and
+    ``limited_velocities_stationary``: how many from t_stationary on (the start transient excluded).
+    ``time_series_from`` [s]: also one column per snapshot every ``sample_interval`` from that time on:
+    ``flow_t<t>`` (the circle's flow in the snapshot at t, p/(m s); over t >= t_stationary their mean is
+    ``flow``) and ``mean_vx_t<t>`` (everyone's mean v_x, m/s) - with 0, the relaxation from the start; the
+    averaged read-outs stay those of t >= t_stationary, bit for bit. ``scene_options`` go to the scene
+    (the corridor's ``start``, ``jitter``, ``wall_model``, ...).
     """
     scene = build_scene(scene, params=model_parameters(desired_speed=desired_speed, k_n=k_n, k_t=k_t),
                         density=density, seed=seed, length=length, width=width, one_sided_walls=one_sided_walls,
                         **scene_options)
     sim = Simulator(scene, dt=dt, skin=skin, integrator=integrator)
     times = _sample_times(t_stationary=t_stationary, duration=duration, sample_interval=sample_interval)
+    snapshot_times = times
+    if time_series_from is not None:
+        time_series_from = require_non_negative("time_series_from", time_series_from, "s")
+        snapshot_times = np.unique(np.concatenate([times, _sample_times(
+            t_stationary=time_series_from, duration=duration, sample_interval=sample_interval)]))
+    averaged = set(times.tolist())
     recorder = _recorder(trajectory_path, frame_interval)
-    positions, velocities, stats = [], [], []
-    for x, v in _sampled_snapshots(sim, times=times, recorder=recorder):
-        positions.append(x)
-        velocities.append(v)
-        stats.append(contact_statistics(graph=contact_graph(positions=x, radii=sim.radii, periodic_x=length)))
+    positions, velocities, stats, series = [], [], [], {}
+    limited_before_stationary = 0
+    for t, (x, v) in zip(snapshot_times.tolist(), _sampled_snapshots(sim, times=snapshot_times, recorder=recorder)):
+        if time_series_from is not None and t >= time_series_from:
+            series.update(_corridor_snapshot_series(t=t, positions=x, velocities=v, radius=measuring_radius,
+                                                    length=length, width=width))
+        if t in averaged:
+            limited_before_stationary = limited_before_stationary if positions else sim.limited_velocities
+            positions.append(x)
+            velocities.append(v)
+            stats.append(contact_statistics(graph=contact_graph(positions=x, radii=sim.radii, periodic_x=length)))
     _finish_recording(recorder, trajectory_path)
     centres, profile, _ = velocity_profile(positions=positions, velocities=velocities, y_min=0.0, y_max=width,
                                            bin_width=1.0)
@@ -233,10 +251,22 @@ def corridor_run(*, density: float = 7.0, desired_speed: float = 1.0, k_n: float
         "local_density": local[LOCAL_DENSITY],
         "flow": local[FLOW],
         **{f"vx_profile_y{c:g}": float(value) for c, value in zip(centres, profile)},
+        **series,
         "n_samples": len(times),
         "n_pedestrians": sim.n_pedestrians,
         **_limited(sim, integrator),
+        **({"limited_velocities_stationary": sim.limited_velocities - limited_before_stationary}
+           if integrator == "velocity_verlet_limited" else {}),
     }
+
+
+def _corridor_snapshot_series(*, t: float, positions, velocities, radius: float, length: float,
+                              width: float) -> dict:
+    """One snapshot's ``flow_t<t>`` [p/(m s)] in the circle at the corridor centre and ``mean_vx_t<t>``
+    [m/s] of everyone."""
+    local = local_density_and_flow(positions=[positions], velocities=[velocities], centre=(length / 2.0, width / 2.0),
+                                   radius=radius, periodic_x=length)
+    return {f"flow_t{t:g}": local[FLOW], f"mean_vx_t{t:g}": float(velocities[:, 0].mean())}
 
 
 EXPERIMENTS = {

@@ -16,36 +16,14 @@ from ..errors import (InvalidParameter, reject_unknown_options, require_at_most,
 from ..geometry import Route
 from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
 from ..scene import Door, Reinjection, Scene
+from .placement import START_MARGIN, random_positions
 from .registry import register_scene
-from ..kernels.ieee_math import norm_of
 
 ROOM_SIZE = 20.0  # room side [m]
 OUTSIDE_END = 40.0  # far wall of the outside region [m]
 DOOR_WIDTH = 0.92  # door gap [m]
 TARGET_HALF_WIDTH = 0.16  # desire target segment half-length [m]
 START_MODES = ("lattice", "jittered", "random")
-START_MARGIN = 0.01  # [m] kept free between two start discs, and between a disc and a wall
-
-
-def random_positions(*, n: int, radius: float, rng: np.random.Generator, size: float | None = None,
-                     box=None, tries: int = 200_000):
-    """n centres by random sequential addition (no overlap, ``START_MARGIN`` off the edges) in the
-    square room [0, size]^2 or in ``box = ((x0, x1), (y0, y1))`` [m]."""
-    (x0, x1), (y0, y1) = box if box is not None else ((0.0, size), (0.0, size))
-    low = np.array([x0, y0]) + radius + START_MARGIN
-    high = np.array([x1, y1]) - radius - START_MARGIN
-    placed = np.empty((n, 2))
-    count = 0
-    for _ in range(tries):
-        p = rng.uniform(low, high)
-        if count == 0 or np.min(norm_of(*(placed[:count] - p).T)) >= 2.0 * radius + START_MARGIN:
-            placed[count] = p
-            count += 1
-            if count == n:
-                return placed
-    raise InvalidParameter(f"could not place {n} pedestrians at random without overlap in {box or 'the room'}; "
-                           f"use fewer pedestrians (or start='lattice')")
-
 
 #: ``door_wall`` choices, and the door wall's two segments in :func:`bottleneck_walls`
 DOOR_WALLS = ("solid", "exit")

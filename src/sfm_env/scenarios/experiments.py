@@ -41,7 +41,7 @@ from ..errors import (InvalidParameter, reject_unknown_options, require_choice, 
 from ..geometry import Direction, Route, side_of_line
 from ..params import SFMParams, require_params
 from ..scene import Door, Scene
-from .bottleneck import random_positions
+from .placement import random_positions
 from .registry import register_scene
 
 #: corridor of the Jülich series: x in [0, CORRIDOR_WIDTH], y in [-CORRIDOR_HALF_LENGTH, CORRIDOR_HALF_LENGTH] [m]
