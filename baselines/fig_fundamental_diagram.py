@@ -11,6 +11,8 @@ plateau (rho > 5) before vanishing at very high densities. Compare with the Jama
                                                           # need dt <= 1e-4 with Verlet: ~10x the cost)
     python baselines/fig_fundamental_diagram.py --from-tables --seeds 1 --k 685 1371  # full size, from the
                                                           # committed results.csv tables (TABLE_FOLDERS): runs nothing
+    python baselines/fig_fundamental_diagram.py --table   # the one FD table (FD_TABLE, start FD_TABLE_START),
+                                                          # seeds pooled: runs nothing
 
 --from-tables (full mode) merges the corridor runs of TABLE_FOLDERS: per point the authors' capped method
 (velocity_verlet_limited at 1e-4), and the accurate run (uncapped Verlet, 1e-4 or 2.5e-5) where the cap
@@ -44,6 +46,10 @@ DENSITIES = {"full": [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0], "medium
 TABLE_FOLDERS = ["corridor-full", "fd-capped-rho0.5", "fd-capped-K685-rho1-4", "fd-capped-K685-rho6-8",
                  "fd-capped-K1371-rho1-4", "fd-capped-K1371", "fd-capped-K1371-rho6-8", "fd-accurate-K1371"]
 CAPPED = "velocity_verlet_limited"  # the authors' method: LAMMPS fix nve/limit (1 mm per step)
+# The one fundamental-diagram table (docs/sweeps/fundamental-diagram/results.csv, docs/reproduction.md §9): the six
+# curves x the paper's densities x 3 seeds from the corridor start FD_TABLE_START; --table draws it
+FD_TABLE = "fundamental-diagram"
+FD_TABLE_START = "jittered"
 
 
 def raw_parameters(K: float, K_c: float) -> tuple[float, float]:
@@ -119,6 +125,37 @@ def plot_from_tables(ax, rows, *, K: float, K_c: float, densities, reference: bo
     return chosen
 
 
+def fd_table_rows(args) -> list[dict]:
+    """The successful runs of the FD_TABLE sweep from the start ``args.start``."""
+    return [row for row in read_table(Path(args.out) / "sweeps" / FD_TABLE / "results.csv")
+            if row["experiment"] == "corridor" and not row["error"] and (row.get("start") or "lattice") == args.start]
+
+
+def plot_fd_table(ax, rows, *, K: float, K_c: float, densities, reference: bool) -> list[dict]:
+    """One curve of the FD table on ``ax``: per density the mean flow over its seeds, error bar std/sqrt(n);
+    prints each point (mean, sd, n, method) and the densities with fewer than 3 seeds. Returns the runs."""
+    import numpy as np
+
+    k_n, k_t = raw_parameters(K, K_c)
+    here = [r for r in rows if r["k_n"] == k_n and (r["k_t"] or SFMParams().k_t) == k_t and r["density"] in densities]
+    points = []
+    for density in sorted({r["density"] for r in here}):
+        flows = np.array([r["flow"] for r in here if r["density"] == density])
+        methods = sorted({f"{r['integrator']} {r['dt']:g}" for r in here if r["density"] == density})
+        points.append((density, flows.mean(), flows.std() / np.sqrt(flows.size), flows.size, methods))
+    short = [d for d in densities if sum(1 for p in points if p[0] == d and p[3] >= 3) == 0]
+    print(f"  K={K:g} K_c={K_c:g}: " + ", ".join(f"{d:g}: {m:.3g} ± {e:.2g} (n={n}; {', '.join(how)})"
+                                               for d, m, e, n, how in points)
+          + (f"; fewer than 3 seeds at rho = {short}" if short else ""))
+    if points:
+        density, flow, error, _, _ = map(list, zip(*points))
+        ax.errorbar(density, flow, yerr=error, marker="o", capsize=2, label=f"$\\mathcal{{K}}$ = {K:g}")
+    if reference:
+        ax.plot(*jamarat_reference(), color="k", linestyle="--", label="Jamarat bridge (Helbing et al. 2007, approx.)")
+        ax.set_ylabel("flow J (p/(m s))")
+    return here
+
+
 def main(argv=None):
     def add_arguments(parser):
         parser.add_argument("--k", type=float, nargs="+", default=None, choices=K_VALUES,
@@ -127,19 +164,32 @@ def main(argv=None):
                             help="only these global densities [p/m^2] (default: the mode's)")
         parser.add_argument("--from-tables", action="store_true",
                             help="full mode: draw the committed results.csv of TABLE_FOLDERS, run nothing")
+        parser.add_argument("--table", action="store_true",
+                            help="full mode: draw the one FD table (sweeps/fundamental-diagram), seeds pooled, "
+                                 "run nothing")
+        parser.add_argument("--start", default=FD_TABLE_START, choices=("lattice", "jittered", "random"),
+                            help="with --table: the corridor start of the runs drawn")
 
     args = parse_mode(__doc__.split("\n")[0], argv, add_arguments=add_arguments)
     densities = args.rho or DENSITIES[args.mode]
-    if args.from_tables and (args.mode != "full" or args.dt or args.duration):
-        raise SystemExit("--from-tables draws the full-mode tables: no --quick/--medium/--dt/--duration")
-    if not args.from_tables:
+    if (args.from_tables or args.table) and (args.mode != "full" or args.dt or args.duration):
+        raise SystemExit("--from-tables / --table draw the full-mode tables: no --quick/--medium/--dt/--duration")
+    if args.from_tables and args.table:
+        raise SystemExit("--from-tables and --table draw different tables: give one")
+    if not (args.from_tables or args.table):
         corridor_estimate("fundamental diagrams", densities=DENSITIES["full"], runs_per_density=6 * 3)
     tables = table_rows(args) if args.from_tables else None
+    fd_table = fd_table_rows(args) if args.table else None
+    if args.table:
+        args.tag += f"-table-{args.start}"
     fig, axes = new_figure(ncols=2)
     all_rows = []
     for ax, K_c in zip(axes, K_C_VALUES if args.mode != "smoke" else K_C_VALUES[:1]):
         k_values = args.k or (K_VALUES if args.mode not in ("smoke", "medium") else K_VALUES[:1])
         for K in k_values:
+            if fd_table is not None:
+                all_rows += plot_fd_table(ax, fd_table, K=K, K_c=K_c, densities=densities, reference=K == k_values[-1])
+                continue
             if tables is not None:
                 all_rows += plot_from_tables(ax, tables, K=K, K_c=K_c, densities=densities,
                                              reference=K == k_values[-1])
