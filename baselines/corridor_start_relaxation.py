@@ -77,7 +77,8 @@ def summarise(rows: list[dict], *, tolerance: float) -> list[dict]:
         t, flow = series(row, "flow_t")
         tv, vx = series(row, "mean_vx_t")
         out.append({
-            "start": row.get("start") or "lattice", "density": row["density"], "k_n": row.get("k_n"), "k_t": row.get("k_t"),
+            "start": row.get("start") or "lattice", "density": row["density"], "k_n": row.get("k_n"),
+            "k_t": row.get("k_t"),
             "seed": row["seed"], "flow": row["flow"], "flow_10_30": window_mean(t, flow, 10, 30),
             "flow_30_40": window_mean(t, flow, 30, 40), "flow_40_50": window_mean(t, flow, 40, 50),
             **{f"vx_{s}": window_mean(tv, vx, s, s) for s in (10, 20, 30, 40, 50)},
@@ -90,11 +91,14 @@ def summarise(rows: list[dict], *, tolerance: float) -> list[dict]:
 
 
 def markdown(summary: list[dict]) -> str:
-    lines = ["| rho | start | J 10-30 s | J 30-40 s | J 40-50 s | **J 30-50 s** | <v_x> at 10 / 20 / 30 / 40 / 50 s "
+    lines = ["| k_n | k_t | rho | start | J 10-30 s | J 30-40 s | J 40-50 s | **J 30-50 s** "
+             "| <v_x> at 10 / 20 / 30 / 40 / 50 s "
              "| t_relax (s) | <v_x> trend 30-50 s (% per 10 s) | cap rescalings after 30 s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary:
-        lines.append(f"| {r['density']:g} | {r['start']} | {r['flow_10_30']:.2f} | {r['flow_30_40']:.2f} | "
+        k_t = "default" if r["k_t"] is None else f"{r['k_t']:g}"
+        lines.append(f"| {r['k_n']:g} | {k_t} | {r['density']:g} | {r['start']} | {r['flow_10_30']:.2f} | "
+                     f"{r['flow_30_40']:.2f} | "
                      f"{r['flow_40_50']:.2f} | **{r['flow']:.2f}** | "
                      + " / ".join(f"{r[f'vx_{s}']:.3f}" for s in (10, 20, 30, 40, 50))
                      + f" | {r['t_relax']:.0f} | {r['vx_trend']:+.1f} | {r['limited_stationary']} |")

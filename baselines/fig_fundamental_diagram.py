@@ -49,7 +49,7 @@ CAPPED = "velocity_verlet_limited"  # the authors' method: LAMMPS fix nve/limit 
 # The one fundamental-diagram table (docs/sweeps/fundamental-diagram/results.csv, docs/reproduction.md §9): the six
 # curves x the paper's densities x 3 seeds from the corridor start FD_TABLE_START; --table draws it
 FD_TABLE = "fundamental-diagram"
-FD_TABLE_START = "jittered"
+FD_TABLE_START = "random"
 
 
 def raw_parameters(K: float, K_c: float) -> tuple[float, float]:
@@ -127,7 +127,10 @@ def plot_from_tables(ax, rows, *, K: float, K_c: float, densities, reference: bo
 
 def fd_table_rows(args) -> list[dict]:
     """The successful runs of the FD_TABLE sweep from the start ``args.start``."""
-    return [row for row in read_table(Path(args.out) / "sweeps" / FD_TABLE / "results.csv")
+    path = Path(args.out) / "sweeps" / FD_TABLE / "results.csv"
+    if not path.exists():
+        raise SystemExit(f"--table: no table {path} (docs/reproduction.md §9 gives the commands that make it)")
+    return [row for row in read_table(path)
             if row["experiment"] == "corridor" and not row["error"] and (row.get("start") or "lattice") == args.start]
 
 
@@ -141,7 +144,8 @@ def plot_fd_table(ax, rows, *, K: float, K_c: float, densities, reference: bool)
     points = []
     for density in sorted({r["density"] for r in here}):
         flows = np.array([r["flow"] for r in here if r["density"] == density])
-        methods = sorted({f"{r['integrator']} {r['dt']:g}" for r in here if r["density"] == density})
+        methods = sorted({f"{r['integrator'] or 'velocity_verlet'} {r['dt']:g}"
+                          for r in here if r["density"] == density})
         points.append((density, flows.mean(), flows.std() / np.sqrt(flows.size), flows.size, methods))
     short = [d for d in densities if sum(1 for p in points if p[0] == d and p[3] >= 3) == 0]
     print(f"  K={K:g} K_c={K_c:g}: " + ", ".join(f"{d:g}: {m:.3g} ± {e:.2g} (n={n}; {', '.join(how)})"

@@ -121,7 +121,8 @@ def test_start_reaches_the_env_the_sweep_and_the_cli(tmp_path):
         finally:
             env.close()
     assert len(observations["random"]) == len(observations["lattice"]) == 24
-    assert any(not np.array_equal(observations["random"][a], observations["lattice"][a]) for a in observations["random"])
+    assert any(not np.array_equal(observations["random"][agent], observations["lattice"][agent])
+               for agent in observations["random"])
     from sfm_env.sweep import check_arguments
     check_arguments(corridor_run, {"start": "random", "jitter": 0.1, "time_series_from": 0.0})
     from sfm_env.cli import main

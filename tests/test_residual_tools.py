@@ -1,24 +1,13 @@
 """The residual-analysis scripts of baselines/ (docs/reproduction.md §1-2): their bookkeeping on cases worked by hand."""
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from baseline_scripts import load_baseline
 
-BASELINES = Path(__file__).resolve().parents[1] / "baselines"
-
-
-def _load(name: str):
-    if str(BASELINES) not in sys.path:
-        sys.path.insert(0, str(BASELINES))  # their helpers (_common) live beside them
-    spec = importlib.util.spec_from_file_location(name, BASELINES / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+_load = load_baseline
 
 
 def test_push_through_summary_counts_the_first_180_and_times_the_180th_through_the_gap():
