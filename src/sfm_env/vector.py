@@ -21,9 +21,9 @@ from numba.typed import List
 import gymnasium
 from gymnasium.vector.utils import batch_space
 
-from .envs.crowd import background_actions, merged_desire
 from .envs.task import describe_value, real_array
-from .errors import InvalidParameter, InvalidType, require_integer, require_positive, require_seed
+from .errors import (InvalidParameter, InvalidType, SimulationUnstable, require_integer, require_positive,
+                     require_seed)
 from .kernels.integrators import VELOCITY_VERLET
 from .kernels.parallel import int_zeros
 from .kernels.state import Bodies, Desire, Exits, Guards, Routes, Upkeep
@@ -196,6 +196,40 @@ class BatchedSimulator:
         """(B,) simulated time [s] of each scene."""
         return np.array([sim.time for sim in self.sims])
 
+    @property
+    def boundary(self):
+        """The scenes' shared boundary record (walls, exits' geometry, period)."""
+        return self.sims[0].boundary
+
+    @property
+    def desired_speeds(self) -> np.ndarray:
+        """(B, N) each scene's own desired speeds v_d [m/s] (what the plain SFM walks at)."""
+        return np.stack([sim.scene.desired_speeds for sim in self.sims])
+
+    def target_directions(self) -> np.ndarray:
+        """(B, N, 2) unit vectors toward each pedestrian's current target (:meth:`Simulator.target_directions`)."""
+        return np.stack([sim.target_directions() for sim in self.sims])
+
+    def advance(self, *, substeps: int, interval: float | None = None, raise_unstable: bool = True) -> list:
+        """One control interval of every scene: ``substeps`` steps (``interval`` is implied by them: a
+        batch has one fixed dt). Returns, per scene, the :class:`SimulationUnstable` message of a
+        scene that blew up (it stopped at that step), else None; with ``raise_unstable`` the first
+        one raises instead, after every scene was advanced and booked
+        (:class:`sfm_env.envs.control.ControlStep`'s world interface)."""
+        unstable = self.step(substeps, raise_unstable=raise_unstable)
+        messages = [None] * self.n_scenes
+        for b in np.flatnonzero(unstable):
+            messages[b] = self.instability_message(int(b))
+        return messages
+
+    def instability_message(self, b: int) -> str:
+        """The diagnosis of scene ``b``'s last blow-up (:meth:`Simulator.report_instability`'s text)."""
+        try:
+            self.sims[b].report_instability(*self._culprits[b])
+        except SimulationUnstable as error:
+            return str(error)
+        raise InvalidParameter(f"scene {b} did not blow up")
+
     def replace(self, b: int, scene: Scene | Simulator) -> None:
         """Start scene slot ``b`` afresh with ``scene`` (or a new simulator of one; same geometry; used
         by auto-reset)."""
@@ -261,9 +295,11 @@ class BatchedSimulator:
         for b, sim in enumerate(self.sims):
             sim.note_time_loop(time=times[b], steps=steps_done[b], rebuilds=rebuilds[b], lists=self._lists[b],
                                forces_valid=verlet, exits_since=start[b])
+        self._culprits = {int(b): (int(culprits[b]), int(codes[b]), int(culprit_walls[b]))
+                          for b in np.flatnonzero(unstable)}
         if raise_unstable and unstable.any():
             b = int(np.argmax(unstable))
-            self.sims[b].report_instability(int(culprits[b]), int(codes[b]), int(culprit_walls[b]))
+            self.sims[b].report_instability(*self._culprits[b])
         return unstable
 
     def _check_same_geometry(self, scenes) -> None:
@@ -333,7 +369,8 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         _refuse_capped(self.template.integrator)
         self.task = self.template.task
         self.background = self.template.background
-        self.background_task = self.template.background_task
+        #: the control step of the B scenes (:class:`sfm_env.envs.control.ControlStep`, the PettingZoo env's own)
+        self.control = self.template.control_step(parallel=parallel)
         #: learners per scene (k; every pedestrian when the env has no ``controlled``)
         self.n_agents = len(self.template.possible_agents)
         #: pedestrians per scene (N)
@@ -357,14 +394,9 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         sims = [self.template.new_simulator(s, parallel=False) for s in seeds]
         self.batch = BatchedSimulator.from_simulators(sims, parallel=self.parallel)
         self.seeds = np.array(seeds)
-        #: (B, k) pedestrian index of every learner slot (``np.arange(N)`` per scene without ``controlled``)
-        self.controlled_indices = np.stack([self.template.controlled_for_seed(s) for s in seeds])
         self._scene_rows = np.arange(self.n_scenes)[:, None]
-        self.alive = np.ones((self.n_scenes, self.n_pedestrians), dtype=bool)  # every pedestrian
-        self.cycles = np.zeros(self.n_scenes, np.int64)
-        self.default_speed = np.stack([sim.scene.desired_speeds for sim in sims])
-        self._last = self._observe()
-        return self._slots(self._last).reshape(self.num_envs, -1).copy(), self._infos(
+        observations = self.control.start(self.batch, np.stack([self.template.controlled_for_seed(s) for s in seeds]))
+        return self._slots(observations).reshape(self.num_envs, -1).copy(), self._infos(
             {"alive": self._slots(self.alive).ravel().copy(), "seeds": self.seeds.copy()})
 
     def step(self, actions):
@@ -376,7 +408,6 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         observations and rewards)."""
         if self.batch is None:
             raise InvalidParameter("call reset() before step()")
-        b_n = (self.n_scenes, self.n_pedestrians)
         values = real_array(actions)
         if values is None or values.shape != (self.num_envs, 2):
             error = InvalidType if values is None else InvalidParameter
@@ -384,71 +415,56 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
             raise error(f"actions must be a ({self.num_envs}, 2) array of real numbers (row b {self.n_agents} + i: "
                         f"agent {agent} of scene b; {self.single_action_space} per row), got "
                         f"{describe_value(actions)}")
-        task, batch, template = self.task, self.batch, self.template
+        control = self.control
         if self.template.controlled is None:
-            actions = values.reshape(b_n + (2,))
-            given = self.alive.copy()
+            values, given = values.reshape(self.n_scenes, self.n_pedestrians, 2), control.is_learner
         else:
-            actions = np.full(b_n + (2,), np.nan)
-            actions[self._scene_rows, self.controlled_indices] = values.reshape(self.n_scenes, self.n_agents, 2)
-            given = np.zeros(b_n, dtype=bool)
-            given[self._scene_rows, self.controlled_indices] = self._slots(self.alive)
-        if self.background is None:
-            values = task.check_actions(np.where(given[..., None], actions, np.nan), given, self._pedestrian_name)
-            speed, heading, mode = task.desire(values, given, self.default_speed, self._target_directions)
-        else:
-            background_given = self.alive & ~given
-            theirs = np.full(b_n + (2,), np.nan)
-            theirs[background_given] = background_actions(self.background, self._last[background_given])
-            speed, heading, mode = merged_desire(
-                task, self.background_task, learner_values=np.where(given[..., None], actions, np.nan),
-                learner_given=given, background_values=theirs, background_given=background_given,
-                default_speed=self.default_speed, target_directions=self._target_directions,
-                name_of=self._pedestrian_name)
-        batch.set_desire(speed=speed, heading=heading, mode=mode)
-        progress = task.reward == "progress"
-        start = task.step_start(time=batch.times, alive=self.alive, positions=batch.positions if progress else None,
-                                directions=self._target_directions() if progress else None)
-        unstable = batch.step(template.substeps, raise_unstable=self.on_unstable == "raise")
-        a = batch.arrays
-        rewards, exited = task.outcome(start, time=batch.times, exit_time=a["exits.exit_time"],
-                                       evacuated=a["exits.evacuated"], positions=batch.positions if progress else None,
-                                       period=batch.sims[0].scene.periodic_x)
-        observations = self._observe()
-        observations[~self.alive] = self._last[~self.alive]  # frozen once out
-        self.alive &= ~exited
-        self.cycles += 1
+            per_pedestrian = np.zeros((self.n_scenes, self.n_pedestrians, 2))
+            per_pedestrian[self._scene_rows, control.controlled] = values.reshape(self.n_scenes, self.n_agents, 2)
+            values, given = per_pedestrian, control.is_learner
+        out = control.step(values, given, self._pedestrian_name)
         learners_alive = self._slots(self.alive)
-        truncated_scene = (self.cycles >= template.max_cycles) | unstable
-        ended = truncated_scene | ~learners_alive.any(axis=1)
-        terminations = self._slots(exited).copy()
-        truncations = learners_alive & truncated_scene[:, None]
-        slot_rewards = self._slots(rewards)
-        infos = {"alive": learners_alive.ravel().copy(), "exit_time": self._slots(a["exits.exit_time"]).ravel().copy(),
-                 "unstable": unstable.copy(), "seeds": self.seeds.copy()}
-        self._last = observations
-        slot_observations = self._slots(observations)
+        ended = out.truncated | out.learners_out
+        unstable = np.array([message is not None for message in out.unstable])
+        infos = {"alive": learners_alive.ravel().copy(),
+                 "exit_time": self._slots(self.batch.arrays["exits.exit_time"]).ravel().copy(),
+                 "unstable": unstable, "seeds": self.seeds.copy()}
+        terminations = self._slots(out.exited).ravel().copy()
+        truncations = (learners_alive & out.truncated[:, None]).ravel()
+        rewards = self._slots(out.rewards).ravel().astype(np.float32)
+        observations = self._slots(out.observations).reshape(self.num_envs, -1).copy()
         if ended.any():
-            final = np.zeros((self.n_scenes, self.n_agents), dtype=bool)
-            final[ended] = True
-            infos["final_obs"] = slot_observations.reshape(self.num_envs, -1).copy()
-            infos["_final_obs"] = final.ravel()
-            for b in np.flatnonzero(ended):
-                (new_seed,) = self._take_seeds(1)
-                batch.replace(int(b), self.template.new_simulator(new_seed, parallel=False))
-                self.seeds[b] = new_seed
-                self.controlled_indices[b] = self.template.controlled_for_seed(new_seed)
-                self.alive[b] = True
-                self.cycles[b] = 0
-                self.default_speed[b] = batch.sims[b].scene.desired_speeds
-            fresh = self._observe()
-            observations[ended] = fresh[ended]
-            self._last = observations
-            slot_observations = self._slots(observations)
+            infos["final_obs"] = observations
+            infos["_final_obs"] = np.repeat(ended, self.n_agents)
+            observations = self._slots(self._restart(np.flatnonzero(ended))).reshape(self.num_envs, -1).copy()
             infos["alive"] = self._slots(self.alive).ravel().copy()
             infos["seeds"] = self.seeds.copy()
-        return (slot_observations.reshape(self.num_envs, -1).copy(), slot_rewards.ravel().astype(np.float32),
-                terminations.ravel(), truncations.ravel(), self._infos(infos))
+        return observations, rewards, terminations, truncations, self._infos(infos)
+
+    def _restart(self, rows: np.ndarray) -> np.ndarray:
+        """New episodes (the next seeds) in the ended scenes ``rows``; every scene's observations."""
+        controlled = []
+        for b in rows:
+            (new_seed,) = self._take_seeds(1)
+            self.batch.replace(int(b), self.template.new_simulator(new_seed, parallel=False))
+            self.seeds[b] = new_seed
+            controlled.append(self.template.controlled_for_seed(new_seed))
+        return self.control.restart(rows, np.stack(controlled))
+
+    @property
+    def alive(self) -> np.ndarray:
+        """(B, N) pedestrians not yet out in each scene's episode."""
+        return self.control.alive
+
+    @property
+    def cycles(self) -> np.ndarray:
+        """(B,) control steps of each scene's episode so far."""
+        return self.control.cycles
+
+    @property
+    def controlled_indices(self) -> np.ndarray:
+        """(B, k) the pedestrian index of every learner slot (``np.arange(N)`` per scene without ``controlled``)."""
+        return self.control.controlled
 
     def close(self, **kwargs):
         self.batch = None
@@ -479,20 +495,6 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
             return f"scene {b} ped_{i}"
         slot = np.flatnonzero(self.controlled_indices[b] == i)
         return f"scene {b} learner_{int(slot[0])}" if len(slot) else f"scene {b} background pedestrian {i}"
-
-    def _target_directions(self) -> np.ndarray:
-        return np.stack([sim.target_directions() for sim in self.batch.sims])
-
-    def _observe(self) -> np.ndarray:
-        batch = self.batch
-        a = batch.arrays
-        first = batch.sims[0]
-        return self.task.observe(positions=batch.positions, velocities=a["bodies.v"], active=a["bodies.active"],
-                                 default_speed=self.default_speed,
-                                 routes=(a["routes.ptr"], a["routes.kind"], a["routes.a"], a["routes.b"]),
-                                 stage=a["routes.stage"], walls=first.boundary.walls,
-                                 thickness=first.boundary.props[:, 3], period=first.boundary.period,
-                                 parallel=self.parallel)
 
 
 def make_vec(env_id: str | None = None, num_envs: int = 1, *, task: str | None = None, **env_kwargs) -> SFMVectorEnv:

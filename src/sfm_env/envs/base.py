@@ -15,14 +15,14 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from ..errors import (InvalidParameter, InvalidType, SimulationUnstable, UnknownOption, require_at_most,
+from ..errors import (InvalidParameter, InvalidType, UnknownOption, require_at_most,
                       require_choice, require_integer, require_positive, require_seed)
 from ..params import SFMParams
 from ..scene import Scene
 from ..simulator import DEFAULT_SKIN, INTEGRATORS, Simulator
 from ..stability import PAPER_DT, validated_dt
-from .crowd import (LEARNER_NAME, ControlledSpec, background_actions, background_task_for, check_background,
-                    merged_desire)
+from .control import ControlStep, OneScene
+from .crowd import LEARNER_NAME, ControlledSpec, background_task_for, check_background
 from .task import ACTION_MODES, EXIT_MODES, REWARDS, Task, describe_value, real_array
 
 if TYPE_CHECKING:
@@ -206,6 +206,8 @@ class SFMParallelEnv(ParallelEnv):
         low_state = -self._state_bound
         low_state[4::5] = 0.0
         self.state_space = spaces.Box(low_state, self._state_bound, dtype=np.float32)
+        #: the control step (:mod:`.control`), on this env's one scene
+        self.control = self.control_step()
         self.agents: list[str] = []
         self.sim: Simulator | None = None
         self._figure = None
@@ -271,6 +273,14 @@ class SFMParallelEnv(ParallelEnv):
         return self.task.action_space
 
     # ------------------------------------------------------------------ episode
+    def control_step(self, *, parallel: bool = False) -> ControlStep:
+        """A :class:`.control.ControlStep` with this env's task, background, ``max_cycles``, physics
+        steps per control step and ``on_unstable`` (``parallel``: the observation pass over the
+        cores); the PettingZoo env steps its one scene with it, the batched env its B."""
+        return ControlStep(task=self.task, background=self.background, background_task=self.background_task,
+                           max_cycles=self.max_cycles, substeps=self.substeps, interval=self.control_interval,
+                           raise_unstable=self.on_unstable == "raise", parallel=parallel)
+
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Start an episode from the scene built with ``seed`` (None: the constructor's seed, then +1 per episode)."""
         if seed is None:
@@ -280,17 +290,13 @@ class SFMParallelEnv(ParallelEnv):
         self.sim = self.new_simulator(self.seed_used)
         self.agents = list(self.possible_agents)
         self.controlled_indices = self.controlled_for_seed(self.seed_used)
-        self._is_learner = np.zeros(self.sim.n_pedestrians, dtype=bool)
-        self._is_learner[self.controlled_indices] = True
-        self._alive = np.ones(self.sim.n_pedestrians, dtype=bool)  # every pedestrian, learner or not
-        self._unstable = False
-        self.cycles = 0
-        self._last_obs = self._observe()
-        return ({a: self._last_obs[i] for a, i in zip(self.agents, self.controlled_indices)},
+        observations = self.control.start(OneScene(self.sim), self.controlled_indices[None])[0]
+        return ({a: observations[i] for a, i in zip(self.agents, self.controlled_indices)},
                 {a: {} for a in self.agents})
 
     def step(self, actions: dict):
-        """Advance ``control_interval`` seconds of physics with the agents' desires."""
+        """Advance ``control_interval`` seconds of physics with the agents' desires (the dict face of
+        :meth:`.control.ControlStep.step` at B = 1)."""
         if self.sim is None:
             raise InvalidParameter("call reset() before step()")
         if not isinstance(actions, dict):
@@ -298,116 +304,93 @@ class SFMParallelEnv(ParallelEnv):
                               f"{type(actions).__name__}")
         if not self.agents:
             return {}, {}, {}, {}, {}
-        sim, task = self.sim, self.task
-        learners = self.controlled_indices
-        slots = (np.flatnonzero(self._alive[learners]) if task.exit_mode == "remove"
-                 else np.arange(len(learners)))  # the slots of self.agents
-        listed = learners[slots]  # their pedestrians
-        self._apply_actions(actions, listed)
-        start = task.step_start(time=[sim.time], alive=self._alive[None],
-                                positions=sim.positions[None] if task.reward == "progress" else None,
-                                directions=sim.target_directions()[None] if task.reward == "progress" else None)
-        unstable = None
-        try:
-            if self.local_dt:
-                sim.run(self.control_interval)
-            else:
-                sim.step(self.substeps)
-        except SimulationUnstable as error:
-            if self.on_unstable == "raise":
-                raise
-            unstable = str(error)
-            self._unstable = True
-        self.cycles += 1
-        rewards, exited = task.outcome(start, time=[sim.time], exit_time=sim.exit_times[None],
-                                       evacuated=sim.evacuated[None],
-                                       positions=sim.positions[None] if task.reward == "progress" else None,
-                                       period=sim.scene.periodic_x)
-        rewards, exited = rewards[0], exited[0]
-        observations = self._observe()
-        observations[~self._alive] = self._last_obs[~self._alive]  # frozen once out (absorb)
-        self._last_obs = observations
-        self._alive &= ~exited
-        truncate = self.cycles >= self.max_cycles or unstable is not None
-        everyone_out = not self._alive[learners].any()
-        absorb = task.exit_mode == "absorb"
+        listed = self.controlled_indices[[self.agent_index[a] for a in self.agents]]  # the agents' pedestrians
+        values, given = self._action_arrays(actions, listed)
+        out = self.control.step(values[None], given[None], self._pedestrian_name)
+        result = self._agent_dicts(out, listed)
+        if self.render_mode == "human":
+            self.render()
+        return result
+
+    def _agent_dicts(self, out, listed: np.ndarray):
+        """The five PettingZoo dicts of ``self.agents`` (pedestrians ``listed``) from a control step's
+        outcome; updates ``self.agents``."""
+        learners, alive = self.controlled_indices, self.control.alive[0]
+        truncate, everyone_out = bool(out.truncated[0]), bool(out.learners_out[0])
+        absorb = self.task.exit_mode == "absorb"
         names = self.agents
-        obs = dict(zip(names, observations[listed]))
-        rew = dict(zip(names, rewards[listed].tolist()))
+        obs = dict(zip(names, out.observations[0][listed]))
+        rew = dict(zip(names, out.rewards[0][listed].tolist()))
         if absorb:
             term = dict.fromkeys(names, everyone_out)
             trunc = dict.fromkeys(names, truncate and not everyone_out)
-            infos = {name: {"alive": alive} for name, alive in zip(names, self._alive[listed].tolist())}
+            infos = {name: {"alive": alive} for name, alive in zip(names, alive[listed].tolist())}
         else:
-            gone = exited[listed].tolist()
+            gone = out.exited[0][listed].tolist()
             term = dict(zip(names, gone))
             trunc = dict(zip(names, [truncate and not g for g in gone])) if truncate else dict.fromkeys(names, False)
             infos = {name: {} for name in names}
-        for j in np.flatnonzero(exited[learners]):
-            infos[self.possible_agents[j]]["exit_time"] = float(sim.exit_times[learners[j]])
-        if unstable is not None:
+        for j in np.flatnonzero(out.exited[0][learners]):
+            infos[self.possible_agents[j]]["exit_time"] = float(self.sim.exit_times[learners[j]])
+        if out.unstable[0] is not None:
             for info in infos.values():
-                info["unstable"] = unstable
+                info["unstable"] = out.unstable[0]
         if truncate or (absorb and everyone_out):
             self.agents = []
         elif not absorb:
-            self.agents = [self.possible_agents[j] for j in np.flatnonzero(self._alive[learners])]
-        if self.render_mode == "human":
-            self.render()
+            self.agents = [self.possible_agents[j] for j in np.flatnonzero(alive[learners])]
         return obs, rew, term, trunc, infos
 
     # ------------------------------------------------------------------ actions
-    def _apply_actions(self, actions: dict, listed: np.ndarray) -> None:
-        """Set the desire from the action dict and the background; ``listed`` are the pedestrian indices
-        of ``self.agents``."""
+    def _action_arrays(self, actions: dict, listed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 2) values and (N,) given mask of the action dict (rows: the agents' pedestrians);
+        ``listed`` are the pedestrian indices of ``self.agents``, in order."""
         n = self.sim.n_pedestrians
         values = np.full((n, 2), np.nan)
         given = np.zeros(n, dtype=bool)
-        if actions:
-            if len(actions) == len(self.agents) and list(actions) == self.agents:
-                idx = listed  # the usual case: one action per listed agent, in order
-            else:
-                try:
-                    idx = self.controlled_indices[np.fromiter((self.agent_index[a] for a in actions), np.int64,
-                                                              len(actions))]
-                except (KeyError, TypeError) as err:
-                    raise InvalidParameter(f"unknown agent {err.args[0]!r} in actions (agents are "
-                                           f"{self.possible_agents[0]!r}...{self.possible_agents[-1]!r})") from None
-            given_actions = list(actions.values())
-            stacked = real_array(given_actions)
-            if stacked is None or stacked.shape != (len(idx), 2):
-                faulty = next(((agent, action) for agent, action in actions.items()
-                               if (one := real_array(action)) is None or one.shape != (2,)), None)
-                who = (f"action of agent {faulty[0]!r} must be 2 real numbers, got {describe_value(faulty[1])}"
-                       if faulty else f"actions must be 2 real numbers each, got {describe_value(given_actions)}")
-                error = InvalidType if faulty and real_array(faulty[1]) is None else InvalidParameter
-                raise error(f"{who} (the action space is {self.task.action_space})")
-            keep = self._alive[idx]
-            values[idx[keep]] = stacked[keep]
-            given[idx[keep]] = True
-        name_of = self._pedestrian_name
-        if self.background is None:
-            values = self.task.check_actions(values[None], given[None], name_of)
-            speed, heading, mode = self.task.desire(values, given[None], self.default_speed[None],
-                                                    lambda: self.sim.target_directions()[None])
+        if not actions:
+            return values, given
+        if len(actions) == len(self.agents) and list(actions) == self.agents:
+            idx = listed  # the usual case: one action per listed agent, in order
         else:
-            driven = np.flatnonzero(self._alive & ~self._is_learner)
-            theirs = np.full((n, 2), np.nan)
-            theirs[driven] = background_actions(self.background, self._last_obs[driven])
-            background_given = np.zeros(n, dtype=bool)
-            background_given[driven] = True
-            speed, heading, mode = merged_desire(
-                self.task, self.background_task, learner_values=values[None], learner_given=given[None],
-                background_values=theirs[None], background_given=background_given[None],
-                default_speed=self.default_speed[None], target_directions=lambda: self.sim.target_directions()[None],
-                name_of=name_of)
-        self.sim.set_desire(speed=speed[0], heading=heading[0], mode=mode)
+            try:
+                idx = self.controlled_indices[np.fromiter((self.agent_index[a] for a in actions), np.int64,
+                                                          len(actions))]
+            except (KeyError, TypeError) as err:
+                raise InvalidParameter(f"unknown agent {err.args[0]!r} in actions (agents are "
+                                       f"{self.possible_agents[0]!r}...{self.possible_agents[-1]!r})") from None
+        given_actions = list(actions.values())
+        stacked = real_array(given_actions)
+        if stacked is None or stacked.shape != (len(idx), 2):
+            faulty = next(((agent, action) for agent, action in actions.items()
+                           if (one := real_array(action)) is None or one.shape != (2,)), None)
+            who = (f"action of agent {faulty[0]!r} must be 2 real numbers, got {describe_value(faulty[1])}"
+                   if faulty else f"actions must be 2 real numbers each, got {describe_value(given_actions)}")
+            error = InvalidType if faulty and real_array(faulty[1]) is None else InvalidParameter
+            raise error(f"{who} (the action space is {self.task.action_space})")
+        values[idx] = stacked
+        given[idx] = True
+        return values, given
 
     def _pedestrian_name(self, b: int, i: int) -> str:
         """The agent name of pedestrian i (or ``background pedestrian i``), for error messages."""
-        if not self._is_learner[i]:
+        if not self.control.is_learner[0, i]:
             return f"background pedestrian {i}"
         return self.possible_agents[int(np.flatnonzero(self.controlled_indices == i)[0])]
+
+    @property
+    def cycles(self) -> int:
+        """Control steps of the current episode so far."""
+        return int(self.control.cycles[0])
+
+    @property
+    def _alive(self) -> np.ndarray:
+        """(N,) pedestrians of the episode not yet out (learners and background)."""
+        return self.control.alive[0]
+
+    @property
+    def _is_learner(self) -> np.ndarray:
+        return self.control.is_learner[0]
 
     # ------------------------------------------------------------------ the crowd after the learners
     def step_crowd(self) -> bool:
@@ -422,37 +405,17 @@ class SFMParallelEnv(ParallelEnv):
         if self.agents:
             raise InvalidParameter(f"step_crowd() continues an episode whose agents are all out; {len(self.agents)} "
                                    f"are still in env.agents: step() them")
-        if self._unstable or self.cycles >= self.max_cycles or not self._alive.any():
+        control = self.control
+        if control.unstable[0] or control.cycles[0] >= self.max_cycles or not control.alive.any():
             return False
-        sim = self.sim
-        self._apply_actions({}, np.zeros(0, np.int64))
-        try:
-            if self.local_dt:
-                sim.run(self.control_interval)
-            else:
-                sim.step(self.substeps)
-        except SimulationUnstable:
-            if self.on_unstable == "raise":
-                raise
-            self._unstable = True
-        self.cycles += 1
-        observations = self._observe()
-        observations[~self._alive] = self._last_obs[~self._alive]
-        self._last_obs = observations
-        self._alive &= ~sim.evacuated
+        n = self.sim.n_pedestrians
+        control.step(np.zeros((1, n, 2)), np.zeros((1, n), dtype=bool), self._pedestrian_name)
         return True
 
     # ------------------------------------------------------------------ observations
     def _observe(self) -> np.ndarray:
-        """(N, obs size) float32 observations of every agent (the task's, :mod:`.task`)."""
-        sim = self.sim
-        routes = sim.routes
-        return self.task.observe(
-            positions=sim.positions[None], velocities=sim.bodies.v[None], active=sim.bodies.active[None],
-            default_speed=self.default_speed[None], routes=(routes.ptr[None], routes.kind[None], routes.a[None],
-                                                          routes.b[None]),
-            stage=routes.stage[None], walls=sim.boundary.walls, thickness=sim.boundary.props[:, 3],
-            period=sim.boundary.period)[0]
+        """(N, obs size) float32 observations of every agent now (the task's, :mod:`.task`)."""
+        return self.control.observe()[0]
 
     def state(self) -> np.ndarray:
         """Global state: (x, y, v_x, v_y, present) of every pedestrian, flattened, float32."""
