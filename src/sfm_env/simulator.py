@@ -102,6 +102,41 @@ def _float_array(name: str, value) -> np.ndarray:
         raise InvalidType(f"{name} must be an array of numbers, got {value!r}") from None
 
 
+def write_desire(speed_out: np.ndarray, cos_out: np.ndarray, sin_out: np.ndarray, *, speed, heading,
+                 mode: str) -> np.ndarray:
+    """Write a desire into the desire arrays of shape ``(..., N)`` (one scene ``(N,)``, a batch ``(B, N)``)
+    and return the heading-mode code of each scene (shape ``(...)``), as :meth:`Simulator.set_desire`
+    describes: ``speed`` [m/s] in [0, MAX_DESIRED_SPEED] (None keeps it); ``heading`` angles [rad]
+    (``mode`` "relative" or "absolute", through :func:`~sfm_env.kernels.ieee_math.cos_sin`: the
+    same bits on every CPU) or unit directions ``(..., N, 2)`` ("direction"); a scene whose
+    "relative" headings are all zero gets the plain target direction's code (bit-identical)."""
+    require_choice("mode", mode, HEADING_MODES)
+    shape = speed_out.shape
+    if speed is not None:
+        s = _float_array("speed", speed)
+        if s.shape != shape or not np.isfinite(s).all() or (s < 0).any() or (s > MAX_DESIRED_SPEED).any():
+            raise InvalidParameter(f"speed must be a finite array of shape {shape} (N = {shape[-1]} pedestrians) in "
+                                   f"[0, {MAX_DESIRED_SPEED:g}] m/s, got shape {s.shape}")
+        speed_out[...] = s
+    code = np.full(shape[:-1], HEADING_MODES[mode], np.int64)
+    if mode == "direction":
+        d = _float_array("heading", heading)
+        if d.shape != shape + (2,) or not np.isfinite(d).all():
+            raise InvalidParameter(f"heading must be a finite array of directions of shape {shape + (2,)} (N = "
+                                   f"{shape[-1]} pedestrians) for mode 'direction', got shape {d.shape}")
+        cos_out[...] = d[..., 0]
+        sin_out[...] = d[..., 1]
+    elif mode != "target":
+        h = _float_array("heading", heading)
+        if h.shape != shape or not np.isfinite(h).all():
+            raise InvalidParameter(f"heading must be a finite array of shape {shape} (N = {shape[-1]} pedestrians) "
+                                   f"for mode {mode!r}, got shape {h.shape}")
+        cos_sin_of(h, cos_out, sin_out)
+        if mode == "relative":  # no rotation: the plain target direction (bit-identical)
+            code[~h.any(axis=-1)] = HEADING_TARGET
+    return code
+
+
 class Simulator:
     """Integrates a :class:`~sfm_env.Scene` in time.
 
@@ -322,11 +357,13 @@ class Simulator:
     def note_time_loop(self, *, time: float, steps: int, rebuilds: int, lists, forces_valid: bool,
                        exits_since: float | None = None) -> None:
         """Book a time-loop run made outside :meth:`step` (a batch): the new time, the steps and
-        rebuilds done, the neighbour lists it left, and (``exits_since``) the exits after that time."""
+        rebuilds done, the neighbour lists it left (None: the ones it was given, not rebuilt), and
+        (``exits_since``; None: nobody exited) the exits after that time."""
         self.time = float(time)
         self.steps += int(steps)
         self.rebuilds += int(rebuilds)
-        self.neighbor_lists = lists
+        if lists is not None:
+            self.neighbor_lists = lists
         self._forces_valid = forces_valid
         if exits_since is not None:
             for i in self._exits_after(exits_since):
@@ -417,29 +454,8 @@ class Simulator:
             effect at the next force evaluation. Angles go through
             :func:`sfm_env.kernels.ieee_math.cos_sin` (the same bits on every CPU).
         """
-        require_choice("mode", mode, HEADING_MODES)
-        n = self.n_pedestrians
-        if speed is not None:
-            s = _float_array("speed", speed)
-            if s.shape != (n,) or not np.isfinite(s).all() or (s < 0).any() or (s > MAX_DESIRED_SPEED).any():
-                raise InvalidParameter(f"speed must be a finite (N,) array in [0, {MAX_DESIRED_SPEED:g}] m/s with "
-                                       f"N = {n}")
-            self.desire.speed[:] = s
-        code = HEADING_MODES[mode]
-        if mode == "direction":
-            d = _float_array("heading", heading)
-            if d.shape != (n, 2) or not np.isfinite(d).all():
-                raise InvalidParameter(f"heading must be a finite (N, 2) array of directions with N = {n} for mode "
-                                       f"'direction', got shape {d.shape}")
-            self.desire.cos[:] = d[:, 0]
-            self.desire.sin[:] = d[:, 1]
-        elif mode != "target":
-            h = _float_array("heading", heading)
-            if h.shape != (n,) or not np.isfinite(h).all():
-                raise InvalidParameter(f"heading must be a finite (N,) array with N = {n} for mode {mode!r}")
-            cos_sin_of(h, self.desire.cos, self.desire.sin)
-            if mode == "relative" and not h.any():  # no rotation: the plain target direction (bit-identical)
-                code = HEADING_TARGET
+        code = int(write_desire(self.desire.speed, self.desire.cos, self.desire.sin, speed=speed, heading=heading,
+                                mode=mode))
         if code != self.desire.mode:
             self.desire = self.desire._replace(mode=code)
 

@@ -12,7 +12,6 @@ env's task (:mod:`sfm_env.envs.task`) over B scenes x N agents flattened into a
 """
 from __future__ import annotations
 
-from typing import Callable
 
 import numpy as np
 from numba import njit, prange
@@ -28,8 +27,9 @@ from .kernels.integrators import VELOCITY_VERLET
 from .kernels.parallel import int_zeros
 from .kernels.state import Bodies, Desire, Exits, Guards, Routes, Upkeep
 from .kernels.time_loop import EVENT_UNSTABLE, advance
+from .geometry import wrap_x
 from .scene import Scene
-from .simulator import HEADING_MODES, Simulator
+from .simulator import Simulator, write_desire
 
 OBSERVATION_SIZE = 5  # x, y, vx, vy, active
 
@@ -174,7 +174,9 @@ class BatchedSimulator:
     @property
     def positions(self) -> np.ndarray:
         """(B, N, 2) positions [m] (x wrapped into [0, period) when periodic)."""
-        return np.stack([sim.positions for sim in self.sims])
+        x = self.arrays["bodies.x"].copy()
+        x[..., 0] = wrap_x(x[..., 0], period=self.sims[0].boundary.period)  # as Simulator.positions, in one pass
+        return x
 
     @property
     def velocities(self) -> np.ndarray:
@@ -249,10 +251,15 @@ class BatchedSimulator:
 
     def set_desire(self, *, speed: np.ndarray, heading: np.ndarray, mode: str = "relative") -> None:
         """Set every scene's desire at once: ``speed`` and ``heading`` ``(B, N)`` as for
-        :meth:`Simulator.set_desire` (which checks them). As there, the new desire acts from the next
-        force evaluation: the integration is that of the scenes stepped one by one."""
-        for b, sim in enumerate(self.sims):
-            sim.set_desire(speed=speed[b], heading=heading[b], mode=mode)
+        :meth:`Simulator.set_desire` (checked as there; one pass over the stacked arrays). As there,
+        the new desire acts from the next force evaluation: the integration is that of the scenes
+        stepped one by one."""
+        a = self.arrays
+        codes = write_desire(a["desire.speed"], a["desire.cos"], a["desire.sin"], speed=speed, heading=heading,
+                             mode=mode)
+        for sim, code in zip(self.sims, codes.tolist()):
+            if code != sim.desire.mode:
+                sim.desire = sim.desire._replace(mode=code)
 
     def step(self, n: int = 1, *, raise_unstable: bool = True) -> np.ndarray:
         """Advance every scene ``n`` steps in one compiled call.
@@ -292,9 +299,13 @@ class BatchedSimulator:
             np.array([sim.guards.max_speed for sim in self.sims]), first.guards.min_distance_fraction, upkeep,
             self._lists, steps_done, events, culprits, codes, culprit_walls)
         unstable = events == EVENT_UNSTABLE
+        # a scene's lists are new only if it rebuilt them, its exit events only if someone crossed
+        # (a typed list's item costs a boxing, an exit search a pass: skip them when nothing changed)
+        exited = (a["exits.evacuated"] & (a["exits.exit_time"] > start[:, None])).any(axis=1)
         for b, sim in enumerate(self.sims):
-            sim.note_time_loop(time=times[b], steps=steps_done[b], rebuilds=rebuilds[b], lists=self._lists[b],
-                               forces_valid=verlet, exits_since=start[b])
+            sim.note_time_loop(time=times[b], steps=steps_done[b], rebuilds=rebuilds[b],
+                               lists=self._lists[b] if rebuilds[b] else None, forces_valid=verlet,
+                               exits_since=start[b] if exited[b] else None)
         self._culprits = {int(b): (int(culprits[b]), int(codes[b]), int(culprit_walls[b]))
                           for b in np.flatnonzero(unstable)}
         if raise_unstable and unstable.any():

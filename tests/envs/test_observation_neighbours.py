@@ -17,12 +17,13 @@ def brute_force(x, active, k, radius, period):
         d = x - x[i]
         if period:
             d[:, 0] = minimum_image_x(d[:, 0], period=period)
-        dist = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])  # the kernel's rounding
+        square = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]  # the kernel's rounding; ranked by it, ties by index
+        dist = np.sqrt(square)
         others = active.copy()
         others[i] = False
-        density[i] = np.count_nonzero(others & (dist <= DENSITY_RADIUS))
-        near = np.flatnonzero(others & (dist <= radius))
-        order = near[np.lexsort((near, dist[near]))][:k]
+        density[i] = np.count_nonzero(others & (square <= DENSITY_RADIUS ** 2))
+        near = np.flatnonzero(others & (square <= radius * radius))
+        order = near[np.lexsort((near, square[near]))][:k]
         index[i, :len(order)] = order
         distance[i, :len(order)] = dist[order]
     return index, distance, density

@@ -101,7 +101,7 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
     """K nearest active neighbours of every active pedestrian within ``radius`` [m], on the engine's
     cell grid (:func:`sfm_env.kernels.geometry.sort_into_cells`, cells of ``density_radius``).
 
-    Fills ``index`` (N, k) with neighbour indices sorted by distance, ties by index (-1 = none)
+    Fills ``index`` (N, k) with neighbour indices sorted by distance (compared squared), ties by index (-1 = none)
     and ``distance`` (N, k) [m]; ``density_count[i]`` = active pedestrians other than i within
     ``density_radius`` (<= radius) [m]. x is minimum-imaged when ``period`` > 0.
 
@@ -161,19 +161,21 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
                         d2 = dx * dx + dy * dy
                         if d2 <= rd2:
                             density_count[i] += 1
-                        if d2 <= r2:
-                            d = math.sqrt(d2)
-                            if found < k or _closer(d, j, distance[i, k - 1], index[i, k - 1]):
-                                slot = min(found, k - 1)
-                                while slot > 0 and _closer(d, j, distance[i, slot - 1], index[i, slot - 1]):
-                                    distance[i, slot] = distance[i, slot - 1]
-                                    index[i, slot] = index[i, slot - 1]
-                                    slot -= 1
-                                distance[i, slot] = d
-                                index[i, slot] = j
-                                found = min(found + 1, k)
-            if r >= 1 and found == k and distance[i, k - 1] <= r * reach:
+                        # ranked by the squared distance (no root per candidate; the order of the
+                        # distances, ties by index): distance[i] holds squares until the row is done
+                        if d2 <= r2 and (found < k or _closer(d2, j, distance[i, k - 1], index[i, k - 1])):
+                            slot = min(found, k - 1)
+                            while slot > 0 and _closer(d2, j, distance[i, slot - 1], index[i, slot - 1]):
+                                distance[i, slot] = distance[i, slot - 1]
+                                index[i, slot] = index[i, slot - 1]
+                                slot -= 1
+                            distance[i, slot] = d2
+                            index[i, slot] = j
+                            found = min(found + 1, k)
+            if r >= 1 and found == k and distance[i, k - 1] <= (r * reach) * (r * reach):
                 break
+        for m in range(found):
+            distance[i, m] = math.sqrt(distance[i, m])
 
 
 @njit(cache=True)
