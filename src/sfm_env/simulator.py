@@ -15,6 +15,7 @@ from . import stability
 from .stability import LocalSteps
 from .kernels.bookkeeping import rebuild
 from .kernels.force_pass import compute_forces
+from .kernels import force_law, friction_split
 from .kernels.force_law import normal_magnitude
 from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, UNSTABLE_STIFF,
                              WALL_CROSSING, desire_forces)
@@ -100,6 +101,20 @@ def _float_array(name: str, value) -> np.ndarray:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise InvalidType(f"{name} must be an array of numbers, got {value!r}") from None
+
+
+def check_split_flows(integrator: str, params) -> None:
+    """The split integrators advance every velocity-dependent force term by its own flow
+    (:data:`sfm_env.kernels.friction_split.FLOWS`): refuse them, naming the term, when a term
+    declared velocity-dependent (:data:`sfm_env.kernels.force_law.TERMS`) acts with ``params``
+    and has none."""
+    if integrator not in ("split", "split_implicit"):
+        return
+    for term in force_law.TERMS:
+        if term.velocity_dependent and term.name not in friction_split.FLOWS and term.is_on(params):
+            raise InvalidParameter(f"integrator={integrator!r} has no exact or implicit flow for the force term "
+                                   f"{term.name!r} (parameters {', '.join(term.parameters)}), which acts here; use "
+                                   f"'velocity_verlet', or give the term a flow in kernels/friction_split.py (FLOWS)")
 
 
 def write_desire(speed_out: np.ndarray, cos_out: np.ndarray, sin_out: np.ndarray, *, speed, heading,
@@ -233,6 +248,7 @@ class Simulator:
         self.dt_history: list[tuple[float, float]] = []
         self.integrator = integrator
         self._integrator_code = INTEGRATORS[integrator]
+        check_split_flows(integrator, scene.params)
         self.displacement_limit = require_positive("displacement_limit", displacement_limit, "m")
         capped = self._integrator_code == VELOCITY_VERLET_LIMITED
         if capped and self.auto_dt:

@@ -7,8 +7,8 @@ briefly; such forces correspond to densities around 5 p/m^2. :data:`DEFAULT_THRE
 (5, 20, 30, 60 N) are those levels. The counts here are instantaneous: whether a force is
 *sustained* must be judged over a time series of snapshots.
 
-The body force is the engine's own (:func:`sfm_env.kernels.force_law.body_magnitude`), not a
-copy: what is measured is what the simulation applied.
+The body force is the engine's own (:func:`sfm_env.kernels.force_law.contact_normal_magnitude`:
+the contact-only terms), not a copy: what is measured is what the simulation applied.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from typing import Final
 import numpy as np
 from numba import njit
 
-from ..kernels.force_law import body_magnitude
+from ..kernels.force_law import contact_normal_magnitude
 from ..kernels.state import model_record
 from ..params import SFMParams
 from .contacts import as_positions, as_radii, contact_pairs, pair_separations
@@ -31,10 +31,11 @@ DEFAULT_THRESHOLDS: Final = (5.0, 20.0, 30.0, 60.0)
 
 @njit(cache=True)
 def _body_forces(overlaps, model):
-    """The engine's body force [N] of each contact overlap [m] (all > 0)."""
+    """The engine's contact force along n [N] of each contact overlap [m] (all > 0): every term
+    declared contact-only and position-dependent (:func:`~sfm_env.kernels.force_law.contact_normal_magnitude`)."""
     out = np.empty(overlaps.shape[0])
     for k in range(overlaps.shape[0]):
-        out[k] = body_magnitude(overlaps[k], model)
+        out[k] = contact_normal_magnitude(overlaps[k], model)
     return out
 
 
@@ -46,6 +47,7 @@ def body_force_magnitudes(
     k_n2: float = 0.0,
     periodic_x: float | None = None,
     net: bool = True,
+    params: SFMParams | None = None,
 ) -> np.ndarray:
     """Per-pedestrian body force from pedestrian-pedestrian contacts [N], shape (N,).
 
@@ -66,10 +68,12 @@ def body_force_magnitudes(
         net: True (default) for the magnitude of the vector sum above; False for the sum of
             the pair magnitudes, the total compression felt even when pushes from opposite
             sides cancel.
+        params: the whole parameter set instead of ``k_n`` / ``k_n2`` (every contact term of the
+            force law at its values).
     """
     positions = as_positions(positions)
     radii = as_radii(radii, n_pedestrians=positions.shape[0])
-    model = model_record(SFMParams(k_n=k_n, k_n2=k_n2))
+    model = model_record(SFMParams(k_n=k_n, k_n2=k_n2) if params is None else params)
     i, j, overlap = contact_pairs(positions=positions, radii=radii, periodic_x=periodic_x)
     pair_force = _body_forces(np.ascontiguousarray(overlap, dtype=float), model)  # |f_ij| [N]
     n_pedestrians = positions.shape[0]

@@ -16,25 +16,92 @@ body force is the paper's linear spring for ``k_n2 = 0`` (its default), and the
 overlap-dependent stiffness ``k_n + k_n2 g`` of the Beijing-subway measurements otherwise. A wall
 is a body at rest (``dv = -v_i``) with ``R_ij = R_i``: its friction always brakes the sliding.
 
-Which terms depend on the velocity is part of the law: :data:`DISSIPATIVE_TERMS` (desire and
-friction) - the split integrators advance exactly those by their exact flows and everything
-else (the conservative social and body forces, ``friction=False`` below) by velocity Verlet.
-A new velocity-dependent term must join that list and the flows of
-:mod:`sfm_env.kernels.friction_split`.
+Each term declares itself in :data:`TERMS` (:class:`ForceTerm`: its parameters, whether it
+depends on the velocity, whether it acts only in contact, how it enters the stability estimate,
+when it is off), and the rest of the package reads the declarations instead of knowing terms by
+name: the split integrators advance the velocity-dependent ones (:data:`DISSIPATIVE_TERMS`:
+desire and friction) by exact flows (and refuse a scene with one they have no flow for,
+:data:`sfm_env.kernels.friction_split.FLOWS`), everything else (``friction=False`` below) by
+velocity Verlet; the stability estimate counts the "stiffness" terms through
+:func:`normal_magnitude` and the "damping" ones through :data:`.stiffness.DAMPING_TERMS`; a
+validated physics step covers a term's parameters only where its evidence bounds them, else only
+the term's defaults (:meth:`sfm_env.stability.ValidatedStep.covers`); the comfort read-out sums
+the contact-only position-dependent terms (:func:`contact_normal_magnitude`). Adding a term: its
+part here (composed into :func:`interaction_force`, :func:`normal_magnitude` /
+:func:`contact_normal_magnitude` / :func:`has_contact_terms` as it declares) and its declaration,
+and its parameters as :class:`~sfm_env.SFMParams` fields - ``force_law.py`` and ``params.py``.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from numba import njit
 
 from .geometry import nearest_on_segment
 from .ieee_math import exp, fma
 
+
+@dataclass(frozen=True)
+class ForceTerm:
+    """A term of the force law as it declares itself (HOOMD-style): what the rest of the package
+    reads instead of knowing the term by name.
+
+    ``name``; ``parameters``: the :class:`~sfm_env.SFMParams` fields it reads (they reach the
+    kernels through the :class:`~.state.Model` record by themselves); ``velocity_dependent``: a
+    dissipative term - the split integrators must advance it by an exact or implicit flow
+    (:data:`sfm_env.kernels.friction_split.FLOWS`), velocity Verlet treats it explicitly;
+    ``contact_only``: it acts only where bodies overlap (its parameters all zero, the kernels skip
+    the contact branch: :func:`has_contact_terms`); ``stability``: how it enters the stability
+    estimate (:mod:`.stiffness`) - ``"relaxation"`` (the rate 1/tau), ``"stiffness"`` (its
+    ``-d f/d r`` is part of :func:`normal_magnitude`, counted by a finite difference, and of the
+    wall's maximal push), ``"damping"`` (a rate ``gamma/m``: :data:`.stiffness.DAMPING_TERMS`);
+    ``off``: the parameter values at which the term is absent (a validated step that does not
+    bound its parameters covers only those, :meth:`sfm_env.stability.ValidatedStep.covers`).
+    """
+
+    name: str
+    parameters: tuple
+    velocity_dependent: bool
+    contact_only: bool
+    stability: str
+    off: tuple = ()
+
+    def is_on(self, params) -> bool:
+        """Whether the term acts with ``params`` (an SFMParams or a Model): some parameter differs
+        from its ``off`` value (a term without ``off`` values always acts)."""
+        if not self.off:
+            return True
+        return any(getattr(params, name) != value for name, value in zip(self.parameters, self.off)
+                   if value is not None)
+
+
+#: the model's terms, in the order of docs/model.md's equation of motion
+TERMS = (
+    ForceTerm("desire", ("desired_speed", "tau"), velocity_dependent=True, contact_only=False, stability="relaxation"),
+    ForceTerm("social", ("A", "B"), velocity_dependent=False, contact_only=False, stability="stiffness",
+              off=(0.0, None)),
+    ForceTerm("body", ("k_n", "k_n2"), velocity_dependent=False, contact_only=True, stability="stiffness",
+              off=(0.0, 0.0)),
+    ForceTerm("friction", ("k_t",), velocity_dependent=True, contact_only=True, stability="damping", off=(0.0,)),
+)
 #: the terms that depend on the velocity (the split integrators treat them by exact flows)
-DISSIPATIVE_TERMS = ("desire", "friction")
+DISSIPATIVE_TERMS = tuple(t.name for t in TERMS if t.velocity_dependent)
 #: the terms that depend on the positions only
-CONSERVATIVE_TERMS = ("social", "body")
+CONSERVATIVE_TERMS = tuple(t.name for t in TERMS if not t.velocity_dependent)
+
+
+def term(name: str) -> ForceTerm:
+    """The declaration of the term ``name``."""
+    for t in TERMS:
+        if t.name == name:
+            return t
+    raise KeyError(f"no force term {name!r}; terms: {[t.name for t in TERMS]}")
+
+
+def term_parameters() -> tuple:
+    """Every SFMParams field a declared term reads."""
+    return tuple(p for t in TERMS for p in t.parameters)
 
 # ---------------------------------------------------------------------------- the terms
 @njit(cache=True, inline="always")
@@ -66,6 +133,14 @@ def normal_magnitude(overlap, model):
     if overlap > 0.0:
         fn += body_magnitude(overlap, model)
     return fn
+
+
+@njit(cache=True, inline="always")
+def contact_normal_magnitude(overlap, model):
+    """The contact-only part of the force along n [N] at ``overlap`` > 0 [m]: the terms declared
+    ``contact_only`` and position-dependent (today the body force) - what a pedestrian feels as
+    compression (:mod:`sfm_env.analysis.comfort`)."""
+    return body_magnitude(overlap, model)
 
 
 @njit(cache=True, inline="always")

@@ -35,6 +35,13 @@ from .geometry import ON_LINE, wall_offset, wrap
 from .ieee_math import exp, expm1
 
 
+#: the exact or implicit flow of each velocity-dependent term (:data:`.force_law.DISSIPATIVE_TERMS`)
+#: that the split integrators advance: term name -> the kernels that do it. A declared
+#: velocity-dependent term missing here makes the split integrators refuse a scene where it acts
+#: (:func:`sfm_env.simulator.check_split_flows`).
+FLOWS = {"desire": ("desire_relax",), "friction": ("friction_sweep", "friction_solve")}
+
+
 @njit(cache=True)
 def collect_contacts(h, bodies, inv_mass, lists, boundary, model, implicit=False):
     """Every touching pair and wall contact of the current positions, in sweep order, with its

@@ -23,6 +23,11 @@ from .force_law import friction_coefficient, normal_magnitude
 from .geometry import wall_offset, wrap
 
 _FD = 1e-7  # finite-difference step of the normal stiffness [m]
+#: the declared ``stability="damping"`` terms these rates count (as ``gamma`` above); the
+#: ``"stiffness"`` terms are counted through :func:`~.force_law.normal_magnitude` whatever they
+#: are, the ``"relaxation"`` term is the 1/tau of lambda
+DAMPING_TERMS = ("friction",)
+RELAXATION_TERMS = ("desire",)
 
 
 @njit(cache=True, inline="always")
