@@ -48,29 +48,36 @@ def timed_score(policy, task, seeds, **overrides):
     return s
 
 
-def hand_made(task: str, seeds, log=print, only=ROW_KINDS, **overrides) -> dict:
-    """The hand-made rows of ``only`` (``sfm``, ``constant``, ``density``) on ``seeds``."""
+def best_of(grid_policies: dict, task: str, seeds, select_seeds, **overrides) -> tuple:
+    """``(best key, its score on seeds, the grid's means)`` of ``{key: policy}``: the grid scored on
+    ``select_seeds`` (None: on ``seeds`` themselves), the winner then scored on ``seeds``."""
+    on = seeds if select_seeds is None else select_seeds
+    grid = {key: timed_score(policy, task, on, **overrides) for key, policy in grid_policies.items()}
+    best = min(grid, key=lambda key: grid[key]["mean"])
+    score = grid[best] if select_seeds is None else timed_score(grid_policies[best], task, seeds, **overrides)
+    return best, score, {key: round(s["mean"], 3) for key, s in grid.items()}
+
+
+def hand_made(task: str, seeds, log=print, only=ROW_KINDS, select_seeds=None, **overrides) -> dict:
+    """The hand-made rows of ``only`` (``sfm``, ``constant``, ``density``) on ``seeds``; the grids'
+    settings chosen on ``select_seeds`` (None: on ``seeds``)."""
     rows = {}
+    chosen = "" if select_seeds is None else ", chosen on the validation seeds"
     if "sfm" in only:
         rows["SFM (v_d everywhere)"] = timed_score(DesireForcePolicy(), task, seeds, **overrides)
         log("SFM", rows["SFM (v_d everywhere)"]["mean"])
     if "constant" in only:
-        grid = {}
-        for v in SPEEDS:
-            grid[v] = timed_score(ConstantSpeedPolicy(v), task, seeds, **overrides)
-            log(f"constant {v}", grid[v]["mean"])
-        best = min(grid, key=lambda v: grid[v]["mean"])
-        rows[f"best constant speed ({best:g} m/s of {len(SPEEDS)})"] = {**grid[best], "grid": {
-            str(v): round(s["mean"], 3) for v, s in grid.items()}}
+        best, score, grid = best_of({v: ConstantSpeedPolicy(v) for v in SPEEDS}, task, seeds, select_seeds,
+                                    **overrides)
+        log(f"constant grid {grid}; best {best}", score["mean"])
+        rows[f"best constant speed ({best:g} m/s of {len(SPEEDS)}{chosen})"] = {
+            **score, "grid": {str(v): m for v, m in grid.items()}}
     if "density" in only:
-        dgrid = {}
-        for threshold, factor in DENSITY_SETTINGS:
-            dgrid[(threshold, factor)] = timed_score(DensityAwarePolicy(threshold=threshold, slow_factor=factor),
-                                                     task, seeds, **overrides)
-            log(f"density {threshold} {factor}", dgrid[(threshold, factor)]["mean"])
-        th, fa = min(dgrid, key=lambda k: dgrid[k]["mean"])
-        rows[f"DensityAwarePolicy (best of {len(DENSITY_SETTINGS)}: rho > {th:g} -> x{fa:g})"] = {
-            **dgrid[(th, fa)], "grid": {f"{a:g},{b:g}": round(s["mean"], 3) for (a, b), s in dgrid.items()}}
+        best, score, grid = best_of({(th, fa): DensityAwarePolicy(threshold=th, slow_factor=fa)
+                                     for th, fa in DENSITY_SETTINGS}, task, seeds, select_seeds, **overrides)
+        log(f"density grid {grid}; best {best}", score["mean"])
+        rows[f"DensityAwarePolicy (best of {len(DENSITY_SETTINGS)}{chosen}: rho > {best[0]:g} -> x{best[1]:g})"] = {
+            **score, "grid": {f"{a:g},{b:g}": m for (a, b), m in grid.items()}}
     return rows
 
 
@@ -149,6 +156,9 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", type=key_value,
                     help="change an env setting for every policy (e.g. wall_model=segment: policies trained on "
                          "the paper's walls, scored on another wall rule); VALUE is JSON or a string")
+    ap.add_argument("--select-on", choices=SEED_SETS, default=None,
+                    help="choose the grids' settings (best constant, DensityAware) on this seed set of the task "
+                         "and score the choice on --seeds (default: chosen on --seeds themselves)")
     ap.add_argument("--skip-hand-made", action="store_true", help="reuse the hand-made rows of --out")
     ap.add_argument("--out", type=Path, default=None,
                     help="default runs/benchmark/<task>.json (outside docs/)")
@@ -161,7 +171,8 @@ def main(argv=None):
     if args.skip_hand_made and out.exists():
         rows = json.loads(out.read_text())["policies"]
     else:
-        rows = hand_made(args.task, seeds, only=args.only, **overrides)
+        select = None if args.select_on is None else get_task(args.task).seeds(args.select_on)
+        rows = hand_made(args.task, seeds, only=args.only, select_seeds=select, **overrides)
     rows = {k: v for k, v in rows.items() if not k.startswith(("CEM", "PPO"))}
     for item in args.cem if "cem" in args.only else ():
         name, _, folder = item.rpartition("=")
@@ -174,7 +185,7 @@ def main(argv=None):
         raise SystemExit(f"nothing to score: --only {' '.join(args.only)} without the --cem/--ppo folders it needs")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"task": args.task, "settings": get_task(args.task).kwargs(**overrides),
-                               "eval_seeds": list(seeds), "policies": rows}, indent=1))
+                               "eval_seeds": list(seeds), "select_on": args.select_on, "policies": rows}, indent=1))
     print(f"| policy ({args.task}) | t_e (s), {len(seeds)} {seeds_name}, mean ± sample std | vs the first row |")
     print("|---|---|---|")
     first = next(iter(rows.values()))["mean"]

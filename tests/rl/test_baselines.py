@@ -74,3 +74,25 @@ def test_policy_benchmark_only_some_rows_on_given_seeds_and_its_default_out_is_o
     assert json.loads((tmp_path / "v.json").read_text())["eval_seeds"] == list(range(500_000, 500_010))
     with pytest.raises(SystemExit, match="nothing to score"):
         policy_benchmark.main(["--task", "tiny", "--only", "ppo", "--out", str(tmp_path / "x.json")])
+
+
+def test_policy_benchmark_chooses_the_grid_on_the_validation_seeds_and_scores_the_choice_on_the_test_seeds(
+        tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(BASELINES))
+    import policy_benchmark
+    from sfm_env.tasks import TASKS, BenchmarkTask
+
+    tiny = BenchmarkTask(name="tiny", env_id="sfm_env/Bottleneck-v0", max_time=40.0,
+                         env_kwargs=dict(n_pedestrians=20, desired_speed=4.0), validation_seeds=(7, 8),
+                         test_seeds=(11, 12))
+    monkeypatch.setitem(TASKS, "tiny", tiny)
+    monkeypatch.setattr(policy_benchmark, "SPEEDS", (0.8, 2.0))
+    out = tmp_path / "sel.json"
+    policy_benchmark.main(["--task", "tiny", "--only", "constant", "--select-on", "validation", "--out", str(out)])
+    result = json.loads(out.read_text())
+    (name, row), = result["policies"].items()
+    assert result["select_on"] == "validation" and "chosen on the validation seeds" in name
+    validation = {v: tiny.score(policy_benchmark.ConstantSpeedPolicy(v), seeds="validation")["mean"] for v in (0.8, 2.0)}
+    best = min(validation, key=validation.get)
+    assert row["grid"] == {str(v): round(m, 3) for v, m in validation.items()}
+    assert row["times"] == tiny.score(policy_benchmark.ConstantSpeedPolicy(best), seeds="test")["times"]
