@@ -32,7 +32,7 @@ CURRENT = HERE.parent / "src"
 
 #: one measurement: the build on sys.path, one case; prints a JSON line of ns per pedestrian-step
 CASE = """
-import json, sys, time
+import inspect, json, sys, time
 import sfm_env
 from numba import njit
 from sfm_env.kernels.force_pass import compute_forces
@@ -41,6 +41,11 @@ from sfm_env.kernels.force_pass import compute_forces
 def passes(n, bodies, desire, routes, boundary, model, guards, lists):
     for _ in range(n):
         compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
+
+@njit
+def state_passes(n, state, lists):  # the builds whose force pass takes the EngineState
+    for _ in range(n):
+        compute_forces(state, lists, None, True, 0.0)
 
 case, parallel = {case!r}, {parallel!r}
 if case == "bottleneck jam":
@@ -56,7 +61,10 @@ if not parallel:
     best = float("inf")
     for _ in range(30):
         start = time.perf_counter()
-        passes(reps, sim.bodies, sim.desire, sim.routes, sim.boundary, sim.model, sim.guards, sim.neighbor_lists)
+        if "state" in inspect.signature(compute_forces.py_func).parameters:
+            state_passes(reps, sim.state, sim.neighbor_lists)
+        else:
+            passes(reps, sim.bodies, sim.desire, sim.routes, sim.boundary, sim.model, sim.guards, sim.neighbor_lists)
         best = min(best, (time.perf_counter() - start) / reps / n * 1e9)
     out["force pass"] = best
 steps = max(5, int(300000 / n))

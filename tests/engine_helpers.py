@@ -49,6 +49,6 @@ def forces_with(sim, *, lists=None, partial=None, min_distance_fraction=None):
     guards = sim.guards if min_distance_fraction is None else sim.guards._replace(
         min_distance_fraction=min_distance_fraction)
     lists = sim.neighbor_lists if lists is None else NeighborLists(*lists)
-    code, _, _ = compute_forces(sim.bodies._replace(f=out), sim.desire, sim.routes, sim.boundary, sim.model, guards,
-                                lists, partial, True, 0.0)
+    state = sim.state._replace(bodies=sim.bodies._replace(f=out), guards=guards)
+    code, _, _ = compute_forces(state, lists, partial, True, 0.0)
     return code, out

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from collections import namedtuple
 
 import numpy as np
 
@@ -21,9 +20,10 @@ from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET,
 from .kernels.geometry import ON_LINE
 from .kernels.integrators import SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET, VELOCITY_VERLET_LIMITED
 from .kernels.parallel import force_scratch
-from .kernels.state import Bodies, Boundary, Desire, Exits, Guards, Routes, Upkeep, model_record
-from .kernels.local_steps import (EVENT_EXIT as LOCAL_EXIT, EVENT_UNSTABLE as LOCAL_UNSTABLE, advance_local,
-                                  MAX_LADDER_HALVINGS, new_local_state)
+from .kernels.state import (PER_PEDESTRIAN_STATE, Bodies, Boundary, Desire, EngineState, Exits, Guards, Routes,
+                            Upkeep, model_record)
+from .kernels.local_steps import (EVENT_EXIT as LOCAL_EXIT, EVENT_UNSTABLE as LOCAL_UNSTABLE, LocalOptions, StepRecord,
+                                  advance_local, MAX_LADDER_HALVINGS, new_local_state)
 from .kernels.time_loop import EVENT_EXIT, EVENT_UNSTABLE, advance
 from .progress import ProgressBar
 from .scene import Scene
@@ -41,16 +41,6 @@ INTEGRATORS = {
 }
 #: the displacement cap [m] per step of "velocity_verlet_limited" (the authors' corridor runs: 1 mm at 1e-4 s)
 DEFAULT_DISPLACEMENT_LIMIT = 1e-3
-#: the per-pedestrian arrays of the state records (what a batch of scenes stacks), by record
-PER_PEDESTRIAN_STATE = {
-    "bodies": ("x", "v", "f", "radius", "mass", "active"),
-    "desire": ("speed", "cos", "sin"),
-    "routes": ("ptr", "kind", "a", "b", "stage", "stage_side"),
-    "exits": ("evacuated", "exit_time", "exit_id", "exit_side"),
-    "upkeep": ("x_ref",),
-}
-EngineState = namedtuple("EngineState", ("bodies", "desire", "routes", "boundary", "exits", "model", "guards",
-                                         "upkeep"))
 HEADING_MODES = {"target": HEADING_TARGET, "relative": HEADING_RELATIVE, "absolute": HEADING_ABSOLUTE,
                  "direction": HEADING_ABSOLUTE}
 #: longest time step accepted [s]: no step longer than a second resolves pedestrian dynamics
@@ -301,9 +291,8 @@ class Simulator:
         """The total forces F(x, v) [N] of the current state into ``out`` (a new (N, 2) array by
         default); the integrator's own force buffer is left untouched."""
         out = np.zeros_like(self.bodies.f) if out is None else out
-        bodies = self.bodies._replace(f=out)
-        code, culprit, wall = compute_forces(bodies, self.desire, self.routes, self.boundary, self.model,
-                                             self.guards, self.neighbor_lists, self._partial, True, 0.0)
+        state = self.state._replace(bodies=self.bodies._replace(f=out))
+        code, culprit, wall = compute_forces(state, self.neighbor_lists, self._partial, True, 0.0)
         if code:
             self.report_instability(culprit, code, wall)
         return out
@@ -546,9 +535,8 @@ class Simulator:
         while n_steps > 0:
             if verlet:
                 self.ensure_forces()
-            done, t, event, culprit, code, wall, self.neighbor_lists, rebuilds = advance(
-                n_steps, self.dt, self.time, self._integrator_code, want_exit_events, self.bodies, self.desire,
-                self.routes, self.boundary, self.exits, self.model, self.guards, self.upkeep, self.neighbor_lists,
+            (done, t, event, culprit, code, wall, rebuilds), self.neighbor_lists = advance(
+                n_steps, self.dt, self.time, self._integrator_code, want_exit_events, self.state, self.neighbor_lists,
                 self._partial)
             self.time = t
             self.steps += done
@@ -570,15 +558,14 @@ class Simulator:
         options = self.local_steps
         want_exit_events = stop_on_exit or self.scene.reinjection is not None or len(self.scene.exits) > 0
         levels = options.max_level + 1
-        record_t, record_h = np.empty(max_steps), np.empty(max_steps)
-        record_counts = np.empty((max_steps, levels), np.int64)
+        record = StepRecord(np.empty(max_steps), np.empty(max_steps), np.empty((max_steps, levels), np.int64))
+        record_t, record_h, record_counts = record
         start = self.time
-        (done, t, event, culprit, code, wall, self.neighbor_lists, rebuilds, physics_steps,
-         self._local_state) = advance_local(
-            max_steps, t_end, self.time, want_exit_events, self.bodies, self.desire, self.routes, self.boundary,
-            self.exits, self.model, self.guards, self.upkeep, self.neighbor_lists, options.dt_max, options.safety,
-            options.max_level, options.reclassify, float(self.desire.speed.max(initial=0.0)), self._local_state,
-            self._forces_valid, record_t, record_h, record_counts)
+        local = LocalOptions(options.dt_max, options.safety, options.max_level, options.reclassify,
+                             float(self.desire.speed.max(initial=0.0)))
+        (done, t, event, culprit, code, wall, rebuilds), self.neighbor_lists, physics_steps, self._local_state = \
+            advance_local(max_steps, t_end, self.time, want_exit_events, self.state, self.neighbor_lists, local,
+                          self._local_state, self._forces_valid, record)
         self.time = t
         self.steps += done
         self.rebuilds += rebuilds

@@ -25,8 +25,7 @@ from .envs.crowd import background_actions, merged_desire
 from .envs.task import describe_value, real_array
 from .errors import InvalidParameter, InvalidType, require_integer, require_positive, require_seed
 from .kernels.integrators import VELOCITY_VERLET
-from .kernels.parallel import int_zeros
-from .kernels.state import Bodies, Desire, Exits, Guards, Routes, Upkeep
+from .kernels.state import Outcome, scene_of, stacked_state
 from .kernels.time_loop import EVENT_UNSTABLE, advance
 from .scene import Scene
 from .simulator import HEADING_MODES, Simulator
@@ -35,60 +34,38 @@ OBSERVATION_SIZE = 5  # x, y, vx, vy, active
 
 
 @njit(cache=True)
-def _advance_scene(b, n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits, removal, models,
-                   max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits, codes,
-                   culprit_walls, rebuilds):
-    """Scene b of the batch: the engine's own time loop on its slices of the stacked records."""
-    done, t, event, culprit, code, wall, new_lists, r = advance(
-        n_steps, dt, times[b], integrator, False,
-        Bodies(bodies.x[b], bodies.v[b], bodies.f[b], bodies.radius[b], bodies.mass[b], bodies.active[b]),
-        Desire(desire.speed[b], modes[b], desire.cos[b], desire.sin[b]),
-        Routes(routes.ptr[b], routes.kind[b], routes.a[b], routes.b[b], routes.stage[b], routes.stage_side[b]),
-        boundary,
-        Exits(exits.segments, removal[b], exits.evacuated[b], exits.exit_time[b], exits.exit_id[b],
-              exits.exit_side[b]),
-        models[b], Guards(max_speed[b], min_distance_fraction, 0.0, np.zeros(1, np.int64)), Upkeep(upkeep.x_ref[b], upkeep.skin),
-        lists[b])
-    lists[b] = new_lists
-    times[b] = t
-    steps_done[b] = done
-    events[b] = event
-    culprits[b] = culprit
-    codes[b] = code
-    culprit_walls[b] = wall
-    rebuilds[b] = r
+def _advance_scene(b, n_steps, dt, integrator, stacked, lists, outcomes):
+    """Scene b of the batch: the engine's own time loop on its slices of the stacked state
+    (:func:`~sfm_env.kernels.state.scene_of`), its outcome into row b of ``outcomes``."""
+    outcome, lists[b] = advance(n_steps, dt, outcomes.t[b], integrator, False, scene_of(stacked, b), lists[b])
+    outcomes.steps[b] = outcome.steps
+    outcomes.t[b] = outcome.t
+    outcomes.event[b] = outcome.event
+    outcomes.culprit[b] = outcome.culprit
+    outcomes.code[b] = outcome.code
+    outcomes.wall[b] = outcome.wall
+    outcomes.rebuilds[b] = outcome.rebuilds
 
 
 @njit(cache=True)
-def advance_batch(n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits, removal, models,
-                  max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits, codes, culprit_walls):
-    """``n_steps`` steps of every scene b. ``bodies``, ``desire``, ``routes``, ``exits``, ``upkeep`` are
-    the state records with every per-pedestrian array stacked ``(B, ...)``; per scene: ``modes``
-    (heading modes), ``removal`` (removal distances), ``models`` (a typed list of Model records),
-    ``max_speed``, ``times``; ``boundary`` is shared; ``lists`` a typed list of the scenes'
-    neighbour lists, replaced in place. A scene stops early only if it became unstable;
-    ``steps_done``, ``events``, ``culprits``, ``codes``, ``culprit_walls`` receive what
-    :func:`~sfm_env.kernels.time_loop.advance` returned. Returns the rebuilds per scene ``(B,)``."""
-    rebuilds = np.zeros(bodies.x.shape[0], np.int64)
-    for b in range(bodies.x.shape[0]):
-        _advance_scene(b, n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits, removal,
-                       models, max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits, codes,
-                       culprit_walls, rebuilds)
-    return rebuilds
+def advance_batch(n_steps, dt, integrator, stacked, lists, outcomes):
+    """``n_steps`` steps of ``dt`` [s] of every scene b. ``stacked``: the batch's
+    :class:`~sfm_env.kernels.state.EngineState`, every per-scene field stacked ``(B, ...)``
+    (:func:`~sfm_env.kernels.state.stacked_state`); ``lists`` a typed list of the scenes' neighbour
+    lists, replaced in place; ``outcomes`` an :class:`~sfm_env.kernels.state.Outcome` of (B,) arrays:
+    ``t`` holds each scene's time [s] on entry, and every field receives what
+    :func:`~sfm_env.kernels.time_loop.advance` returned for the scene. A scene stops early only if it
+    became unstable."""
+    for b in range(stacked.bodies.x.shape[0]):
+        _advance_scene(b, n_steps, dt, integrator, stacked, lists, outcomes)
 
 
 @njit(cache=True, parallel=True)
-def advance_batch_parallel(n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits, removal,
-                           models, max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits,
-                           codes, culprit_walls):
+def advance_batch_parallel(n_steps, dt, integrator, stacked, lists, outcomes):
     """:func:`advance_batch` with the scenes spread over the cores (``prange``): scenes are
     independent, so each evolves bit-for-bit as in the serial batch, whatever the thread count."""
-    rebuilds = int_zeros(bodies.x.shape[0])  # (np.zeros here would be a parallel region of its own)
-    for b in prange(bodies.x.shape[0]):
-        _advance_scene(np.int64(b), n_steps, dt, times, integrator, bodies, desire, modes, routes, boundary, exits,
-                       removal, models, max_speed, min_distance_fraction, upkeep, lists, steps_done, events, culprits,
-                       codes, culprit_walls, rebuilds)
-    return rebuilds
+    for b in prange(stacked.bodies.x.shape[0]):
+        _advance_scene(np.int64(b), n_steps, dt, integrator, stacked, lists, outcomes)
 
 
 def _refuse_capped(integrator: str) -> None:
@@ -158,7 +135,6 @@ class BatchedSimulator:
         self.arrays = {name: np.stack([sim.per_pedestrian_arrays()[name] for sim in self.sims])
                        for name in first.per_pedestrian_arrays()}
         self._lists = List([sim.neighbor_lists for sim in self.sims])
-        self._models = List([sim.model for sim in self.sims])
         for b, sim in enumerate(self.sims):
             sim.attach_arrays({name: stacked[b] for name, stacked in self.arrays.items()})
 
@@ -210,7 +186,6 @@ class BatchedSimulator:
             sim = Simulator(scene, dt=self.dt, integrator=first.integrator, skin=first.skin, parallel=False)
         sim.attach_arrays({name: stacked[b] for name, stacked in self.arrays.items()})
         self._lists[b] = sim.neighbor_lists
-        self._models[b] = sim.model
         self.sims[b] = sim
 
     def set_desire(self, *, speed: np.ndarray, heading: np.ndarray, mode: str = "relative") -> None:
@@ -235,28 +210,11 @@ class BatchedSimulator:
             for sim in self.sims:
                 sim.ensure_forces()
         start = self.times
-        times = start.copy()
-        steps_done = np.zeros(n_scenes, np.int64)
-        events = np.zeros(n_scenes, np.int64)
-        culprits = np.zeros(n_scenes, np.int64)
-        codes = np.zeros(n_scenes, np.int64)
-        culprit_walls = np.zeros(n_scenes, np.int64)
-        a = self.arrays
-        first = self.sims[0]
-        bodies = Bodies(a["bodies.x"], a["bodies.v"], a["bodies.f"], a["bodies.radius"], a["bodies.mass"],
-                        a["bodies.active"])
-        desire = Desire(a["desire.speed"], 0, a["desire.cos"], a["desire.sin"])
-        routes = Routes(a["routes.ptr"], a["routes.kind"], a["routes.a"], a["routes.b"], a["routes.stage"],
-                        a["routes.stage_side"])
-        exits = Exits(first.exits.segments, 0.0, a["exits.evacuated"], a["exits.exit_time"], a["exits.exit_id"],
-                      a["exits.exit_side"])
-        upkeep = Upkeep(a["upkeep.x_ref"], first.upkeep.skin)
-        rebuilds = (advance_batch_parallel if self.parallel else advance_batch)(
-            int(n), self.dt, times, first.integrator_code, bodies, desire,
-            np.array([sim.desire.mode for sim in self.sims], np.int64), routes, first.boundary, exits,
-            np.array([sim.exits.removal_distance for sim in self.sims]), self._models,
-            np.array([sim.guards.max_speed for sim in self.sims]), first.guards.min_distance_fraction, upkeep,
-            self._lists, steps_done, events, culprits, codes, culprit_walls)
+        outcomes = Outcome(*(start.copy() if name == "t" else np.zeros(n_scenes, np.int64) for name in Outcome._fields))
+        stacked = stacked_state([sim.state for sim in self.sims], self.arrays)
+        (advance_batch_parallel if self.parallel else advance_batch)(int(n), self.dt, self.sims[0].integrator_code,
+                                                                     stacked, self._lists, outcomes)
+        steps_done, times, events, culprits, codes, culprit_walls, rebuilds = outcomes
         unstable = events == EVENT_UNSTABLE
         for b, sim in enumerate(self.sims):
             sim.note_time_loop(time=times[b], steps=steps_done[b], rebuilds=rebuilds[b], lists=self._lists[b],

@@ -177,15 +177,23 @@ def nearest_neighbours(x, active, k, radius, period, density_radius, index, dist
 
 
 @njit(cache=True)
-def fill_observations(idx, x, v, desired_speed, kind, a, b, nb_index, density_count, walls, thickness, k, period,
-                      low, high, out):
+def fill_observations(idx, agents, targets, neighbours, surroundings, sensing, out):
     """Write the observation rows of the pedestrians ``idx`` into ``out`` (len(idx), size) float32,
-    in the layout of this module's docstring, clipped into [low, high].
+    in the layout of this module's docstring, clipped into ``[low, high]`` (size,).
 
-    ``kind``/``a``/``b`` are the current targets of the pedestrians ``idx`` (same order);
-    ``nb_index`` (N, >=k) and ``density_count`` (N,) come from :func:`nearest_neighbours` over
-    everyone. One compiled pass, so that an env step costs little next to its physics.
+    ``agents``: ``(x, v, desired_speed)`` of everyone ((N, 2) [m], (N, 2) [m/s], (N,) [m/s]);
+    ``targets``: ``(kind, a, b)``, the current targets of the pedestrians ``idx`` (same order);
+    ``neighbours``: ``(nb_index, density_count)``, (N, >=k) and (N,) from :func:`nearest_neighbours`
+    over everyone; ``surroundings``: ``(walls, thickness, period)``, the walls (W, 2, 2) [m], their
+    thickness (W,) [m] and the x period [m] (0: none); ``sensing``: ``(k, sensing_radius, low,
+    high)``, the neighbours observed (the radius is :func:`nearest_neighbours`'). One compiled pass,
+    so that an env step costs little next to its physics.
     """
+    x, v, desired_speed = agents
+    kind, a, b = targets
+    nb_index, density_count = neighbours
+    walls, thickness, period = surroundings
+    k, _, low, high = sensing
     size = out.shape[1]
     area = math.pi * DENSITY_RADIUS * DENSITY_RADIUS
     row = np.empty(size)

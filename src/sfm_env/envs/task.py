@@ -77,9 +77,13 @@ def describe_value(values) -> str:
 
 
 @njit(cache=True)
-def _observe_scene(b, x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage, walls, thickness,
-                   k, sensing_radius, period, low, high, out):
-    """Every agent's observation in scene b (layout: :mod:`.observations`) into ``out[b]``."""
+def _observe_scene(b, crowd, routes, surroundings, sensing, out):
+    """Every agent's observation in scene b (layout: :mod:`.observations`) into ``out[b]``; the
+    arguments as for :func:`observe_scenes`."""
+    x, v, active, default_speed = crowd
+    route_ptr, route_kind, route_a, route_b, stage = routes
+    k, sensing_radius, _, _ = sensing
+    period = surroundings[2]
     n = x.shape[1]
     kk = max(k, 1)
     nb_index = np.empty((n, kk), np.int64)
@@ -98,26 +102,25 @@ def _observe_scene(b, x, v, active, default_speed, route_ptr, route_kind, route_
         a[i, 1] = route_a[b, t, 1]
         bb[i, 0] = route_b[b, t, 0]
         bb[i, 1] = route_b[b, t, 1]
-    layout.fill_observations(idx, x[b], v[b], default_speed[b], kind, a, bb, nb_index, count, walls, thickness, k,
-                             period, low, high, out[b])
+    layout.fill_observations(idx, (x[b], v[b], default_speed[b]), (kind, a, bb), (nb_index, count), surroundings,
+                             sensing, out[b])
 
 
 @njit(cache=True)
-def observe_scenes(x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage, walls, thickness, k,
-                   sensing_radius, period, low, high, out):
-    """:func:`_observe_scene` for every scene, one after the other."""
-    for b in range(x.shape[0]):
-        _observe_scene(b, x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage, walls,
-                       thickness, k, sensing_radius, period, low, high, out)
+def observe_scenes(crowd, routes, surroundings, sensing, out):
+    """:func:`_observe_scene` for every scene, one after the other: ``crowd`` ``(x, v, active,
+    default_speed)`` (B, N, ...) [m, m/s, -, m/s], ``routes`` ``(ptr, kind, a, b, stage)`` (B, ...),
+    ``surroundings`` ``(walls, thickness, period)`` (shared, [m]), ``sensing`` ``(k, sensing_radius
+    [m], low, high)``, ``out`` (B, N, size) float32."""
+    for b in range(crowd[0].shape[0]):
+        _observe_scene(b, crowd, routes, surroundings, sensing, out)
 
 
 @njit(cache=True, parallel=True)
-def observe_scenes_parallel(x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage, walls,
-                            thickness, k, sensing_radius, period, low, high, out):
+def observe_scenes_parallel(crowd, routes, surroundings, sensing, out):
     """:func:`observe_scenes` with the scenes spread over the cores (scenes are independent)."""
-    for b in prange(x.shape[0]):
-        _observe_scene(np.int64(b), x, v, active, default_speed, route_ptr, route_kind, route_a, route_b, stage,
-                       walls, thickness, k, sensing_radius, period, low, high, out)
+    for b in prange(crowd[0].shape[0]):
+        _observe_scene(np.int64(b), crowd, routes, surroundings, sensing, out)
 
 
 @dataclass(frozen=True)
@@ -214,8 +217,8 @@ class Task:
         ``stage`` (B, N); the scene's walls/obstacles and their thickness; the period [m]."""
         out = np.empty(positions.shape[:2] + (self.observation_space.shape[0],), np.float32)
         (observe_scenes_parallel if parallel else observe_scenes)(
-            positions, velocities, active, default_speed, *routes, stage, walls, thickness, self.n_neighbors,
-            self.sensing_radius, float(period), self.obs_low, self.obs_high, out)
+            (positions, velocities, active, default_speed), (*routes, stage), (walls, thickness, float(period)),
+            (self.n_neighbors, self.sensing_radius, self.obs_low, self.obs_high), out)
         return out
 
     # ------------------------------------------------------------------ rewards and exits

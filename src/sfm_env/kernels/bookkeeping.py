@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from numba import njit
 
+from .force_pass import build_lists
 from .geometry import BORROWING, image_shift, segment_parameter, side_of_line
-from .neighbors import build_neighbor_list, wrap_periodic
-from .parallel import build_neighbor_list_parallel
+from .neighbors import wrap_periodic
 
 
 @njit(cache=True)
@@ -14,17 +14,12 @@ def rebuild(bodies, boundary, model, upkeep, blocks=0):
     """Wrap periodic coordinates, rebuild the neighbour lists (reach ``cutoff + skin``), reset the
     reference positions; returns the new :class:`~.state.NeighborLists`. ``blocks`` > 0: build on
     several cores in that many blocks (the identical list, with the parallel force pass's inverted
-    list and buffers)."""
+    list and buffers: :func:`.force_pass.build_lists`)."""
     x = bodies.x
     active = bodies.active
     reach = model.cutoff + upkeep.skin
     wrap_periodic(x, active, boundary.period)
-    thickness = boundary.props[:, 3]
-    if blocks > 0:
-        lists = build_neighbor_list_parallel(x, active, reach, boundary.period, boundary.walls, thickness, reach,
-                                             blocks)
-    else:
-        lists = build_neighbor_list(x, active, reach, boundary.period, boundary.walls, thickness, reach)
+    lists = build_lists(x, active, reach, boundary, blocks)
     upkeep.x_ref[:, :] = x
     return lists
 

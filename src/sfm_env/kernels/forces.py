@@ -107,12 +107,14 @@ PAIR_BLOCK = 256
 
 
 @njit(cache=True)
-def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, model, has_contact, friction, rc2,
-                         min_distance_fraction):
+def pair_forces_of_block(m, gathered, forces, model, has_contact, friction, rc2, min_distance_fraction):
     """``(gx[q], gy[q])`` = :func:`interaction_force` of the pairs q < m (zero beyond the cut-off
-    ``sqrt(rc2)`` and for coincident centres) from contiguous buffers of ``x_i - x_j`` [m],
-    ``v_j - v_i`` [m/s] and ``R_i + R_j`` [m]. Branch-free so that LLVM vectorises it. Returns the
-    number of pairs within the cut-off closer than ``min_distance_fraction (R_i + R_j)``."""
+    ``sqrt(rc2)`` [m^2] and for coincident centres) from the contiguous buffers ``gathered`` =
+    ``(rx, ry, dvx, dvy, contact_distance)`` of ``x_i - x_j`` [m], ``v_j - v_i`` [m/s] and
+    ``R_i + R_j`` [m], into ``forces`` = ``(gx, gy)`` [N]. Branch-free so that LLVM vectorises it.
+    Returns the number of pairs within the cut-off closer than ``min_distance_fraction (R_i + R_j)``."""
+    rx, ry, dvx, dvy, contact_distance = gathered
+    gx, gy = forces
     too_close = 0
     for q in range(m):
         d2 = rx[q] * rx[q] + ry[q] * ry[q]
@@ -203,8 +205,8 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
                 dvy[q] = v[j, 1] - v[u, 1]
                 contact[q] = radius[u] + radius[j]
         m = ptr[last] - k0
-        too_close = pair_forces_of_block(m, rx, ry, dvx, dvy, contact, gx, gy, model, has_contact, dissipative, rc2,
-                                         min_distance_fraction)
+        too_close = pair_forces_of_block(m, (rx, ry, dvx, dvy, contact), (gx, gy), model, has_contact, dissipative,
+                                         rc2, min_distance_fraction)
         if too_close > 0 and code == STABLE:
             for q in range(m):
                 d2 = rx[q] * rx[q] + ry[q] * ry[q]

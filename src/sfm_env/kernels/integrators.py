@@ -48,16 +48,17 @@ the force pass), never from zeroed parameters.
 """
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit
 
-from .force_pass import compute_forces
+from .force_pass import compute_forces, forces_and_closing_kick, kick_and_drift
 from .forces import STABLE, UNSTABLE_SPEED, desire_forces
 from .friction_split import collect_contacts, desire_relax, friction_solve, relax_velocities
 from .geometry import BORROWING
 from .indexing import row
-from .motion import first_too_fast, kick_drift_rows, kick_rows, kicked, too_fast
-from .parallel import forces_kick_drift_parallel, kick_drift_parallel
+from .motion import first_too_fast, kick_rows, kicked, too_fast
 from .state import Bodies
 
 VELOCITY_VERLET = 0
@@ -68,52 +69,28 @@ VELOCITY_VERLET_LIMITED = 4
 IMPLICIT_SWEEPS = 20  # at most, Gauss-Seidel sweeps of SPLIT_IMPLICIT's friction solve
 IMPLICIT_TOLERANCE = 1e-4  # [m/s] the solve stops when no sliding speed changed more in a sweep
 
-
-@njit(cache=True)
-def kick_and_drift(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep, partial, period):
-    """Kick by ``h`` [s] and drift by ``dt`` [s] every active pedestrian, x wrapped into [0, ``period``)
-    when periodic (on several cores with a parallel scratch); returns ``(first too fast or -1,
-    anyone moved half a skin)``."""
-    if partial is not None:
-        return kick_drift_parallel(partial.shape[0], bodies.x, bodies.v, bodies.f, bodies.mass, bodies.active, h,
-                                   dt, check_speed, max_speed2, x_old, keep_old, upkeep.x_ref,
-                                   0.25 * upkeep.skin * upkeep.skin, period)
-    return _kick_and_drift_serial(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep, period)
-
-
-@njit(**BORROWING)
-def _kick_and_drift_serial(bodies, h, dt, check_speed, max_speed2, x_old, keep_old, upkeep, period):
-    """:func:`kick_and_drift` on one core (borrowing the records' arrays: no reference counting)."""
-    return kick_drift_rows(0, bodies.x.shape[0], bodies.x, bodies.v, bodies.f, bodies.mass, bodies.active, h, dt,
-                           check_speed, max_speed2, x_old, keep_old, upkeep.x_ref, 0.25 * upkeep.skin * upkeep.skin,
-                           period)
+#: the split integrators' arrays of one time-loop call: ``inv_mass`` (N,) 1/m [1/kg],
+#: ``target_velocity`` (N, 2) v_d e(x) [m/s], ``relaxing`` (N,) bool (active, with a target),
+#: ``at_rest`` (N, 2) zeros and ``unit_mass`` (N,) ones (scratch of :func:`desire_targets`), ``tau`` [s]
+Relaxation = namedtuple("Relaxation", ("inv_mass", "target_velocity", "relaxing", "at_rest", "unit_mass", "tau"))
 
 
 # ---------------------------------------------------------------------------- velocity Verlet
 @njit(cache=True)
-def verlet_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, partial, opened, moved_in_pass, period):
-    """Opening half kick and drift, unless the last force pass already made them (``opened``)."""
+def verlet_open(bodies, dt, max_speed2, drift, partial, opened, moved_in_pass):
+    """Opening half kick and drift (the :data:`~.motion.Drift` ``drift``), unless the last force
+    pass already made them (``opened``)."""
     if opened:
         return -1, moved_in_pass
-    return kick_and_drift(bodies, 0.5 * dt, dt, False, max_speed2, x_old, keep_old, upkeep, partial, period)
+    return kick_and_drift(bodies, 0.5 * dt, dt, False, max_speed2, drift, partial)
 
 
 @njit(cache=True)
-def verlet_close(bodies, desire, routes, boundary, model, guards, lists, partial, dt, max_speed2, open_next, x_old,
-                 keep_old, upkeep):
+def verlet_close(state, lists, partial, dt, max_speed2, open_next, drift):
     """Forces of the new positions (wall crossings of the drift checked), closing half kick and, on
     several cores with ``open_next``, the next step's opening. Returns ``(code, pedestrian, wall,
     first too fast after the kick, opened, moved)``."""
-    if partial is not None:
-        next_drift = dt if open_next else 0.0
-        half_skin2 = 0.25 * upkeep.skin * upkeep.skin
-        return forces_kick_drift_parallel(bodies, desire, routes, boundary, model, guards, lists, partial, dt,
-                                          0.5 * dt, max_speed2, next_drift, x_old, keep_old, upkeep.x_ref,
-                                          half_skin2)
-    code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, dt)
-    first = kick_rows(0, bodies.x.shape[0], bodies.v, bodies.f, bodies.mass, bodies.active, 0.5 * dt,
-                      code == STABLE, max_speed2)
-    return code, culprit, wall, first, False, False
+    return forces_and_closing_kick(state, lists, partial, dt, max_speed2, open_next, drift)
 
 
 # ---------------------------------------------------------------------------- capped velocity Verlet
@@ -135,20 +112,22 @@ def limit_speeds(v, active, v_max):
 
 
 @njit(cache=True)
-def limited_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, guards, period):
+def limited_open(bodies, dt, max_speed2, drift, guards):
     """Opening half kick, the cap (``guards.max_step / dt``), drift; returns ``(-1, moved)``."""
     n = bodies.x.shape[0]
     kick_rows(0, n, bodies.v, bodies.f, bodies.mass, bodies.active, 0.5 * dt, False, max_speed2)
     guards.limited[0] += limit_speeds(bodies.v, bodies.active, guards.max_step / dt)
-    return kick_and_drift(bodies, 0.0, dt, False, max_speed2, x_old, keep_old, upkeep, None, period)
+    return kick_and_drift(bodies, 0.0, dt, False, max_speed2, drift, None)
 
 
 @njit(cache=True)
-def limited_close(bodies, desire, routes, boundary, model, guards, lists, dt, max_speed2):
+def limited_close(state, lists, dt, max_speed2):
     """Forces of the new positions (wall crossings checked), closing half kick, the cap, the speed
     guard (only NaN or a cap above ``max_speed`` can trip it). Returns ``(code, pedestrian, wall,
     first too fast)``."""
-    code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, dt)
+    code, culprit, wall = compute_forces(state, lists, None, True, dt)
+    bodies = state.bodies
+    guards = state.guards
     n = bodies.x.shape[0]
     kick_rows(0, n, bodies.v, bodies.f, bodies.mass, bodies.active, 0.5 * dt, False, max_speed2)
     guards.limited[0] += limit_speeds(bodies.v, bodies.active, guards.max_step / dt)
@@ -158,67 +137,70 @@ def limited_close(bodies, desire, routes, boundary, model, guards, lists, dt, ma
 
 # ---------------------------------------------------------------------------- semi-implicit Euler
 @njit(cache=True)
-def euler_open(bodies, dt, max_speed2, x_old, keep_old, upkeep, partial, period):
+def euler_open(bodies, dt, max_speed2, drift, partial):
     """Kick by dt with the forces of the step start (speeds checked), then drift."""
-    return kick_and_drift(bodies, dt, dt, True, max_speed2, x_old, keep_old, upkeep, partial, period)
+    return kick_and_drift(bodies, dt, dt, True, max_speed2, drift, partial)
 
 
 @njit(cache=True)
-def euler_close(bodies, desire, routes, boundary, model, guards, lists, partial, dt):
+def euler_close(state, lists, partial, dt):
     """The forces of the next step's start (wall crossings of the drift checked); no closing kick."""
-    return compute_forces(bodies, desire, routes, boundary, model, guards, lists, partial, True, dt)
+    return compute_forces(state, lists, partial, True, dt)
 
 
 # ---------------------------------------------------------------------------- split integrators
 @njit(cache=True)
-def desire_targets(bodies, desire, routes, target_velocity, relaxing, at_rest, unit_mass):
-    """``target_velocity = v_d e(x)`` [m/s] (the desire force at v = 0 for unit mass and tau) and
-    ``relaxing`` = active and having a target (a target None exerts no desire force).
-    ``at_rest`` (N, 2) zeros and ``unit_mass`` (N,) ones are the caller's scratch (allocated once)."""
-    still = Bodies(bodies.x, at_rest, target_velocity, bodies.radius, unit_mass, bodies.active)
+def desire_targets(bodies, desire, routes, relax):
+    """``relax.target_velocity = v_d e(x)`` [m/s] (the desire force at v = 0 for unit mass and tau)
+    and ``relax.relaxing`` = active and having a target (a target None exerts no desire force),
+    with the :data:`Relaxation` ``relax``'s scratch ``at_rest`` and ``unit_mass``."""
+    target_velocity = relax.target_velocity
+    relaxing = relax.relaxing
+    still = Bodies(bodies.x, relax.at_rest, target_velocity, bodies.radius, relax.unit_mass, bodies.active)
     desire_forces(still, target_velocity, desire, routes, 1.0)
     for i in range(bodies.x.shape[0]):
         relaxing[i] = bodies.active[i] and routes.kind[routes.ptr[i] + routes.stage[i]] != 0
 
 
 @njit(cache=True)
-def split_open(implicit, bodies, dt, max_speed2, x_old, keep_old, upkeep, partial, inv_mass, target_velocity,
-               relaxing, tau, contacts, period):
+def split_open(implicit, bodies, dt, max_speed2, drift, partial, relax, contacts):
     """The first half of the dissipative flows (exact desire; exact friction sweep, or for
     ``implicit`` the kick and then the backward-Euler friction solve), then the (rest of the)
-    opening kick and the drift."""
+    opening kick and the drift. ``relax``: the :data:`Relaxation` of the call."""
     v = bodies.v
+    inv_mass = relax.inv_mass
     if implicit:
-        desire_relax(0.5 * dt, v, target_velocity, relaxing, tau)
+        desire_relax(0.5 * dt, v, relax.target_velocity, relax.relaxing, relax.tau)
         for i in range(v.shape[0]):
             if bodies.active[i]:
                 v[i, 0], v[i, 1] = kicked(v[i, 0], v[i, 1], bodies.f[i, 0], bodies.f[i, 1], 0.5 * dt / bodies.mass[i])
         friction_solve(True, IMPLICIT_SWEEPS, IMPLICIT_TOLERANCE, v, inv_mass, contacts)
-        return kick_and_drift(bodies, 0.0, dt, False, max_speed2, x_old, keep_old, upkeep, partial, period)
-    relax_velocities(0.5 * dt, True, v, inv_mass, relaxing, target_velocity, tau, contacts)
-    return kick_and_drift(bodies, 0.5 * dt, dt, False, max_speed2, x_old, keep_old, upkeep, partial, period)
+        return kick_and_drift(bodies, 0.0, dt, False, max_speed2, drift, partial)
+    relax_velocities(0.5 * dt, True, v, inv_mass, relax.relaxing, relax.target_velocity, relax.tau, contacts)
+    return kick_and_drift(bodies, 0.5 * dt, dt, False, max_speed2, drift, partial)
 
 
 @njit(cache=True)
-def split_close(implicit, bodies, desire, routes, boundary, model, guards, lists, partial, dt, max_speed2, inv_mass,
-                target_velocity, relaxing, at_rest, unit_mass, first_too_fast):
+def split_close(implicit, state, lists, partial, dt, max_speed2, relax, first_too_fast):
     """F_c of the new positions (wall crossings of the drift checked), the closing half kick, the
     second half of the dissipative flows with the contacts of the new positions, the speed check.
     Returns ``(code, pedestrian, wall, contacts)`` (the contacts serve the next opening)."""
-    code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, partial, False, dt)
+    bodies = state.bodies
+    code, culprit, wall = compute_forces(state, lists, partial, False, dt)
     if first_too_fast >= 0:
         code = UNSTABLE_SPEED
         culprit = first_too_fast
         wall = -1
     kick_rows(0, bodies.x.shape[0], bodies.v, bodies.f, bodies.mass, bodies.active, 0.5 * dt, False, max_speed2)
-    desire_targets(bodies, desire, routes, target_velocity, relaxing, at_rest, unit_mass)
-    contacts = collect_contacts(0.5 * dt, bodies, inv_mass, lists, boundary, model, implicit)
+    desire_targets(bodies, state.desire, state.routes, relax)
+    inv_mass = relax.inv_mass
+    contacts = collect_contacts(0.5 * dt, bodies, inv_mass, lists, state.boundary, state.model, implicit)
     v = bodies.v
     if implicit:
         friction_solve(False, IMPLICIT_SWEEPS, IMPLICIT_TOLERANCE, v, inv_mass, contacts)
-        desire_relax(0.5 * dt, v, target_velocity, relaxing, model.tau)
+        desire_relax(0.5 * dt, v, relax.target_velocity, relax.relaxing, relax.tau)
     else:
-        relax_velocities(0.5 * dt, False, v, inv_mass, relaxing, target_velocity, model.tau, contacts)
+        relax_velocities(0.5 * dt, False, v, inv_mass, relax.relaxing, relax.target_velocity, relax.tau, contacts)
     for i in range(v.shape[0]):
         if bodies.active[i] and code == STABLE and too_fast(v[i, 0], v[i, 1], max_speed2):
             code = UNSTABLE_SPEED

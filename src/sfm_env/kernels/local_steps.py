@@ -55,6 +55,7 @@ from .geometry import wrap
 from .motion import drifted, kicked, too_fast
 from .integrators import VELOCITY_VERLET
 from .stiffness import contact_rates, pedestrian_limits
+from .state import Outcome
 from .time_loop import EVENT_EXIT as TIME_LOOP_EXIT, EVENT_UNSTABLE as TIME_LOOP_UNSTABLE, advance
 
 #: finest class: the coarse step divided by 2^MAX_LEVEL at most
@@ -221,10 +222,14 @@ def grouped_by(level, top):
 
 
 @njit(cache=True)
-def level_forces(level, out, bodies, desire, routes, boundary, model, guards, lists, pairs, members, classes):
+def level_forces(level, out, state, lists, levels):
     """``out`` = the force [N] of the level-``level`` interactions (>= 1): the desire and walls of
-    the pedestrians of that class, the pairs of that level. Rows of pedestrians below the level
-    are not touched (they stay zero). Returns ``(code, pedestrian, wall)`` of the overlap guards."""
+    the pedestrians of that class, the pairs of that level (``levels``: the classification's
+    ``(pairs, members, classes)``). Rows of pedestrians below the level are not touched (they stay
+    zero). Returns ``(code, pedestrian, wall)`` of the overlap guards."""
+    bodies, desire, routes, boundary, model, guards = (state.bodies, state.desire, state.routes, state.boundary,
+                                                       state.model, state.guards)
+    pairs, members, classes = levels
     member_ptr, member_order = members
     cls_ptr, cls_order = classes
     pair_ptr, pair_first, pair_second, pair_shift = pairs
@@ -320,11 +325,11 @@ def kick_members(level, h, f, bodies, members, check_speed, max_speed2):
 
 
 @njit(cache=True)
-def split_forces(total, split, top, uniform, bodies, desire, routes, boundary, model, guards, lists, pairs, members,
-                 classes):
+def split_forces(total, split, top, uniform, state, lists, levels):
     """Partition the total force ``total`` [N] (all interactions, this state) into ``split[l]``,
-    l = 0..top: the fine levels by :func:`level_forces`, level 0 the rest (``total`` minus them);
-    with ``uniform`` (one class) ``split[0] = total``. Returns the guards' ``(code, pedestrian, wall)``."""
+    l = 0..top: the fine levels by :func:`level_forces` (``levels``: ``(pairs, members, classes)``),
+    level 0 the rest (``total`` minus them); with ``uniform`` (one class) ``split[0] = total``.
+    Returns the guards' ``(code, pedestrian, wall)``."""
     code = STABLE
     culprit = -1
     wall = -1
@@ -334,8 +339,7 @@ def split_forces(total, split, top, uniform, bodies, desire, routes, boundary, m
     n = total.shape[0]
     for lv in range(1, top + 1):
         split[lv, :, :] = 0.0
-        c, p, w = level_forces(lv, split[lv], bodies, desire, routes, boundary, model, guards, lists, pairs, members,
-                               classes)
+        c, p, w = level_forces(lv, split[lv], state, lists, levels)
         if c != STABLE and code == STABLE:
             code, culprit, wall = c, p, w
         for i in range(n):
@@ -345,12 +349,13 @@ def split_forces(total, split, top, uniform, bodies, desire, routes, boundary, m
 
 
 @njit(cache=True)
-def classify(bodies, boundary, model, lists, safety, dt_max, cap, max_level, interval, held, cls, member):
+def classify(state, lists, options, cap, held, cls, member):
     """Classes, member levels and the level structures of the current state: ``(H, top, uniform,
     pairs, members, classes, stiff)`` (:func:`assign_classes`, :func:`level_pairs`, :func:`grouped_by`;
-    ``stiff``: a pedestrian beyond the ladder, or -1);
-    overlaps and contacts looked ahead over ``interval`` [s] (until the next classification) and
-    :data:`HORIZON` coarse steps at the relative speeds.
+    ``stiff``: a pedestrian beyond the ladder, or -1), with the :data:`LocalOptions` ``options``
+    (``safety``, ``dt_max``, ``max_level``) and the coarse step's ``cap`` [s];
+    overlaps and contacts looked ahead over ``options.reclassify`` [s] (until the next
+    classification) and :data:`HORIZON` coarse steps at the relative speeds.
 
     When the sub-cycled pairs would cost more than one uniform step of the finest class for
     everyone (the work model: a fine pair costs :data:`FINE_PAIR_COST` pairs of the full pass,
@@ -358,6 +363,8 @@ def classify(bodies, boundary, model, lists, safety, dt_max, cap, max_level, int
     :data:`ROW_COST` per step of its member level; the full pass counted by the pairs within the
     cut-off), everyone takes the finest step instead: velocity Verlet at that step (a crowd in
     contact everywhere has nothing local to exploit)."""
+    bodies, boundary, model = state.bodies, state.boundary, state.model
+    safety, dt_max, max_level, interval = options.safety, options.dt_max, options.max_level, options.reclassify
     omega2, rate = contact_rates(bodies, lists, boundary, model, LOOKAHEAD, interval + HORIZON * cap)
     limits = pedestrian_limits(omega2, rate, bodies.active)
     big, top, stiff = assign_classes(limits, bodies.active, safety, dt_max, cap, max_level, held, cls)
@@ -404,6 +411,13 @@ def coarse_cap(dt_max, skin, bodies, speed_floor):
     return min(dt_max, 0.25 * skin / top_speed(bodies, speed_floor))
 
 
+#: the options of a local-time-stepping run (:func:`advance_local`): ``dt_max`` [s], ``safety``,
+#: ``max_level``, ``reclassify`` [s], ``speed_floor`` [m/s] (:class:`sfm_env.stability.LocalSteps`)
+LocalOptions = namedtuple("LocalOptions", ("dt_max", "safety", "max_level", "reclassify", "speed_floor"))
+#: per coarse step of one call: its start ``t`` [s], coarse step ``h`` [s] and the active pedestrians
+#: of each class ``counts`` (steps, levels)
+StepRecord = namedtuple("StepRecord", ("t", "h", "counts"))
+
 #: the state local time stepping carries from one call to the next (:func:`advance_local`), so that a
 #: run made in many calls takes the steps of one call: ``cls``, ``member`` (N,) classes and member
 #: levels, ``held`` (N,) the hysteresis' steps [s], ``split`` / ``next_split`` (levels, N, 2) the
@@ -426,25 +440,29 @@ def new_local_state(n_pedestrians: int, max_level: int) -> LocalState:
 
 
 @njit(cache=True)
-def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, boundary, exits, model, guards, upkeep,
-                  lists, dt_max, safety, max_level, reclassify, speed_floor, state, forces_valid, record_t, record_h,
-                  record_counts):
+def advance_local(max_steps, t_end, t, stop_on_exit, engine, lists, options, state, forces_valid, record):
     """Coarse steps from ``t`` [s] until ``t >= t_end`` [s] (each a whole ladder step: the last one may
-    end past ``t_end``) or ``max_steps`` of them, continuing the run ``state`` (:data:`LocalState`).
+    end past ``t_end``) or ``max_steps`` of them, continuing the run ``state`` (:data:`LocalState`)
+    of the engine's state ``engine`` (:class:`~.state.EngineState`, updated in place).
 
-    ``dt_max`` [s]: the largest coarse step (also at most a quarter skin at the top speed, which is
-    at least ``speed_floor`` [m/s]); ``safety`` and ``max_level``: see :func:`assign_classes`;
-    ``reclassify`` [s]: simulated time between two classifications (at least one coarse step; the
-    look-ahead covers it). Nothing depends on ``t_end`` or ``max_steps`` but where the call returns:
-    the classes, the classification times and the steps are those of one uninterrupted run, so a run
-    made in calls of any length is bit for bit the same. ``forces_valid`` False: ``bodies.f`` and
+    ``options`` (:data:`LocalOptions`): ``dt_max`` [s] the largest coarse step (also at most a
+    quarter skin at the top speed, which is at least ``speed_floor`` [m/s]); ``safety`` and
+    ``max_level``: see :func:`assign_classes`; ``reclassify`` [s]: simulated time between two
+    classifications (at least one coarse step; the look-ahead covers it). Nothing depends on
+    ``t_end`` or ``max_steps`` but where the call returns: the classes, the classification times and
+    the steps are those of one uninterrupted run, so a run made in calls of any length is bit for bit
+    the same. ``forces_valid`` False: ``bodies.f`` and
     the split are recomputed for the current state first (the desire changed), without a new
     classification.
-    Per coarse step q, ``record_t[q]``, ``record_h[q]`` get its start [s] and coarse step [s] and
-    ``record_counts[q, c]`` the active pedestrians of class c.
-    Returns ``(steps, t, event, pedestrian, code, wall, lists, rebuilds, pedestrian_steps, state)``:
-    ``pedestrian_steps`` counts the physics steps (one pedestrian advanced by one drift).
+    Per coarse step q, the :data:`StepRecord` ``record`` gets its start ``t[q]`` [s], coarse step
+    ``h[q]`` [s] and ``counts[q, c]`` the active pedestrians of class c.
+    Returns ``(outcome, lists, pedestrian_steps, state)``: the :class:`~.state.Outcome` (steps,
+    t [s], event, pedestrian, code, wall, rebuilds), the lists it left, the physics steps
+    (one pedestrian advanced by one drift) and the run's new :data:`LocalState`.
     """
+    bodies, desire, routes, boundary, exits, model, guards, upkeep = engine
+    record_t, record_h, record_counts = record
+    reclassify = options.reclassify
     n = bodies.x.shape[0]
     max_speed2 = guards.max_speed * guards.max_speed
     has_exits = exits.segments.shape[0] > 0
@@ -465,15 +483,15 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
     classes = state.classes
     fresh = not clock[0] == clock[0]
     if fresh or not forces_valid:
-        code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
+        code, culprit, wall = compute_forces(engine, lists, None, True, 0.0)
         if code != STABLE:
-            return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps, state
+            return Outcome(0, t, EVENT_UNSTABLE, culprit, code, wall, rebuilds), lists, physics_steps, state
     if fresh:
-        cap = coarse_cap(dt_max, upkeep.skin, bodies, speed_floor)
-        big, top, uniform, pairs, members, classes, stiff = classify(bodies, boundary, model, lists, safety, dt_max,
-                                                                     cap, max_level, reclassify, held, cls, member)
+        cap = coarse_cap(options.dt_max, upkeep.skin, bodies, options.speed_floor)
+        big, top, uniform, pairs, members, classes, stiff = classify(engine, lists, options, cap, held, cls,
+                                                                     member)
         if stiff >= 0:
-            return 0, t, EVENT_UNSTABLE, stiff, UNSTABLE_STIFF, -1, lists, rebuilds, physics_steps, state
+            return Outcome(0, t, EVENT_UNSTABLE, stiff, UNSTABLE_STIFF, -1, rebuilds), lists, physics_steps, state
         classified = t
     else:
         classified = clock[0]
@@ -481,12 +499,12 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
         top = int(clock[2])
         uniform = clock[3] > 0.0
     if fresh or not forces_valid:
-        code, culprit, wall = split_forces(bodies.f, split, top, uniform, bodies, desire, routes, boundary, model,
-                                           guards, lists, pairs, members, classes)
+        code, culprit, wall = split_forces(bodies.f, split, top, uniform, engine, lists,
+                                           (pairs, members, classes))
         if code != STABLE:
-            return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps, LocalState(
-                cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform), pairs, members,
-                classes)
+            kept = LocalState(cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform),
+                              pairs, members, classes)
+            return Outcome(0, t, EVENT_UNSTABLE, culprit, code, wall, rebuilds), lists, physics_steps, kept
     step = 0
     while step < max_steps:
         if not t < t_end:
@@ -502,9 +520,8 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
             for i in range(n):
                 if bodies.active[i]:
                     active += 1
-            done, t_new, event, culprit, code, wall, lists, more = advance(
-                stretch, big, t, VELOCITY_VERLET, stop_on_exit, bodies, desire, routes, boundary, exits, model,
-                guards, upkeep, lists, None)
+            (done, t_new, event, culprit, code, wall, more), lists = advance(
+                stretch, big, t, VELOCITY_VERLET, stop_on_exit, engine, lists, None)
             for q in range(done):
                 record_t[step + q] = t + q * big
                 record_h[step + q] = big
@@ -516,10 +533,11 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
             physics_steps += done * active
             split[0, :, :] = bodies.f  # F of this state (velocity Verlet keeps it)
             if event == TIME_LOOP_UNSTABLE or event == TIME_LOOP_EXIT:
-                return step, t, EVENT_UNSTABLE if event == TIME_LOOP_UNSTABLE else EVENT_EXIT, culprit, code, wall, \
-                    lists, rebuilds, physics_steps, LocalState(cls, member, held, split, next_split,
-                                                               _clock(clock, classified, big, top, uniform), pairs,
-                                                               members, classes)
+                kept = LocalState(cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform),
+                                  pairs, members, classes)
+                ended = EVENT_UNSTABLE if event == TIME_LOOP_UNSTABLE else EVENT_EXIT
+                outcome = Outcome(step, t, ended, culprit, code, wall, rebuilds)
+                return outcome, lists, physics_steps, kept
             continue
         record_t[step] = t
         record_h[step] = big
@@ -562,8 +580,9 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
                             w = lists.wall_index[k]
                             if crosses_wall(wx, py, h * bodies.v[u, 0], h * bodies.v[u, 1], w, bodies.radius[u],
                                             boundary):
-                                return (step, t + (s + 1) * h_fine, EVENT_UNSTABLE, u, WALL_CROSSING, w, lists,
-                                        rebuilds, physics_steps, state)
+                                outcome = Outcome(step, t + (s + 1) * h_fine, EVENT_UNSTABLE, u, WALL_CROSSING, w,
+                                                  rebuilds)
+                                return outcome, lists, physics_steps, state
                     if bookkeeping:
                         exited += bookkeep_one(u, px, py, old_x, old_y, t_new, routes, exits, boundary.period)
             if need_rebuild:  # the level structures name pedestrians, not list slots: they stay valid
@@ -575,48 +594,47 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
             for lv in range(top, 0, -1):
                 if (s + 1) % (n_fine >> lv) != 0:
                     continue
-                code, culprit, wall = level_forces(lv, split[lv], bodies, desire, routes, boundary, model, guards,
-                                                   lists, pairs, members, classes)
+                code, culprit, wall = level_forces(lv, split[lv], engine, lists, (pairs, members, classes))
                 fast = kick_members(lv, 0.5 * big * 0.5 ** lv, split[lv], bodies, members, True, max_speed2)
                 if code == STABLE and fast >= 0:
                     code, culprit, wall = UNSTABLE_SPEED, fast, -1
                 if code != STABLE:
-                    return step, t + (s + 1) * h_fine, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, \
-                        physics_steps, state
+                    outcome = Outcome(step, t + (s + 1) * h_fine, EVENT_UNSTABLE, culprit, code, wall, rebuilds)
+                    return outcome, lists, physics_steps, state
         # the coarse end: every level closes; evacuees leave first
         removed = has_exits and remove and remove_evacuees(bodies, exits)
         if removed:
             lists = rebuild(bodies, boundary, model, upkeep, 0)
             rebuilds += 1
         t_next = t + big
-        code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, None, True, 0.0)
+        code, culprit, wall = compute_forces(engine, lists, None, True, 0.0)
         if code == STABLE:
-            code, culprit, wall = split_forces(bodies.f, split, top, uniform, bodies, desire, routes, boundary, model,
-                                               guards, lists, pairs, members, classes)
+            code, culprit, wall = split_forces(bodies.f, split, top, uniform, engine, lists,
+                                               (pairs, members, classes))
         if code != STABLE:
-            return step + 1, t_next, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps, state
+            return Outcome(step + 1, t_next, EVENT_UNSTABLE, culprit, code, wall, rebuilds), lists, physics_steps, state
         # the next step's classes and split, from the same forces (velocities before the closing kicks):
         # a new classification every `reclassify` seconds, after a removal and when the crowd got
         # faster (a smaller cap); in between the same classes, levels and split (the split just
         # computed serves the opening)
         old_top = top
         old_members = members
-        cap = coarse_cap(dt_max, upkeep.skin, bodies, speed_floor)
+        cap = coarse_cap(options.dt_max, upkeep.skin, bodies, options.speed_floor)
         renew = t_next - classified >= reclassify or removed or cap < big
         if renew:
             classified = t_next
             old_pairs = pairs
             old_classes = classes
             big_next, top, uniform, pairs, members, classes, stiff = classify(
-                bodies, boundary, model, lists, safety, dt_max, cap, max_level, reclassify, held, cls, member)
+                engine, lists, options, cap, held, cls, member)
             if stiff >= 0:
-                return step + 1, t_next, EVENT_UNSTABLE, stiff, UNSTABLE_STIFF, -1, lists, rebuilds, physics_steps, \
-                    state
+                outcome = Outcome(step + 1, t_next, EVENT_UNSTABLE, stiff, UNSTABLE_STIFF, -1, rebuilds)
+                return outcome, lists, physics_steps, state
             if top == old_top and same_structure(pairs, members, classes, old_pairs, old_members, old_classes):
                 renew = False  # the same split: the one just computed serves the opening
             else:
-                code, culprit, wall = split_forces(bodies.f, next_split, top, uniform, bodies, desire, routes,
-                                                   boundary, model, guards, lists, pairs, members, classes)
+                code, culprit, wall = split_forces(bodies.f, next_split, top, uniform, engine, lists,
+                                                   (pairs, members, classes))
         else:
             big_next = big
         fast = -1
@@ -632,13 +650,14 @@ def advance_local(max_steps, t_end, t, stop_on_exit, bodies, desire, routes, bou
             split, next_split = next_split, split
         step += 1
         if code != STABLE:
-            return step, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds, physics_steps, state
+            return Outcome(step, t, EVENT_UNSTABLE, culprit, code, wall, rebuilds), lists, physics_steps, state
         if exited > 0 and stop_on_exit:
-            return step, t, EVENT_EXIT, -1, STABLE, -1, lists, rebuilds, physics_steps, LocalState(
-                cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform), pairs, members,
-                classes)
-    return step, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds, physics_steps, LocalState(
-        cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform), pairs, members, classes)
+            kept = LocalState(cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform),
+                              pairs, members, classes)
+            return Outcome(step, t, EVENT_EXIT, -1, STABLE, -1, rebuilds), lists, physics_steps, kept
+    kept = LocalState(cls, member, held, split, next_split, _clock(clock, classified, big, top, uniform),
+                      pairs, members, classes)
+    return Outcome(step, t, EVENT_NONE, -1, STABLE, -1, rebuilds), lists, physics_steps, kept
 
 
 @njit(cache=True)

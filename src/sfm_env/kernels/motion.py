@@ -10,11 +10,19 @@ pedestrian's update depends only on its own row; the speed guard reports the low
 """
 from __future__ import annotations
 
+from collections import namedtuple
+
 from numba import njit
 
 from .geometry import wrapped_drift
 from .ieee_math import fma
 from .indexing import row
+
+
+#: what a drift records and checks: ``x_old`` (N, 2) gets the positions before it [m] when
+#: ``keep_old``; a pedestrian farther than ``sqrt(half_skin2)`` [m] from ``x_ref`` (N, 2), its position
+#: at the last neighbour-list build, "moved"; x wrapped into [0, ``period``) [m] when periodic
+Drift = namedtuple("Drift", ("x_old", "keep_old", "x_ref", "half_skin2", "period"))
 
 
 @njit(cache=True, inline="always")
@@ -45,18 +53,19 @@ def too_fast(vx, vy, max_speed2):
 
 
 @njit(cache=True)
-def kick_drift_rows(start, stop, x, v, f, mass, active, h, dt, check_speed, max_speed2, x_old, keep_old, x_ref,
-                    half_skin2, period):
-    """Kick by ``h`` [s] then drift by ``dt`` [s] the active pedestrians ``start <= i < stop``.
+def kick_drift_rows(start, stop, bodies, h, dt, check_speed, max_speed2, drift):
+    """Kick by ``h`` [s] then drift by ``dt`` [s] the active pedestrians ``start <= i < stop`` of
+    ``bodies``.
 
-    With ``check_speed`` the kicked speeds are checked against ``sqrt(max_speed2)`` [m/s];
-    with ``keep_old`` the positions before the drift go to ``x_old``; x is wrapped into
-    [0, ``period``) when periodic (:func:`drifted`). Returns ``(first, moved)``:
-    the lowest too-fast index (-1 if none) and whether anyone is farther than ``sqrt(half_skin2)``
-    [m] from its position ``x_ref`` at the last neighbour-list build.
+    With ``check_speed`` the kicked speeds are checked against ``sqrt(max_speed2)`` [m/s]; the
+    :data:`Drift` ``drift`` says where the old positions go and when a pedestrian moved (x is
+    wrapped when periodic: :func:`drifted`). Returns ``(first, moved)``: the lowest too-fast index
+    (-1 if none) and whether anyone moved.
 
     Branch-free so that it vectorises: an inactive pedestrian's force is zero (the force kernels
     leave it so), hence its kick changes nothing, and its position is selected unchanged."""
+    x, v, f, mass, active = bodies.x, bodies.v, bodies.f, bodies.mass, bodies.active
+    x_old, keep_old, x_ref, half_skin2, period = drift
     n_fast = 0
     moved = False
     for i in range(start, stop):
@@ -103,16 +112,17 @@ def first_too_fast(start, stop, v, active, max_speed2):
 
 
 @njit(cache=True)
-def close_and_open_rows(start, stop, x, v, f, mass, active, h, dt, opening, max_speed2, x_old, keep_old, x_ref,
-                        half_skin2, period):
+def close_and_open_rows(start, stop, bodies, h, dt, opening, max_speed2, drift):
     """Velocity Verlet across a step boundary for the pedestrians ``start <= i < stop``, in one pass:
     the closing kick ``v += (h/m) F`` [m/s] (``h`` [s]) and, with ``opening``, already the next
-    step's opening kick ``v += (h/m) F`` and drift ``x += dt v`` [m] (``x_old`` gets the positions
-    before it when ``keep_old``). The same arithmetic as :func:`kick_rows` then :func:`kick_drift_rows`.
+    step's opening kick ``v += (h/m) F`` and drift ``x += dt v`` [m] (recorded and checked as
+    ``drift``, a :data:`Drift`). The same arithmetic as :func:`kick_rows` then :func:`kick_drift_rows`.
 
     Returns ``(first, moved)``: the lowest active index faster than ``sqrt(max_speed2)`` [m/s] (or
-    NaN) after the closing kick (-1: none), and whether anyone drifted farther than
-    ``sqrt(half_skin2)`` [m] from ``x_ref``. Undo the opening with :func:`undo_opening_rows`."""
+    NaN) after the closing kick (-1: none), and whether anyone moved (the drift's ``half_skin2``).
+    Undo the opening with :func:`undo_opening_rows`."""
+    x, v, f, mass, active = bodies.x, bodies.v, bodies.f, bodies.mass, bodies.active
+    x_old, keep_old, x_ref, half_skin2, period = drift
     first = -1
     moved = False
     for i in range(start, stop):

@@ -46,10 +46,12 @@ def prefix_sum(ptr):
 
 
 @njit(cache=True)
-def pair_rows(fill, start, stop, x, reach, period, cells, ptr, pos, index, shift):
-    """Rows ``start <= i < stop`` of the half pair list: with ``fill`` False count each row's
-    partners j > i within ``reach`` [m] into ``ptr[i + 1]``; with ``fill`` True write them at
-    ``index[pos[i]:]`` with their periodic shifts. Rows are independent (parallel-safe)."""
+def pair_rows(fill, start, stop, x, reach, period, cells, csr):
+    """Rows ``start <= i < stop`` of the half pair list ``csr`` = ``(ptr, pos, index, shift)``: with
+    ``fill`` False count each row's partners j > i within ``reach`` [m] into ``ptr[i + 1]``; with
+    ``fill`` True write them at ``index[pos[i]:]`` with their periodic shifts [m]. Rows are
+    independent (parallel-safe)."""
+    ptr, pos, index, shift = csr
     ncx, ncy, cell_of, cell_start, items = cells
     reach2 = reach * reach
     for i in range(start, stop):
@@ -115,10 +117,12 @@ def sort_row(first, last, index, shift):
 
 
 @njit(cache=True)
-def wall_rows(fill, start, stop, x, active, walls, thickness, wall_reach, wall_ptr, wall_pos, wall_index):
-    """Rows ``start <= i < stop`` of the wall lists (count into ``wall_ptr[i + 1]``, or fill at
-    ``wall_index[wall_pos[i]:]``, in increasing wall index): walls whose closed segment is within
-    ``wall_reach`` [m] of the centre, plus the wall's ``thickness[w]`` [m] (an obstacle's radius)."""
+def wall_rows(fill, start, stop, x, active, walls, thickness, wall_reach, csr):
+    """Rows ``start <= i < stop`` of the wall lists ``csr`` = ``(wall_ptr, wall_pos, wall_index)``
+    (count into ``wall_ptr[i + 1]``, or fill at ``wall_index[wall_pos[i]:]``, in increasing wall
+    index): walls whose closed segment is within ``wall_reach`` [m] of the centre, plus the wall's
+    ``thickness[w]`` [m] (an obstacle's radius)."""
+    wall_ptr, wall_pos, wall_index = csr
     for i in range(start, stop):
         u = row(i)
         if not active[u]:
@@ -177,16 +181,16 @@ def build_neighbor_list(x, active, reach, period, walls, thickness, wall_reach, 
     cells = sort_into_cells(x, active, reach, period)
     ptr = np.zeros(n + 1, np.int64)
     empty = np.empty(0, np.int64)
-    pair_rows(False, 0, n, x, reach, period, cells, ptr, empty, empty, np.empty(0))
+    pair_rows(False, 0, n, x, reach, period, cells, (ptr, empty, empty, np.empty(0)))
     pos = prefix_sum(ptr)
     index = np.empty(ptr[n], np.int64)
     shift = np.empty(ptr[n], np.float64)
-    pair_rows(True, 0, n, x, reach, period, cells, ptr, pos, index, shift)
+    pair_rows(True, 0, n, x, reach, period, cells, (ptr, pos, index, shift))
     wall_ptr = np.zeros(n + 1, np.int64)
-    wall_rows(False, 0, n, x, active, walls, thickness, wall_reach, wall_ptr, empty, empty)
+    wall_rows(False, 0, n, x, active, walls, thickness, wall_reach, (wall_ptr, empty, empty))
     wall_pos = prefix_sum(wall_ptr)
     wall_index = np.empty(wall_ptr[n], np.int64)
-    wall_rows(True, 0, n, x, active, walls, thickness, wall_reach, wall_ptr, wall_pos, wall_index)
+    wall_rows(True, 0, n, x, active, walls, thickness, wall_reach, (wall_ptr, wall_pos, wall_index))
     return finished_lists(ptr, index, shift, wall_ptr, wall_index, incoming)
 
 

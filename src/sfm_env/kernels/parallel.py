@@ -169,42 +169,43 @@ def total_forces_parallel(bodies, desire, routes, boundary, model, guards, lists
 
 
 @njit(cache=True, parallel=True)
-def forces_kick_drift_parallel(bodies, desire, routes, boundary, model, guards, lists, partial, crossing_dt, h,
-                               max_speed2, dt, x_old, keep_old, x_ref, half_skin2):
+def forces_kick_drift_parallel(state, lists, partial, crossing_dt, h, max_speed2, dt, drift):
     """Velocity Verlet's middle on several cores: the forces (:func:`total_forces_parallel`), the
     closing half kick ``v += h F/m`` [m/s] of each row as its force is summed and, when ``dt`` > 0
     [s], already the next step's opening kick and drift ``x += dt v`` [m]
     (:func:`~sfm_env.kernels.motion.close_and_open_rows`: one parallel region fewer per step,
     every core updates the rows whose forces it summed).
 
-    The next step is opened only if the step is sound: after an overlap or a wall crossing (code)
-    it is not; if any kicked speed exceeds ``sqrt(max_speed2)`` [m/s] the opening is taken back (to
-    round-off) so that the caller reports the step's end state. ``x_old`` gets the positions before
-    the drift when ``keep_old``. ``crossing_dt``: the drift that led to ``x`` (wall crossings, as for
+    ``state``: the :class:`~.state.EngineState`. The next step is opened only if the step is sound:
+    after an overlap or a wall crossing (code) it is not; if any kicked speed exceeds
+    ``sqrt(max_speed2)`` [m/s] the opening is taken back (to round-off) so that the caller reports
+    the step's end state. ``drift``: the :data:`~.motion.Drift` of the opening (old positions,
+    half-skin check). ``crossing_dt``: the drift that led to ``x`` (wall crossings, as for
     :func:`total_forces_parallel`). Returns ``(code, pedestrian, wall, first_fast, opened, moved)``:
     the guards, the lowest active index too fast after the closing kick (-1: none), whether the next
-    step was opened and, if so, whether anyone is now farther than ``sqrt(half_skin2)`` [m] from
-    ``x_ref``.
+    step was opened and, if so, whether anyone moved half a skin.
     """
+    bodies = state.bodies
+    desire = state.desire
+    routes = state.routes
+    model = state.model
     blocks = partial.shape[0]
-    bounds, code, culprit, wall = block_forces(bodies, desire, routes, boundary, model, guards, lists, blocks, True,
-                                               crossing_dt)
+    bounds, code, culprit, wall = block_forces(bodies, desire, routes, state.boundary, model, state.guards, lists,
+                                               blocks, True, crossing_dt)
     x = bodies.x
     v = bodies.v
     f = bodies.f
     mass = bodies.mass
     active = bodies.active
-    period = boundary.period
     opening = dt > 0.0 and code == STABLE
     firsts = int_zeros(blocks)
     moved = bool_zeros(blocks)
     for b in prange(blocks):
         finish_boundary_rows(bounds[b], bounds[b + 1], bodies, desire, routes, lists, model.tau, True)
-        firsts[b], moved[b] = close_and_open_rows(bounds[b], bounds[b + 1], x, v, f, mass, active, h, dt, opening,
-                                                  max_speed2, x_old, keep_old, x_ref, half_skin2, period)
+        firsts[b], moved[b] = close_and_open_rows(bounds[b], bounds[b + 1], bodies, h, dt, opening, max_speed2, drift)
     first_fast = lowest_found(firsts)
     if first_fast >= 0 and opening:  # back to the step's end: the caller reports it unstable
-        undo_opening_rows(0, x.shape[0], x, v, f, mass, active, h, dt, period)
+        undo_opening_rows(0, x.shape[0], x, v, f, mass, active, h, dt, drift.period)
     opened = opening and first_fast < 0
     return code, culprit, wall, first_fast, opened, opened and any_true(moved)
 
@@ -219,22 +220,22 @@ def build_neighbor_list_parallel(x, active, reach, period, walls, thickness, wal
     ptr = int_zeros(n + 1)
     empty = np.empty(0, np.int64)
     for b in prange(blocks):
-        pair_rows(False, b * n // blocks, (b + 1) * n // blocks, x, reach, period, cells, ptr, empty, empty,
-                  np.empty(0))
+        pair_rows(False, b * n // blocks, (b + 1) * n // blocks, x, reach, period, cells,
+                  (ptr, empty, empty, np.empty(0)))
     pos = prefix_sum(ptr)
     index = np.empty(ptr[n], np.int64)
     shift = np.empty(ptr[n], np.float64)
     for b in prange(blocks):
-        pair_rows(True, b * n // blocks, (b + 1) * n // blocks, x, reach, period, cells, ptr, pos, index, shift)
+        pair_rows(True, b * n // blocks, (b + 1) * n // blocks, x, reach, period, cells, (ptr, pos, index, shift))
     wall_ptr = int_zeros(n + 1)
     for b in prange(blocks):
-        wall_rows(False, b * n // blocks, (b + 1) * n // blocks, x, active, walls, thickness, wall_reach, wall_ptr, empty,
-                  empty)
+        wall_rows(False, b * n // blocks, (b + 1) * n // blocks, x, active, walls, thickness, wall_reach,
+                  (wall_ptr, empty, empty))
     wall_pos = prefix_sum(wall_ptr)
     wall_index = np.empty(wall_ptr[n], np.int64)
     for b in prange(blocks):
-        wall_rows(True, b * n // blocks, (b + 1) * n // blocks, x, active, walls, thickness, wall_reach, wall_ptr,
-                  wall_pos, wall_index)
+        wall_rows(True, b * n // blocks, (b + 1) * n // blocks, x, active, walls, thickness, wall_reach,
+                  (wall_ptr, wall_pos, wall_index))
     return finished_lists(ptr, index, shift, wall_ptr, wall_index, True)
 
 
@@ -276,15 +277,14 @@ def force_scratch(*, parallel, n_pedestrians: int, lists=None):
 
 
 @njit(cache=True, parallel=True)
-def kick_drift_parallel(blocks, x, v, f, mass, active, h, dt, check_speed, max_speed2, x_old, keep_old, x_ref,
-                        half_skin2, period):
+def kick_drift_parallel(blocks, bodies, h, dt, check_speed, max_speed2, drift):
     """:func:`~sfm_env.kernels.motion.kick_drift_rows` over all pedestrians in ``blocks`` row blocks
     of equal size (the first step of a time-loop call; later ones are opened inside the force
     pass); the same result."""
-    n = x.shape[0]
+    n = bodies.x.shape[0]
     firsts = int_zeros(blocks)
     moved = bool_zeros(blocks)
     for b in prange(blocks):
-        firsts[b], moved[b] = kick_drift_rows(b * n // blocks, (b + 1) * n // blocks, x, v, f, mass, active, h, dt,
-                                              check_speed, max_speed2, x_old, keep_old, x_ref, half_skin2, period)
+        firsts[b], moved[b] = kick_drift_rows(b * n // blocks, (b + 1) * n // blocks, bodies, h, dt, check_speed,
+                                              max_speed2, drift)
     return lowest_found(firsts), any_true(moved)

@@ -19,8 +19,10 @@ from .force_pass import compute_forces
 from .forces import STABLE, UNSTABLE_SPEED
 from .friction_split import collect_contacts, no_contacts
 from .integrators import (SEMI_IMPLICIT_EULER, SPLIT, SPLIT_IMPLICIT, VELOCITY_VERLET, VELOCITY_VERLET_LIMITED,
-                          desire_targets, euler_close, euler_open, limited_close, limited_open, split_close, split_open,
-                          verlet_close, verlet_open)
+                          Relaxation, desire_targets, euler_close, euler_open, limited_close, limited_open, split_close,
+                          split_open, verlet_close, verlet_open)
+from .motion import Drift
+from .state import Outcome
 
 EVENT_NONE = 0
 EVENT_EXIT = 1
@@ -28,21 +30,26 @@ EVENT_UNSTABLE = 2
 
 
 @njit(cache=True)
-def advance(n_steps, dt, t, integrator, stop_on_exit, bodies, desire, routes, boundary, exits, model, guards,
-            upkeep, lists, partial=None):
+def advance(n_steps, dt, t, integrator, stop_on_exit, state, lists, partial=None):
     """Integrate up to ``n_steps`` steps of ``dt`` [s] from time ``t`` [s].
 
-    The state arguments are the records of :mod:`.state`, updated in place; ``lists`` the
-    current :class:`~.state.NeighborLists`. ``partial``: None for the serial force kernel, or the
-    ``(blocks, N, 2)`` scratch of the parallel one (:mod:`.parallel`), which then also rebuilds
-    the neighbour lists and kicks/drifts in ``blocks`` blocks on several cores. For velocity
-    Verlet, ``bodies.f`` must hold the forces of the current state. Every force evaluation after a
+    ``state``: the :class:`~.state.EngineState`, updated in place; ``lists`` the current
+    :class:`~.state.NeighborLists`. ``partial``: None for the serial force kernel, or the
+    ``(blocks, 0)`` token of the parallel one (:mod:`.parallel`), which then also rebuilds the
+    neighbour lists and kicks/drifts in ``blocks`` blocks on several cores. For velocity Verlet,
+    ``state.bodies.f`` must hold the forces of the current state. Every force evaluation after a
     drift also checks that drift for wall crossings (:func:`~.forces.add_wall_forces`).
-    Returns ``(steps_done, t, event, pedestrian, instability_code, wall, lists, rebuilds)``
-    (``wall``: the wall of a wall instability, else -1).
+    Returns ``(outcome, lists)``: the :class:`~.state.Outcome` (steps done, t [s], event, culprit,
+    instability code, wall of a wall instability else -1, list rebuilds) and the lists it left.
     """
+    bodies = state.bodies
+    routes = state.routes
+    boundary = state.boundary
+    exits = state.exits
+    model = state.model
+    upkeep = state.upkeep
     n = bodies.x.shape[0]
-    max_speed2 = guards.max_speed * guards.max_speed
+    max_speed2 = state.guards.max_speed * state.guards.max_speed
     has_exits = exits.segments.shape[0] > 0
     # route stages or exits to watch? (a corridor has neither: no bookkeeping at all)
     bookkeeping = has_exits or routes.kind.shape[0] > routes.ptr.shape[0] - 1
@@ -53,20 +60,18 @@ def advance(n_steps, dt, t, integrator, stop_on_exit, bodies, desire, routes, bo
     implicit = integrator == SPLIT_IMPLICIT
     split = integrator == SPLIT or implicit
     inv_mass = 1.0 / bodies.mass
-    target_velocity = np.zeros((n, 2) if split else (0, 2))
-    relaxing = np.zeros(n if split else 0, dtype=np.bool_)
-    at_rest = np.zeros((n, 2) if split else (0, 2))
-    unit_mass = np.ones(n if split else 0)
+    k = n if split else 0  # the split integrators' scratch (empty for the others)
+    relax = Relaxation(inv_mass, np.zeros((k, 2)), np.zeros(k, dtype=np.bool_), np.zeros((k, 2)), np.ones(k), model.tau)
     if split:
-        desire_targets(bodies, desire, routes, target_velocity, relaxing, at_rest, unit_mass)
+        desire_targets(bodies, state.desire, routes, relax)
     if integrator != VELOCITY_VERLET and integrator != VELOCITY_VERLET_LIMITED:
         # split: F_c; Euler: F(x, v) (again every call: the desire may have changed)
-        code, culprit, wall = compute_forces(bodies, desire, routes, boundary, model, guards, lists, partial,
-                                             not split, 0.0)
+        code, culprit, wall = compute_forces(state, lists, partial, not split, 0.0)
         if code != STABLE:
-            return 0, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds
+            return Outcome(0, t, EVENT_UNSTABLE, culprit, code, wall, rebuilds), lists
     contacts = collect_contacts(0.5 * dt, bodies, inv_mass, lists, boundary, model, implicit) if split else no_contacts()
     x_old = np.empty((n, 2) if bookkeeping else (0, 2))
+    drift = Drift(x_old, bookkeeping, upkeep.x_ref, 0.25 * upkeep.skin * upkeep.skin, boundary.period)
     opened = False  # x, v already hold this step's opening kick and drift (done by the last force pass)
     moved_in_pass = False
     for step in range(n_steps):
@@ -74,19 +79,14 @@ def advance(n_steps, dt, t, integrator, stop_on_exit, bodies, desire, routes, bo
         exited = 0
         # the integrator's opening half: kicks/flows and the drift
         if integrator == VELOCITY_VERLET:
-            first_too_fast, moved = verlet_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, partial, opened,
-                                                moved_in_pass, boundary.period)
+            first_too_fast, moved = verlet_open(bodies, dt, max_speed2, drift, partial, opened, moved_in_pass)
             opened = False
         elif integrator == SEMI_IMPLICIT_EULER:
-            first_too_fast, moved = euler_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, partial,
-                                               boundary.period)
+            first_too_fast, moved = euler_open(bodies, dt, max_speed2, drift, partial)
         elif integrator == VELOCITY_VERLET_LIMITED:
-            first_too_fast, moved = limited_open(bodies, dt, max_speed2, x_old, bookkeeping, upkeep, guards,
-                                                 boundary.period)
+            first_too_fast, moved = limited_open(bodies, dt, max_speed2, drift, state.guards)
         else:
-            first_too_fast, moved = split_open(implicit, bodies, dt, max_speed2, x_old, bookkeeping, upkeep,
-                                               partial, inv_mass, target_velocity, relaxing, model.tau, contacts,
-                                               boundary.period)
+            first_too_fast, moved = split_open(implicit, bodies, dt, max_speed2, drift, partial, relax, contacts)
         # the drift's events
         need_rebuild = need_rebuild or moved
         if bookkeeping:
@@ -100,37 +100,34 @@ def advance(n_steps, dt, t, integrator, stop_on_exit, bodies, desire, routes, bo
         # the integrator's closing half: forces of the new positions, closing kick or flows
         if integrator == VELOCITY_VERLET:
             open_next = step < n_steps - 1 and not (exited > 0 and stop_on_exit)
-            code, culprit, wall, kick_too_fast, opened, moved_in_pass = verlet_close(
-                bodies, desire, routes, boundary, model, guards, lists, partial, dt, max_speed2, open_next, x_old,
-                bookkeeping, upkeep)
+            code, culprit, wall, kick_too_fast, opened, moved_in_pass = verlet_close(state, lists, partial, dt,
+                                                                                     max_speed2, open_next, drift)
             if code == STABLE and kick_too_fast >= 0:
                 code = UNSTABLE_SPEED
                 culprit = kick_too_fast
                 wall = -1
         elif integrator == VELOCITY_VERLET_LIMITED:
-            code, culprit, wall, kick_too_fast = limited_close(bodies, desire, routes, boundary, model, guards, lists,
-                                                               dt, max_speed2)
+            code, culprit, wall, kick_too_fast = limited_close(state, lists, dt, max_speed2)
             if code == STABLE and kick_too_fast >= 0:
                 code = UNSTABLE_SPEED
                 culprit = kick_too_fast
                 wall = -1
         elif integrator == SEMI_IMPLICIT_EULER:
-            code, culprit, wall = euler_close(bodies, desire, routes, boundary, model, guards, lists, partial, dt)
+            code, culprit, wall = euler_close(state, lists, partial, dt)
             if first_too_fast >= 0:
                 code = UNSTABLE_SPEED
                 culprit = first_too_fast
                 wall = -1
         else:
-            code, culprit, wall, contacts = split_close(implicit, bodies, desire, routes, boundary, model, guards,
-                                                        lists, partial, dt, max_speed2, inv_mass, target_velocity,
-                                                        relaxing, at_rest, unit_mass, first_too_fast)
+            code, culprit, wall, contacts = split_close(implicit, state, lists, partial, dt, max_speed2, relax,
+                                                        first_too_fast)
         t = t_new
         if code != STABLE or (exited > 0 and stop_on_exit) or step == n_steps - 1:
             if need_rebuild:  # leave lists valid for the next call
                 lists = rebuild(bodies, boundary, model, upkeep, blocks)
                 rebuilds += 1
             if code != STABLE:
-                return step + 1, t, EVENT_UNSTABLE, culprit, code, wall, lists, rebuilds
+                return Outcome(step + 1, t, EVENT_UNSTABLE, culprit, code, wall, rebuilds), lists
             if exited > 0 and stop_on_exit:
-                return step + 1, t, EVENT_EXIT, -1, code, -1, lists, rebuilds
-    return n_steps, t, EVENT_NONE, -1, STABLE, -1, lists, rebuilds
+                return Outcome(step + 1, t, EVENT_EXIT, -1, code, -1, rebuilds), lists
+    return Outcome(n_steps, t, EVENT_NONE, -1, STABLE, -1, rebuilds), lists
