@@ -34,10 +34,10 @@ OBSERVATION_SIZE = 5  # x, y, vx, vy, active
 
 
 @njit(cache=True)
-def _advance_scene(b, n_steps, dt, integrator, stacked, lists, outcomes):
-    """Scene b of the batch: the engine's own time loop on its slices of the stacked state
-    (:func:`~sfm_env.kernels.state.scene_of`), its outcome into row b of ``outcomes``."""
-    outcome, lists[b] = advance(n_steps, dt, outcomes.t[b], integrator, False, scene_of(stacked, b), lists[b])
+def _advance_scene(b, n_steps, dt, integrator, scene, lists, outcomes):
+    """Scene b of the batch: the engine's own time loop on its state ``scene`` (views of the
+    stacked state, :func:`~sfm_env.kernels.state.scene_of`), its outcome into row b of ``outcomes``."""
+    outcome, lists[b] = advance(n_steps, dt, outcomes.t[b], integrator, False, scene, lists[b])
     outcomes.steps[b] = outcome.steps
     outcomes.t[b] = outcome.t
     outcomes.event[b] = outcome.event
@@ -57,15 +57,26 @@ def advance_batch(n_steps, dt, integrator, stacked, lists, outcomes):
     :func:`~sfm_env.kernels.time_loop.advance` returned for the scene. A scene stops early only if it
     became unstable."""
     for b in range(stacked.bodies.x.shape[0]):
-        _advance_scene(b, n_steps, dt, integrator, stacked, lists, outcomes)
+        _advance_scene(b, n_steps, dt, integrator, scene_of(stacked, b), lists, outcomes)
+
+
+@njit(cache=True)
+def advance_batch_parallel(n_steps, dt, integrator, stacked, lists, outcomes):
+    """:func:`advance_batch` with the scenes spread over the cores: scenes are independent, so each
+    evolves bit-for-bit as in the serial batch, whatever the thread count. (The scenes' records go
+    to the parallel region in a typed list: numba's parallel regions cannot take a record of
+    records.)"""
+    scenes = List()
+    for b in range(stacked.bodies.x.shape[0]):
+        scenes.append(scene_of(stacked, b))
+    _advance_scenes_parallel(n_steps, dt, integrator, scenes, lists, outcomes)
 
 
 @njit(cache=True, parallel=True)
-def advance_batch_parallel(n_steps, dt, integrator, stacked, lists, outcomes):
-    """:func:`advance_batch` with the scenes spread over the cores (``prange``): scenes are
-    independent, so each evolves bit-for-bit as in the serial batch, whatever the thread count."""
-    for b in prange(stacked.bodies.x.shape[0]):
-        _advance_scene(np.int64(b), n_steps, dt, integrator, stacked, lists, outcomes)
+def _advance_scenes_parallel(n_steps, dt, integrator, scenes, lists, outcomes):
+    """:func:`_advance_scene` of every scene of the typed list ``scenes``, over the cores (``prange``)."""
+    for b in prange(len(scenes)):
+        _advance_scene(np.int64(b), n_steps, dt, integrator, scenes[b], lists, outcomes)
 
 
 def _refuse_capped(integrator: str) -> None:

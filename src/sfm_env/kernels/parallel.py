@@ -168,7 +168,7 @@ def total_forces_parallel(bodies, desire, routes, boundary, model, guards, lists
     return code, culprit, wall
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def forces_kick_drift_parallel(state, lists, partial, crossing_dt, h, max_speed2, dt, drift):
     """Velocity Verlet's middle on several cores: the forces (:func:`total_forces_parallel`), the
     closing half kick ``v += h F/m`` [m/s] of each row as its force is summed and, when ``dt`` > 0
@@ -176,38 +176,45 @@ def forces_kick_drift_parallel(state, lists, partial, crossing_dt, h, max_speed2
     (:func:`~sfm_env.kernels.motion.close_and_open_rows`: one parallel region fewer per step,
     every core updates the rows whose forces it summed).
 
-    ``state``: the :class:`~.state.EngineState`. The next step is opened only if the step is sound:
-    after an overlap or a wall crossing (code) it is not; if any kicked speed exceeds
-    ``sqrt(max_speed2)`` [m/s] the opening is taken back (to round-off) so that the caller reports
-    the step's end state. ``drift``: the :data:`~.motion.Drift` of the opening (old positions,
-    half-skin check). ``crossing_dt``: the drift that led to ``x`` (wall crossings, as for
+    ``state``: the :class:`~.state.EngineState` (unpacked here: numba's parallel regions cannot
+    take a record of records). The next step is opened only if the step is sound: after an overlap
+    or a wall crossing (code) it is not; if any kicked speed exceeds ``sqrt(max_speed2)`` [m/s] the
+    opening is taken back (to round-off) so that the caller reports the step's end state.
+    ``drift``: the :data:`~.motion.Drift` of the opening (old positions, half-skin check).
+    ``crossing_dt``: the drift that led to ``x`` (wall crossings, as for
     :func:`total_forces_parallel`). Returns ``(code, pedestrian, wall, first_fast, opened, moved)``:
     the guards, the lowest active index too fast after the closing kick (-1: none), whether the next
     step was opened and, if so, whether anyone moved half a skin.
     """
     bodies = state.bodies
-    desire = state.desire
-    routes = state.routes
-    model = state.model
     blocks = partial.shape[0]
-    bounds, code, culprit, wall = block_forces(bodies, desire, routes, state.boundary, model, state.guards, lists,
-                                               blocks, True, crossing_dt)
-    x = bodies.x
-    v = bodies.v
-    f = bodies.f
-    mass = bodies.mass
-    active = bodies.active
+    bounds, code, culprit, wall = block_forces(bodies, state.desire, state.routes, state.boundary, state.model,
+                                               state.guards, lists, blocks, True, crossing_dt)
     opening = dt > 0.0 and code == STABLE
+    firsts, moved = _close_and_open_blocks(bounds, bodies, state.desire, state.routes, lists, state.model.tau, h,
+                                           dt if opening else 0.0, max_speed2, drift)
+    first_fast = lowest_found(firsts)
+    if first_fast >= 0 and opening:  # back to the step's end: the caller reports it unstable
+        undo_opening_rows(0, bodies.x.shape[0], bodies.x, bodies.v, bodies.f, bodies.mass, bodies.active, h, dt,
+                          drift.period)
+    opened = opening and first_fast < 0
+    return code, culprit, wall, first_fast, opened, opened and any_true(moved)
+
+
+@njit(cache=True, parallel=True)
+def _close_and_open_blocks(bounds, bodies, desire, routes, lists, tau, h, dt, max_speed2, drift):
+    """:func:`forces_kick_drift_parallel`'s second region: per block of rows the boundary rows'
+    forces (:func:`~.forces.finish_boundary_rows`), the closing kick and, when ``dt`` > 0 [s], the
+    opening (:func:`~sfm_env.kernels.motion.close_and_open_rows`). Returns the blocks' lowest
+    too-fast rows and whether each moved half a skin."""
+    blocks = bounds.shape[0] - 1
     firsts = int_zeros(blocks)
     moved = bool_zeros(blocks)
     for b in prange(blocks):
-        finish_boundary_rows(bounds[b], bounds[b + 1], bodies, desire, routes, lists, model.tau, True)
-        firsts[b], moved[b] = close_and_open_rows(bounds[b], bounds[b + 1], bodies, h, dt, opening, max_speed2, drift)
-    first_fast = lowest_found(firsts)
-    if first_fast >= 0 and opening:  # back to the step's end: the caller reports it unstable
-        undo_opening_rows(0, x.shape[0], x, v, f, mass, active, h, dt, drift.period)
-    opened = opening and first_fast < 0
-    return code, culprit, wall, first_fast, opened, opened and any_true(moved)
+        finish_boundary_rows(bounds[b], bounds[b + 1], bodies, desire, routes, lists, tau, True)
+        firsts[b], moved[b] = close_and_open_rows(bounds[b], bounds[b + 1], bodies, h, dt, dt > 0.0, max_speed2,
+                                                  drift)
+    return firsts, moved
 
 
 @njit(cache=True, parallel=True)
