@@ -270,7 +270,7 @@ class BatchedSimulator:
         unstable = events == EVENT_UNSTABLE
         # a scene's lists are new only if it rebuilt them, its exit events only if someone crossed
         # (a typed list's item costs a boxing, an exit search a pass: skip them when nothing changed)
-        exited = (a["exits.evacuated"] & (a["exits.exit_time"] > start[:, None])).any(axis=1)
+        exited = (self.arrays["exits.evacuated"] & (self.arrays["exits.exit_time"] > start[:, None])).any(axis=1)
         for b, sim in enumerate(self.sims):
             sim.note_time_loop(time=times[b], steps=steps_done[b], rebuilds=rebuilds[b],
                                lists=self._lists[b] if rebuilds[b] else None, forces_valid=verlet,
