@@ -11,6 +11,11 @@ import sys
 import numpy as np
 
 
+#: [s] the env step of the golden env runs, pinned: the bottleneck's validated default step (1 ms
+#: when these were recorded) may grow with new evidence without moving the determinism contract
+GOLDEN_ENV_DT = 1e-3
+
+
 def digest(*arrays) -> str:
     """SHA-256 of the arrays' bytes (float64 / float32 / bool / int, in order)."""
     h = hashlib.sha256()
@@ -61,7 +66,7 @@ def vector_episode():
     import sfm_env
 
     env = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, n_pedestrians=64, desired_speed=3.0,
-                           action_mode="velocity", max_cycles=30, seed=7)
+                           action_mode="velocity", max_cycles=30, seed=7, dt=GOLDEN_ENV_DT)
     env.action_space.seed(11)
     obs, _ = env.reset(seed=7)
     parts = [obs]
@@ -77,7 +82,8 @@ def relative_episode():
     import pettingzoo
     import sfm_env  # noqa: F401 (registers the ids)
 
-    env = pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=49, desired_speed=3.0, max_cycles=30)
+    env = pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=49, desired_speed=3.0, max_cycles=30,
+                          dt=GOLDEN_ENV_DT)
     obs, _ = env.reset(seed=5)
     for agent in env.possible_agents:
         env.action_space(agent).seed(5)

@@ -61,7 +61,8 @@ def test_a_corridors_mean_speed_after_one_second_is_the_golden_one():
 def test_one_pettingzoo_episode_and_one_evaluation_are_the_golden_ones():
     import pettingzoo
 
-    env = pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=30, desired_speed=2.0, max_cycles=400)
+    env = pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=30, desired_speed=2.0, max_cycles=400,
+                          dt=determinism_runs.GOLDEN_ENV_DT)
     observations, _ = env.reset(seed=0)
     policy = sfm_env.policies.DesireForcePolicy()
     total = 0.0
@@ -69,13 +70,14 @@ def test_one_pettingzoo_episode_and_one_evaluation_are_the_golden_ones():
         observations, rewards, _, _, _ = env.step(policy(observations))
         total += sum(rewards.values())
     assert total == -243.9949999999928
-    result = sfm_env.evaluate(policy, "sfm_env/Bottleneck-v0", seeds=[0], n_pedestrians=30, desired_speed=2.0)
+    result = sfm_env.evaluate(policy, "sfm_env/Bottleneck-v0", seeds=[0], n_pedestrians=30, desired_speed=2.0,
+                              dt=determinism_runs.GOLDEN_ENV_DT)
     assert result.evacuation_times == [11.552999999999036]
 
 
 def test_one_make_vec_episode_is_the_golden_one():
     env = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, n_pedestrians=30, desired_speed=2.0, max_cycles=400,
-                           seed=0)
+                           seed=0, dt=determinism_runs.GOLDEN_ENV_DT)
     env.reset(seed=0)
     actions = np.tile([2.0, 0.0], (env.num_envs, 1)).astype(np.float32)
     returns = np.zeros(env.num_envs)

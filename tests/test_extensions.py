@@ -231,6 +231,28 @@ def test_a_validated_step_covers_exactly_its_region(params, density, covered):
     assert step.region == "k_n >= 100000, k_t <= 240000, k_n2 = 0, density < 8"
 
 
+@pytest.mark.parametrize("params, top_speed, covered", [
+    (SFMParams(k_n=0.0, desired_speed=4.0), None, True), (SFMParams(k_n=0.0, desired_speed=4.0), 8.0, True),
+    (SFMParams(k_n=0.0, desired_speed=4.0), 8.5, False), (SFMParams(k_n=0.0, desired_speed=9.0), None, False),
+    (SFMParams(k_n=1.0, desired_speed=4.0), None, False),
+])
+def test_a_validated_step_bounds_k_n_and_the_top_desired_speed(params, top_speed, covered):
+    """``k_n_max`` and ``desired_speed_max``: the speeds an env's agents can ask for
+    (``max_desired_speed``) count, not only the scene's own."""
+    from sfm_env.stability import ValidatedStep
+
+    step = ValidatedStep(5e-4, "test", k_n_max=0.0, desired_speed_max=8.0)
+    assert step.covers(params, desired_speed=top_speed) is covered
+    scene = sfm_env.scenarios.bottleneck(params=params, n_pedestrians=9)
+    assert step.covers(params, scene, desired_speed=top_speed) is covered
+    assert step.region == "k_n = 0, k_n2 = 0, desired speeds <= 8 m/s"
+    assert ValidatedStep(2e-3, "t", k_n_min=6e5, k_n_max=1.2e6).region == "k_n >= 600000, k_n <= 1.2e+06, k_n2 = 0"
+    with pytest.raises(sfm_env.InvalidParameter, match="k_n_max"):
+        ValidatedStep(1e-3, "bad", k_n_min=2.0, k_n_max=1.0)
+    with pytest.raises(sfm_env.InvalidParameter, match="desired_speed_max"):
+        ValidatedStep(1e-3, "bad", desired_speed_max=0.0)
+
+
 def test_a_validated_step_must_be_declared_as_one():
     with pytest.raises(sfm_env.InvalidParameter, match="ValidatedStep"):
         registry.register_scene(name="bad", description="", validated_steps=[(1e-3, "k_n >= 1.2e5")])

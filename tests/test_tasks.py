@@ -51,6 +51,8 @@ def test_the_constructors_take_a_task_and_its_overrides():
     env = sfm_env.envs.make(task="stiff", n_pedestrians=20)
     assert env.params.k_n == 1.2e5 and env.params.desired_speed == 4.0 and env.max_cycles == 1500
     assert len(env.possible_agents) == 20 and env.dt == 1e-3
+    soft = sfm_env.envs.make(task="soft", n_pedestrians=20)  # the step validated for k_n = 0, v_max = 8 m/s
+    assert soft.params.k_n == 0.0 and soft.max_desired_speed == 8.0 and soft.dt == 5e-4
     guides = sfm_env.envs.make(task="guides", n_pedestrians=40)
     assert len(guides.possible_agents) == 10 and guides.reward_kind == "shared"
     vec = sfm_env.make_vec(task="guides", num_envs=3, n_pedestrians=40)

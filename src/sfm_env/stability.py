@@ -219,9 +219,12 @@ class ValidatedStep:
     1e-4 s for a region of a scene's parameters; a scene declares its own
     (``register_scene(..., validated_steps=...)``) with the evidence's location.
 
-    The region: ``k_n >= k_n_min`` [kg/s^2], ``k_t <= k_t_max`` [kg/(m s)], ``k_n2 <= k_n2_max``
-    [kg/(m s^2)] (no step above the paper's was validated with the overlap-dependent stiffness, so
-    the default 0 keeps it out), and, for a periodic scene, a global density
+    The region: ``k_n_min <= k_n <= k_n_max`` [kg/s^2], ``k_t <= k_t_max`` [kg/(m s)],
+    ``k_n2 <= k_n2_max`` [kg/(m s^2)] (no step above the paper's was validated with the
+    overlap-dependent stiffness, so the default 0 keeps it out), a top desired speed
+    ``<= desired_speed_max`` [m/s] (the largest desired speed anyone can have in the run: the scene's
+    own, or in an env the agents' ``max_desired_speed`` where that is larger; the evidence grids stop
+    at some v_d, and a soft crowd's error grows with v_d), and, for a periodic scene, a global density
     ``N / (period x width)`` in ``[density_min, density_max)`` [p/m^2] (a region with a density bound
     never covers a scene without a period).
     """
@@ -233,32 +236,59 @@ class ValidatedStep:
     k_n2_max: float = 0.0
     density_min: float = 0.0
     density_max: float = math.inf
+    k_n_max: float = math.inf
+    desired_speed_max: float = math.inf
 
     def __post_init__(self):
         require_positive("ValidatedStep.dt", self.dt, "s")
+        if self.k_n_max < self.k_n_min:
+            raise InvalidParameter(f"ValidatedStep: k_n_max = {self.k_n_max!r} is below k_n_min = {self.k_n_min!r}")
+        if not self.desired_speed_max > 0.0:
+            raise InvalidParameter(f"ValidatedStep.desired_speed_max must be > 0 m/s (inf: no bound), got "
+                                   f"{self.desired_speed_max!r}")
 
     @property
     def region(self) -> str:
         """The region in words, e.g. ``"k_n >= 1.2e5, k_t <= 2.4e5"``."""
-        parts = [f"k_n >= {self.k_n_min:g}"] if self.k_n_min > 0.0 else []
+        if self.k_n_max == self.k_n_min:
+            parts = [f"k_n = {self.k_n_min:g}"]
+        else:
+            parts = [f"k_n >= {self.k_n_min:g}"] if self.k_n_min > 0.0 else []
+            if self.k_n_max < math.inf:
+                parts.append(f"k_n <= {self.k_n_max:g}")
         if self.k_t_max < math.inf:
             parts.append(f"k_t <= {self.k_t_max:g}")
         parts.append("k_n2 = 0" if self.k_n2_max == 0.0 else f"k_n2 <= {self.k_n2_max:g}")
+        if self.desired_speed_max < math.inf:
+            parts.append(f"desired speeds <= {self.desired_speed_max:g} m/s")
         if self.density_min > 0.0:
             parts.append(f"density >= {self.density_min:g}")
         if self.density_max < math.inf:
             parts.append(f"density < {self.density_max:g}")
         return ", ".join(parts)
 
-    def covers(self, params, scene=None) -> bool:
+    def covers(self, params, scene=None, *, desired_speed: float | None = None) -> bool:
         """Whether ``params`` (and the built ``scene``'s density, where the region bounds it) lie in
-        the region."""
-        if params.k_n < self.k_n_min or params.k_t > self.k_t_max or params.k_n2 > self.k_n2_max:
+        the region. ``desired_speed`` [m/s]: the top desired speed of the run (an env's
+        ``max_desired_speed``); the scene's own desired speeds (``params.desired_speed`` without a
+        scene) count as well."""
+        if (params.k_n < self.k_n_min or params.k_n > self.k_n_max or params.k_t > self.k_t_max
+                or params.k_n2 > self.k_n2_max):
+            return False
+        if top_desired_speed(params, scene, desired_speed) > self.desired_speed_max:
             return False
         if self.density_min > 0.0 or self.density_max < math.inf:
             density = periodic_density(scene)
             return density is not None and self.density_min <= density < self.density_max
         return True
+
+
+def top_desired_speed(params, scene=None, desired_speed: float | None = None) -> float:
+    """The largest desired speed [m/s] of a run: the scene's pedestrians' (``params.desired_speed``
+    without a scene) and ``desired_speed`` (e.g. an env's ``max_desired_speed``), whichever is larger."""
+    speeds = getattr(scene, "desired_speeds", None)
+    top = float(np.max(speeds)) if speeds is not None and len(speeds) else float(params.desired_speed)
+    return top if desired_speed is None else max(top, float(desired_speed))
 
 
 def periodic_density(scene) -> float | None:
@@ -270,15 +300,17 @@ def periodic_density(scene) -> float | None:
     return scene.n_pedestrians / (scene.periodic_x * (y1 - y0))
 
 
-def validated_dt(*, scene_name: str, params, scene=None) -> tuple[float, str]:
+def validated_dt(*, scene_name: str, params, scene=None, desired_speed: float | None = None) -> tuple[float, str]:
     """``(dt [s], why)``: the first of the registered scene's declared :class:`ValidatedStep` whose
-    region covers ``params`` (and the built ``scene``), else the paper's 1e-4 s (soft crowds at high
-    v_d, stiff friction, the overlap-dependent stiffness and scenes not studied: none was validated
-    at a larger step). A name that is not a registered scene (a scene file's) gets 1e-4 s."""
+    region covers ``params`` (and the built ``scene``; ``desired_speed`` [m/s]: the run's top desired
+    speed where it can exceed the scene's, an env's ``max_desired_speed``), else the paper's 1e-4 s
+    (soft crowds at high v_d, stiff friction, the overlap-dependent stiffness and scenes not studied:
+    none was validated at a larger step). A name that is not a registered scene (a scene file's)
+    gets 1e-4 s. A scene lists its steps largest first."""
     from .scenarios.registry import registered_scene
 
     spec = registered_scene(scene_name)
     for step in spec.validated_steps if spec is not None else ():
-        if step.covers(params, scene):
+        if step.covers(params, scene, desired_speed=desired_speed):
             return step.dt, f"validated for {scene_name} with {step.region}: {step.evidence}"
     return PAPER_DT, "the paper's step (no larger step validated for this scene and parameters)"

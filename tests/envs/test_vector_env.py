@@ -142,7 +142,15 @@ def test_an_unstable_step_truncates_when_asked():
 
 def test_the_env_step_defaults_to_the_validated_one():
     assert pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=9).dt == 1e-3
-    assert pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=9, k_n=0.0).dt == 1e-4
+    assert pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=9, k_n=0.0).dt == 5e-4
+    # the step must hold for the speeds the agents can ask for (max_desired_speed), not only the scene's
+    assert pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=9, k_n=0.0, desired_speed=4.0,
+                           max_desired_speed=10.5).dt == 1e-4
+    assert pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=9, k_n=1.2e6).dt == 2e-3
+    fast = pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=9, k_n=1.2e6, desired_speed=6.0)
+    assert fast.max_desired_speed == 12.0 and fast.dt == 1e-3  # 2 ms holds to 10 m/s only
+    assert pettingzoo.make("parallel", "sfm_env/BottleneckColumn-v0", n_pedestrians=9, k_n=1.2e6).dt == 1e-3
+    assert pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=9, k_n=2.62e4).dt == 1e-4
     assert pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", n_pedestrians=9, dt="paper").dt == 1e-4
     assert pettingzoo.make("parallel", "sfm_env/Corridor-v0", density=9.0).dt == 2.5e-4
     with pytest.raises(sfm_env.InvalidParameter, match="paper"):

@@ -23,7 +23,7 @@ from ..simulator import DEFAULT_SKIN, INTEGRATORS, Simulator
 from ..stability import PAPER_DT, validated_dt
 from .crowd import (LEARNER_NAME, ControlledSpec, background_actions, background_task_for, check_background,
                     merged_desire)
-from .task import ACTION_MODES, EXIT_MODES, REWARDS, Task, describe_value, real_array
+from .task import ACTION_MODES, EXIT_MODES, REWARDS, Task, describe_value, real_array, resolve_max_desired_speed
 
 if TYPE_CHECKING:
     from ..policies import Policy
@@ -163,7 +163,9 @@ class SFMParallelEnv(ParallelEnv):
         self.scene_options = scene_options
         self._next_seed = require_seed("seed", seed)
         scene = self._scene(self._next_seed)  # validates the options, fixes the agents and spaces
-        self.dt, self.dt_source = self._physics_step(dt, scene)
+        # the step must be validated for the speeds the agents can ask for, not only the scene's
+        self.dt, self.dt_source = self._physics_step(
+            dt, scene, desired_speed=resolve_max_desired_speed(scene.desired_speeds, max_desired_speed))
         self.local_dt = self.dt == "local"
         # local time stepping runs each control interval to the first coarse-step boundary at or after
         # its end (sim.run: the steps of one uninterrupted run, whatever the control interval)
@@ -238,9 +240,12 @@ class SFMParallelEnv(ParallelEnv):
             return np.arange(len(self.possible_agents), dtype=np.int64)
         return self.controlled.choose(seed)
 
-    def _physics_step(self, dt, scene) -> tuple[float, str]:
+    def _physics_step(self, dt, scene, *, desired_speed: float | None = None) -> tuple[float, str]:
+        """``(dt [s] or "local", why)`` of the ``dt`` argument; None: the validated step of the scene,
+        its parameters and the top desired speed ``desired_speed`` [m/s] the agents can ask for."""
         if dt is None:
-            return validated_dt(scene_name=self.scene_name, params=self.params, scene=scene)
+            return validated_dt(scene_name=self.scene_name, params=self.params, scene=scene,
+                                desired_speed=desired_speed)
         if isinstance(dt, str):
             if dt == "local":
                 return "local", "local time stepping (each pedestrian in a step class of its own)"

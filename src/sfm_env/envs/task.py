@@ -132,6 +132,17 @@ class StepStart:
     directions: np.ndarray | None
 
 
+def resolve_max_desired_speed(default_speed, max_desired_speed: float | None) -> float:
+    """The agents' top desired speed v_max [m/s]: ``max_desired_speed``, or 2 x the largest of the
+    scene's desired speeds ``default_speed`` [m/s] (at least 1 m/s) when None; at most
+    :data:`~sfm_env.params.MAX_DESIRED_SPEED`."""
+    default_speed = np.asarray(default_speed, float)
+    return require_at_most("max_desired_speed", require_positive(
+        "max_desired_speed",
+        2.0 * max(float(default_speed.max(initial=0.0)), 0.5) if max_desired_speed is None
+        else max_desired_speed, "m/s"), MAX_DESIRED_SPEED, "m/s", "sfm_env.params.MAX_DESIRED_SPEED")
+
+
 class Task:
     """The task of one kind of scene (agents, spaces and the step's arithmetic).
 
@@ -155,10 +166,7 @@ class Task:
         self.n_agents = scene.n_pedestrians
         self.has_exits = len(scene.exits) > 0
         self.default_speed = scene.desired_speeds.copy()
-        self.max_desired_speed = require_at_most("max_desired_speed", require_positive(
-            "max_desired_speed",
-            2.0 * max(float(self.default_speed.max(initial=0.0)), 0.5) if max_desired_speed is None
-            else max_desired_speed, "m/s"), MAX_DESIRED_SPEED, "m/s", "sfm_env.params.MAX_DESIRED_SPEED")
+        self.max_desired_speed = resolve_max_desired_speed(self.default_speed, max_desired_speed)
         self.speed_limit = float(speed_limit)
         self.extent = layout.scene_extent(scene.boundary_segments)
         self.obs_low, self.obs_high = layout.observation_bounds(

@@ -51,12 +51,26 @@ STIFF_CROWD_STEPS = (
     ValidatedStep(1e-3, "docs/accuracy.md, 'Speed vs accuracy': 1 ms vs 1e-4 over the full evacuation grid, "
                         "chi-square 12.2/7 (k_n = 1.2e5) and 8.3/7 (1.2e6)", k_n_min=1.2e5, k_t_max=2.4e5),
 )
+#: the plain bottleneck's own steps, largest first (validated on this scene only, not the column's):
+#: 2 ms for the stiffest crowds (at k_n = 1.2e5 it blows up from v_d = 5, so that region keeps 1 ms),
+#: 0.5 ms without body force (k_n = 0; 1 ms is biased there at high v_d)
+BOTTLENECK_STEPS = (
+    ValidatedStep(2e-3, "docs/accuracy.md, 'Larger steps for the RL tasks': velocity Verlet 2 ms over v_d = 0.5-10, "
+                        "10 seeds, 0 of 240 runs unstable; vs 1 ms chi-square 11.0/12 (k_n = 6e5) and 18.2/12 "
+                        "(1.2e6), vs 1e-4 5.0/7 (1.2e6); k_n = 1.2e5: 33 of its 50 runs at v_d >= 6 unstable",
+                  k_n_min=6e5, k_n_max=1.2e6, k_t_max=2.4e5, desired_speed_max=10.0),
+    *STIFF_CROWD_STEPS,
+    ValidatedStep(5e-4, "docs/accuracy.md, 'Larger steps for the RL tasks': velocity Verlet 0.5 ms over v_d = 0.5-10, "
+                        "10 seeds, 0 of 120 runs unstable; vs 1e-4 chi-square 17.7/12 (fast-math tables) and 5.3/5 "
+                        "(deterministic kernels); the worst points with 30 seeds z = -0.1 (v_d = 3), +1.0 (8)",
+                  k_n_max=0.0, k_t_max=2.4e5, desired_speed_max=10.0),
+)
 
 
 @register_scene(name="bottleneck", env_id="sfm_env/Bottleneck-v0",
                 description="A 20 m x 20 m room with a 0.92 m door; 225 pedestrians (``n_pedestrians``) start on a "
                             "lattice and leave through the door. Agents terminate when their centre crosses x = 20 m.",
-                env_defaults={"max_cycles": 3000, "reward": "time"}, validated_steps=STIFF_CROWD_STEPS)
+                env_defaults={"max_cycles": 3000, "reward": "time"}, validated_steps=BOTTLENECK_STEPS)
 @reject_unknown_options
 def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians: int = 225,
                reinject: bool = False, door_width: float = DOOR_WIDTH, wall_model: str = "projection",
