@@ -207,14 +207,19 @@ def test_neighbor_list_forces_equal_brute_force(periodic):
     assert np.abs(cell - expected).max() <= 1e-9 * np.abs(expected).max()
 
 
-def spec_forces(x, v, p, period):
-    """Independent O(N^2) numpy evaluation of the model's formula (docs/model.md): pairs + desire toward +x."""
+def pair_geometry(x, period):
+    """(r, n): every pair's distance [m] (inf on the diagonal) and unit vector n_ij from j to i (minimum image)."""
     d = x[:, None, :] - x[None, :, :]
     if period:
         d[..., 0] -= period * np.rint(d[..., 0] / period)
     r = np.hypot(d[..., 0], d[..., 1])
     np.fill_diagonal(r, np.inf)
-    n = d / r[..., None]
+    return r, d / r[..., None]
+
+
+def spec_forces(x, v, p, period):
+    """Independent O(N^2) numpy evaluation of the model's formula (docs/model.md): pairs + desire toward +x."""
+    r, n = pair_geometry(x, period)
     t = np.stack([-n[..., 1], n[..., 0]], axis=-1)
     overlap = 0.46 - r
     g = np.maximum(overlap, 0.0)

@@ -8,6 +8,16 @@ Equation of motion (Helbing, Farkas, Vicsek 2000; Sticco, Frank, Dorso 2020), pe
                                                           (g = g(R_ij - r_ij), k_n2 = 0 in the paper)
               + the same three terms against every wall
 
+Opt-in terms (defaults: off, the paper's model bit for bit; docs/model.md, "Opt-in terms"):
+
+* ``anisotropy`` = lambda in [0, 1]: the social term on i from j weighted by
+  ``lambda + (1 - lambda)(1 + cos phi_ij)/2``, phi_ij the angle between i's direction of motion
+  and the direction from i to j (Helbing & Molnar 1995); 1 = isotropic (the paper).
+* ``desired_speed_sd`` [m/s], ``radius_sd`` [m]: heterogeneous pedestrians. A scene draws each
+  pedestrian's v_d and R (where not given per pedestrian) from normal distributions of mean
+  ``desired_speed`` / ``radius`` and these standard deviations, truncated at
+  :data:`TRUNCATION` standard deviations (:func:`draw_heterogeneous`); 0 = identical pedestrians.
+
 Reduced numbers (paper appendix): ``𝒜 = A tau/(m v_d)``, ``𝒦 = k_t B tau/m``,
 ``𝒦c = k_n B tau/(m v_d)``. Exact dynamical similarity between two parameter sets needs
 these three numbers *and* ``v_d tau / B`` and every length divided by ``B`` to be equal.
@@ -22,7 +32,9 @@ import functools
 from .errors import InvalidParameter, UnknownOption, require_at_most, require_non_negative, require_positive
 
 _POSITIVE = ("mass", "radius", "tau", "B", "cutoff")
-_NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t", "k_n2")
+_NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t", "k_n2", "desired_speed_sd", "radius_sd", "anisotropy")
+#: the per-pedestrian draws of ``desired_speed_sd`` / ``radius_sd`` are cut at this many standard deviations
+TRUNCATION = 2.0
 #: largest desired speed accepted [m/s] (10x the paper's largest v_d): beyond it nothing the model
 #: describes is left, and speeds like 1e300 m/s would carry positions to 1e295 m without a word
 MAX_DESIRED_SPEED = 100.0
@@ -42,6 +54,9 @@ class SFMParams:
     k_t: float = 2.4e5  # sliding friction coefficient k_t [kg/(m s)]
     cutoff: float = 0.88  # interaction cut-off on centre distance ("privacy sphere") [m]
     k_n2: float = 0.0  # overlap-dependent body stiffness [kg/(m s^2)]: F_n = (k_n + k_n2 g) g, g the overlap [m]
+    anisotropy: float = 1.0  # social-force anisotropy lambda [-] in [0, 1]: weight lambda + (1 - lambda)(1 + cos phi)/2 (1: isotropic)
+    desired_speed_sd: float = 0.0  # standard deviation of the per-pedestrian desired speeds [m/s] (0: all v_d)
+    radius_sd: float = 0.0  # standard deviation of the per-pedestrian radii [m] (0: all R)
 
     def __post_init__(self) -> None:
         for name in _POSITIVE:
@@ -50,6 +65,20 @@ class SFMParams:
             object.__setattr__(self, name, require_non_negative(f"SFMParams.{name}", getattr(self, name)))
         require_at_most("SFMParams.desired_speed", self.desired_speed, MAX_DESIRED_SPEED, "m/s",
                         "sfm_env.params.MAX_DESIRED_SPEED")
+        if not 0.0 <= self.anisotropy <= 1.0:
+            raise InvalidParameter(f"SFMParams.anisotropy (lambda) must be in [0, 1] (1: the isotropic social force), "
+                                   f"got {self.anisotropy!r}")
+        smallest = self.radius - TRUNCATION * self.radius_sd
+        if smallest <= 0.0:
+            raise InvalidParameter(f"SFMParams.radius_sd = {self.radius_sd!r} m draws radii down to radius - "
+                                   f"{TRUNCATION:g} radius_sd = {smallest:g} m; it must stay positive")
+        if self.desired_speed + TRUNCATION * self.desired_speed_sd > MAX_DESIRED_SPEED:
+            raise InvalidParameter(f"SFMParams.desired_speed_sd = {self.desired_speed_sd!r} m/s draws desired speeds "
+                                   f"above MAX_DESIRED_SPEED = {MAX_DESIRED_SPEED:g} m/s")
+        largest = self.radius + TRUNCATION * self.radius_sd
+        if self.cutoff <= 2.0 * largest and self.radius_sd > 0.0:
+            raise InvalidParameter(f"SFMParams.cutoff = {self.cutoff!r} m must exceed the largest contact distance "
+                                   f"2 (radius + {TRUNCATION:g} radius_sd) = {2 * largest:g} m")
         if self.cutoff <= 2.0 * self.radius:
             raise InvalidParameter(
                 f"SFMParams.cutoff must exceed the contact distance 2*radius = {2 * self.radius:g} m, "
@@ -95,6 +124,29 @@ class SFMParams:
         K_c = require_non_negative("reduced K_c", K_c)
         m, tau, vd, B = base.mass, base.tau, base.desired_speed, base.B
         return base.replace(A=A * m * vd / tau, k_t=K * m / (B * tau), k_n=K_c * m * vd / (B * tau))
+
+
+def draw_heterogeneous(params: SFMParams, n: int, seed) -> tuple:
+    """``(radii [m] or None, desired_speeds [m/s] or None)`` for ``n`` pedestrians: each drawn from a
+    normal distribution N(radius, radius_sd^2) resp. N(desired_speed, desired_speed_sd^2) truncated
+    at ``TRUNCATION`` standard deviations (clipped), from the stream ``numpy.random.default_rng([seed,
+    HETEROGENEITY_STREAM])`` (seed None: 0); None where the standard deviation is 0 (no draw, no
+    random number used: the paper's scenes are unchanged)."""
+    import numpy as np
+
+    if params.radius_sd == 0.0 and params.desired_speed_sd == 0.0:
+        return None, None
+    rng = np.random.default_rng([0 if seed is None else int(seed), HETEROGENEITY_STREAM])
+    draws = rng.standard_normal((2, n)).clip(-TRUNCATION, TRUNCATION)
+    radii = params.radius + params.radius_sd * draws[0] if params.radius_sd > 0.0 else None
+    speeds = params.desired_speed + params.desired_speed_sd * draws[1] if params.desired_speed_sd > 0.0 else None
+    if speeds is not None:
+        speeds = np.maximum(speeds, 0.0)
+    return radii, speeds
+
+
+#: the random stream of :func:`draw_heterogeneous` (apart from every scene's own streams)
+HETEROGENEITY_STREAM = 0x5FD
 
 
 def _reject_unknown_fields(init):

@@ -15,7 +15,7 @@ from .geometry import (encode_exit_walls, encode_obstacles, encode_targets, enco
                        free_wall_ends, is_single_target, point_segment_distance, wrap_x, projection_distance,
                        side_of_line)
 from .kernels.neighbors import overlapping_pairs
-from .params import MAX_DESIRED_SPEED, SFMParams
+from .params import MAX_DESIRED_SPEED, SFMParams, draw_heterogeneous
 from .errors import reject_unknown_options
 from .kernels.ieee_math import norm_of
 
@@ -146,7 +146,9 @@ class Scene:
         segment, a :class:`~sfm_env.geometry.Direction`, a :class:`~sfm_env.geometry.Route`, or
         ``None`` (no desire force).
     periodic_x : period length [m] in x, or None.
-    radii, masses, desired_speeds : per-pedestrian overrides (scalar or (N,)) [m], [kg], [m/s].
+    radii, masses, desired_speeds : per-pedestrian overrides (scalar or (N,)) [m], [kg], [m/s]. Where
+        radii / desired_speeds are None and ``params.radius_sd`` / ``params.desired_speed_sd`` > 0, they
+        are drawn per pedestrian (:func:`sfm_env.params.draw_heterogeneous`, from ``seed``).
     exits : list of segments [m]; a pedestrian whose centre crosses one is evacuated.
     removal_distance : distance [m] beyond its exit line at which an evacuated pedestrian is
         removed from the simulation (None: never removed).
@@ -178,9 +180,11 @@ class Scene:
         self.positions = _array("positions", positions, (None, 2), limit=MAX_COORDINATE)
         n = self.positions.shape[0]
         self.velocities = np.zeros((n, 2)) if velocities is None else _array("velocities", velocities, (n, 2))
-        self.radii = _per_pedestrian("radii", radii, params.radius, n, "m")
+        drawn_radii, drawn_speeds = draw_heterogeneous(params, n, require_seed("seed", seed, allow_none=True))  # (None, None) unless params.*_sd > 0
+        self.radii = _per_pedestrian("radii", drawn_radii if radii is None else radii, params.radius, n, "m")
         self.masses = _per_pedestrian("masses", masses, params.mass, n, "kg")
-        self.desired_speeds = _per_pedestrian("desired_speeds", desired_speeds, params.desired_speed, n, "m/s")
+        self.desired_speeds = _per_pedestrian("desired_speeds", drawn_speeds if desired_speeds is None else desired_speeds,
+                                              params.desired_speed, n, "m/s")
         for name_, arr, check in (("radii", self.radii, require_positive), ("masses", self.masses, require_positive),
                                   ("desired_speeds", self.desired_speeds, require_non_negative)):
             bad = np.flatnonzero(~(arr > 0.0) if check is require_positive else ~(arr >= 0.0))

@@ -178,6 +178,11 @@ class Simulator:
         if self.local_dt and integrator != "velocity_verlet":
             raise InvalidParameter(f"dt='local' integrates with velocity Verlet only (its multiple-time-step form), "
                                    f"got integrator={integrator!r}")
+        if scene.params.anisotropy < 1.0 and (self.local_dt or integrator in ("split", "split_implicit")):
+            raise InvalidParameter(f"the anisotropic social force (SFMParams.anisotropy = {scene.params.anisotropy!r} "
+                                   f"< 1) depends on the velocity: it runs with a global step of 'velocity_verlet', "
+                                   f"'semi_implicit_euler' or 'velocity_verlet_limited', got integrator={integrator!r}, "
+                                   f"dt={dt!r}")
         if self.local_dt and parallel is True:
             raise InvalidParameter("dt='local' runs serially only, got parallel=True")
         if self.local_dt:

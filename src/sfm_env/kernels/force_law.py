@@ -11,7 +11,19 @@ Helbing, Farkas & Vicsek (2000), as used by Sticco, Frank & Dorso (2020), Eqs. (
     body         (k_n + k_n2 g) g n_ij,            g = g(R_ij - r_ij) = max(., 0) [N]
     friction     k_t g (dv_ji . t_ij) t_ij                                      [N]
 
-with ``n_ij = (x_i - x_j)/r_ij`` (from j to i), ``t_ij = (-n_y, n_x)``, ``dv_ji = v_j - v_i``. The
+with ``n_ij = (x_i - x_j)/r_ij`` (from j to i), ``t_ij = (-n_y, n_x)``, ``dv_ji = v_j - v_i``.
+Opt-in **anisotropic social force** (Helbing & Molnar 1995; Helbing, Farkas, Molnar & Vicsek 2002):
+the social term on i is multiplied by ::
+
+    w(cos phi_ij) = lambda + (1 - lambda) (1 + cos phi_ij)/2                   [-]
+    cos phi_ij    = e_i . (-n_ij),   e_i = v_i / max(|v_i|, V_MIN)              (direction of motion)
+
+(:func:`anisotropic_weight`, :func:`motion_direction`; ``lambda = model.anisotropy``): 1 for a
+neighbour straight ahead, lambda for one straight behind. lambda = 1 (the default) is the paper's
+isotropic force and runs the unweighted code (:func:`interaction_force`), bit for bit; lambda < 1
+breaks Newton's third law for the social term only (i and j weigh it by their own directions:
+:func:`anisotropic_interaction_force`), and makes it velocity-dependent through e_i. The
+
 body force is the paper's linear spring for ``k_n2 = 0`` (its default), and the
 overlap-dependent stiffness ``k_n + k_n2 g`` of the Beijing-subway measurements otherwise. A wall
 is a body at rest (``dv = -v_i``) with ``R_ij = R_i``: its friction always brakes the sliding.
@@ -36,6 +48,10 @@ DISSIPATIVE_TERMS = ("desire", "friction")
 #: the terms that depend on the positions only
 CONSERVATIVE_TERMS = ("social", "body")
 
+#: below this speed [m/s] the direction of motion fades out (e_i = v_i / V_MIN): a pedestrian at
+#: rest has no front, and its weight tends to (1 + lambda)/2 on every side, continuously
+V_MIN = 0.1
+
 # ---------------------------------------------------------------------------- the terms
 @njit(cache=True, inline="always")
 def social_magnitude(overlap, model):
@@ -43,6 +59,23 @@ def social_magnitude(overlap, model):
     A [N], B [m] (``model``: the :class:`~.state.Model` record). ``overlap/B`` is taken as
     ``overlap (1/B)``: one division per pass (hoisted out of the pair loop) instead of one per pair."""
     return model.A * exp(overlap * (1.0 / model.B))
+
+
+@njit(cache=True, inline="always")
+def anisotropic_weight(cos_phi, anisotropy):
+    """Weight of the social force [-]: ``lambda + (1 - lambda)(1 + cos phi)/2`` with ``cos phi``
+    [-] the cosine of the angle between i's direction of motion and the direction from i to j,
+    ``anisotropy`` = lambda in [0, 1] (1: isotropic). In [lambda, 1] for |cos phi| <= 1."""
+    return anisotropy + (1.0 - anisotropy) * 0.5 * (1.0 + cos_phi)
+
+
+@njit(cache=True, inline="always")
+def motion_direction(vx, vy):
+    """``e = v / max(|v|, V_MIN)`` [-] for a velocity (vx, vy) [m/s]: the unit direction of motion,
+    shrinking to zero (no front) below :data:`V_MIN`."""
+    speed = math.sqrt(vx * vx + vy * vy)
+    inverse = 1.0 / (speed if speed > V_MIN else V_MIN)
+    return vx * inverse, vy * inverse
 
 
 @njit(cache=True, inline="always")
@@ -95,6 +128,33 @@ def interaction_force(rx, ry, dist, contact_distance, dvx, dvy, model, has_conta
             ft = friction_coefficient(overlap, model) * fma(dvy, nx, -(dvx * ny))
             return fma(fn, nx, -(ft * ny)), fma(fn, ny, ft * nx)
     return fn * nx, fn * ny
+
+
+@njit(cache=True, inline="always")
+def anisotropic_interaction_force(rx, ry, dist, contact_distance, dvx, dvy, model, has_contact, friction,
+                                  eix, eiy, ejx, ejy):
+    """``(fx, fy, hx, hy)``: the force [N] on body i from body j, and minus the force on j from i, for
+    the anisotropic social force (``model.anisotropy`` < 1). Arguments as :func:`interaction_force`,
+    plus the directions of motion e_i = (eix, eiy), e_j = (ejx, ejy) [-] (:func:`motion_direction`).
+    The social term is ``w_i A exp(overlap/B) n_ij`` on i, ``-w_j A exp(overlap/B) n_ij`` on j, with
+    ``w_i = anisotropic_weight(-e_i . n_ij)`` and ``w_j = anisotropic_weight(e_j . n_ij)`` (j sees i
+    in direction +n_ij); body force and friction are the pair's, equal and opposite."""
+    inverse = 1.0 / dist
+    nx = rx * inverse
+    ny = ry * inverse
+    overlap = contact_distance - dist
+    social = social_magnitude(overlap, model)
+    fn_i = anisotropic_weight(-(eix * nx + eiy * ny), model.anisotropy) * social
+    fn_j = anisotropic_weight(ejx * nx + ejy * ny, model.anisotropy) * social
+    if has_contact and overlap > 0.0:
+        body = body_magnitude(overlap, model)
+        fn_i += body
+        fn_j += body
+        if friction:
+            ft = friction_coefficient(overlap, model) * fma(dvy, nx, -(dvx * ny))
+            return (fma(fn_i, nx, -(ft * ny)), fma(fn_i, ny, ft * nx),
+                    fma(fn_j, nx, -(ft * ny)), fma(fn_j, ny, ft * nx))
+    return fn_i * nx, fn_i * ny, fn_j * nx, fn_j * ny
 
 
 @njit(cache=True)

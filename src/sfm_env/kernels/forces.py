@@ -27,7 +27,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .force_law import desire_direction, desire_force, has_contact_terms, interaction_force
+from .force_law import (anisotropic_interaction_force, desire_direction, desire_force, has_contact_terms,
+                        interaction_force, motion_direction)
 from .geometry import BORROWING, ON_LINE, crossing_point, rounds_free_end, wall_offset, wrap
 from .indexing import row
 
@@ -128,6 +129,29 @@ def pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, gx, gy, model, h
 
 
 @njit(cache=True)
+def anisotropic_pair_forces_of_block(m, rx, ry, dvx, dvy, contact_distance, eix, eiy, ejx, ejy, gx, gy, hx, hy,
+                                     model, has_contact, friction, rc2, min_distance_fraction):
+    """:func:`pair_forces_of_block` for the anisotropic social force (``model.anisotropy`` < 1): also
+    the directions of motion of i and j (``ei*``, ``ej*``, :func:`~.force_law.motion_direction`) in,
+    and ``(hx[q], hy[q])``, minus the force on j, out (:func:`~.force_law.anisotropic_interaction_force`)."""
+    too_close = 0
+    for q in range(m):
+        d2 = rx[q] * rx[q] + ry[q] * ry[q]
+        d = math.sqrt(d2)
+        inside = d2 < rc2
+        too_close += 1 if (inside and d < min_distance_fraction * contact_distance[q]) else 0
+        fx, fy, ux, uy = anisotropic_interaction_force(rx[q], ry[q], d if d > 0.0 else 1.0, contact_distance[q],
+                                                       dvx[q], dvy[q], model, has_contact, friction,
+                                                       eix[q], eiy[q], ejx[q], ejy[q])
+        keep = inside and d > 0.0
+        gx[q] = fx if keep else 0.0
+        gy[q] = fy if keep else 0.0
+        hx[q] = ux if keep else 0.0
+        hy[q] = uy if keep else 0.0
+    return too_close
+
+
+@njit(cache=True)
 def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative):
     """:func:`add_pair_forces` for the list rows ``start <= i < stop`` only (their partners j > i
     anywhere): :func:`pair_force_rows` as the serial pass runs it."""
@@ -154,7 +178,9 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
     needs the other blocks - a share for a row of a later block, or for a *boundary row* of this
     one (a row that also takes shares from rows before the block: :func:`is_boundary_row`), goes to
     its slot ``lists.pair_force[k]``, and a boundary row's own sum to ``lists.row_sum`` - for
-    :func:`finish_boundary_rows` after every block is done."""
+    :func:`finish_boundary_rows` after every block is done. With the anisotropic social force
+    (``model.anisotropy`` < 1) j's share is its own force (:func:`anisotropic_pair_forces_of_block`),
+    not minus i's; lambda = 1 runs the isotropic code."""
     x = bodies.x
     v = bodies.v
     f = out
@@ -176,7 +202,9 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
         in_pair = lists.in_pair
         for i in range(start, stop):
             boundary[row(i)] = is_boundary_row(i, before, in_ptr, in_pair)
-    buffers = np.empty((7, PAIR_BLOCK))
+    anisotropic = model.anisotropy < 1.0
+    rows = 13 if anisotropic else 7
+    buffers = np.empty((rows, PAIR_BLOCK))
     first = start
     while first < stop:
         k0 = ptr[first]
@@ -184,7 +212,7 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
         while last < stop and ptr[last + 1] - k0 <= PAIR_BLOCK:
             last += 1
         if ptr[last] - k0 > buffers.shape[1]:  # a single row longer than a block
-            buffers = np.empty((7, ptr[last] - k0))
+            buffers = np.empty((rows, ptr[last] - k0))
         rx = buffers[0]
         ry = buffers[1]
         dvx = buffers[2]
@@ -192,6 +220,8 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
         contact = buffers[4]
         gx = buffers[5]
         gy = buffers[6]
+        hx = buffers[7] if anisotropic else gx  # minus j's share: i's force unless anisotropic
+        hy = buffers[8] if anisotropic else gy
         for i in range(first, last):
             u = row(i)
             for k in range(ptr[u], ptr[i + 1]):
@@ -202,9 +232,17 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
                 dvx[q] = v[j, 0] - v[u, 0]
                 dvy[q] = v[j, 1] - v[u, 1]
                 contact[q] = radius[u] + radius[j]
+                if anisotropic:
+                    buffers[9, q], buffers[10, q] = motion_direction(v[u, 0], v[u, 1])
+                    buffers[11, q], buffers[12, q] = motion_direction(v[j, 0], v[j, 1])
         m = ptr[last] - k0
-        too_close = pair_forces_of_block(m, rx, ry, dvx, dvy, contact, gx, gy, model, has_contact, dissipative, rc2,
-                                         min_distance_fraction)
+        if anisotropic:
+            too_close = anisotropic_pair_forces_of_block(m, rx, ry, dvx, dvy, contact, buffers[9], buffers[10],
+                                                         buffers[11], buffers[12], gx, gy, hx, hy, model,
+                                                         has_contact, dissipative, rc2, min_distance_fraction)
+        else:
+            too_close = pair_forces_of_block(m, rx, ry, dvx, dvy, contact, gx, gy, model, has_contact, dissipative,
+                                             rc2, min_distance_fraction)
         if too_close > 0 and code == STABLE:
             for q in range(m):
                 d2 = rx[q] * rx[q] + ry[q] * ry[q]
@@ -225,12 +263,12 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
                 fyi += gy[q]
                 j = index[row(k)]
                 if store and (j >= stop or boundary[row(j)]):
-                    pair_force[row(k), 0] = gx[q]
-                    pair_force[row(k), 1] = gy[q]
+                    pair_force[row(k), 0] = hx[q]
+                    pair_force[row(k), 1] = hy[q]
                 else:
                     w = row(j)
-                    f[w, 0] -= gx[q]
-                    f[w, 1] -= gy[q]
+                    f[w, 0] -= hx[q]
+                    f[w, 1] -= hy[q]
             if store and boundary[u]:
                 row_sum[u, 0] = fxi
                 row_sum[u, 1] = fyi

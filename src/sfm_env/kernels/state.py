@@ -15,7 +15,7 @@ Exits           segments (E, 2, 2) [m], removal_distance [m] (<0: never), evacua
                 exit_time (N,) [s], exit_id (N,), exit_side (N,)
 Model           the scalar model parameters (every :class:`~sfm_env.SFMParams` field that is not
                 per pedestrian): tau [s], A [N], B [m], k_n [kg/s^2], k_t [kg/(m s)], cutoff [m],
-                k_n2 [kg/(m s^2)]
+                k_n2 [kg/(m s^2)], anisotropy lambda [-] (the last field)
 Guards          max_speed [m/s], min_distance_fraction [-], max_step [m] (the displacement cap of
                 "velocity_verlet_limited"; 0: none), limited (1,) int64: how many velocities it rescaled
 Upkeep          x_ref (N, 2) [m] positions at the last neighbour-list build, skin [m]
@@ -36,8 +36,8 @@ from collections import namedtuple
 
 from ..params import SFMParams
 
-#: SFMParams fields that are per-pedestrian defaults (they live in Bodies / Desire, not in the model)
-PER_PEDESTRIAN_FIELDS = ("mass", "radius", "desired_speed")
+#: SFMParams fields that are per-pedestrian defaults or their spreads (they live in Bodies / Desire, not in the model)
+PER_PEDESTRIAN_FIELDS = ("mass", "radius", "desired_speed", "desired_speed_sd", "radius_sd")
 MODEL_FIELDS = tuple(f.name for f in dataclasses.fields(SFMParams) if f.name not in PER_PEDESTRIAN_FIELDS)
 
 Bodies = namedtuple("Bodies", ("x", "v", "f", "radius", "mass", "active"))
