@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InvalidParameter
+from ..errors import InvalidParameter, require_integer
 from .experiments import Experiment
 
 STEADY_FRACTIONS = (0.2, 0.8)
@@ -99,10 +99,15 @@ def _finite_mean(series) -> float:
     return float(values.mean()) if values.size else float("nan")
 
 
-def analyse(traj, exp: Experiment, *, steady: tuple | None = None, last_window: float | None = None) -> dict:
+def analyse(traj, exp: Experiment, *, steady: tuple | None = None, last_window: float | None = None,
+            frame_stride: int = 1) -> dict:
     """The measurements of one run (see the module docstring); ``steady``: a frame range, or None
     for :func:`steady_frames`; ``last_window`` [s]: with fewer than ``MIN_CROSSINGS`` crossings (a
-    clogged run), measure over the run's last ``last_window`` seconds instead. ``traj`` must be in metres."""
+    clogged run), measure over the run's last ``last_window`` seconds instead. ``frame_stride`` > 1:
+    the frame means (densities, speeds) over every ``frame_stride``-th frame of the steady state only
+    (the calibration's cheaper objective; individual speeds still from the neighbouring frames, the
+    flow and the crossings from every frame). ``traj`` must be in metres."""
+    frame_stride = require_integer("frame_stride", frame_stride, minimum=1)
     pp = pedpy()
     walkable, area, line = geometry(exp)
     last = int(traj.data["frame"].max())  # the run's last frame, in view or not
@@ -117,15 +122,18 @@ def analyse(traj, exp: Experiment, *, steady: tuple | None = None, last_window: 
                 "flow": 0.0, "flow_rate": 0.0, "crossings": 0, "steady_frames": list(frames),
                 "steady_duration": (frames[1] - frames[0]) / traj.frame_rate,
                 **({"time_gaps": time_gap_summary([]), "gaps": []} if exp.kind == "bottleneck" else {})}
-    polygons = pp.compute_individual_voronoi_polygons(traj_data=window, walkable_area=walkable,
+    sampled = window if frame_stride == 1 else _every(window, frame_stride)
+    polygons = pp.compute_individual_voronoi_polygons(traj_data=sampled, walkable_area=walkable,
                                                       cut_off=pp.Cutoff(radius=VORONOI_CUTOFF, quad_segments=3))
     density, intersecting = pp.compute_voronoi_density(individual_voronoi_data=polygons, measurement_area=area)
     speed_5 = pp.compute_individual_speed(traj_data=window, frame_step=VORONOI_SPEED_FRAME_STEP,
                                           speed_calculation=pp.SpeedCalculation.BORDER_SINGLE_SIDED)
-    voronoi_speed = pp.compute_voronoi_speed(traj_data=window, individual_speed=speed_5,
+    if frame_stride > 1:
+        speed_5 = speed_5[speed_5["frame"].isin(sampled.data["frame"].unique())].reset_index(drop=True)
+    voronoi_speed = pp.compute_voronoi_speed(traj_data=sampled, individual_speed=speed_5,
                                              individual_voronoi_intersection=intersecting, measurement_area=area)
-    speed = pp.compute_mean_speed_per_frame(traj_data=window, individual_speed=speed_5, measurement_area=area)
-    classic = pp.compute_classic_density(traj_data=window, measurement_area=area)
+    speed = pp.compute_mean_speed_per_frame(traj_data=sampled, individual_speed=speed_5, measurement_area=area)
+    classic = pp.compute_classic_density(traj_data=sampled, measurement_area=area)
     speed_10 = pp.compute_individual_speed(traj_data=window, frame_step=FLOW_SPEED_FRAME_STEP,
                                            speed_calculation=pp.SpeedCalculation.BORDER_SINGLE_SIDED)
     nt, crossing = pp.compute_n_t(traj_data=window, measurement_line=line)
@@ -138,6 +146,10 @@ def analyse(traj, exp: Experiment, *, steady: tuple | None = None, last_window: 
         flow_rate = _finite_mean(flow["flow"]) if len(flow) else float("nan")
     if not np.isfinite(flow_rate):  # no whole 10 s window after the first crossing (a short or clogged run)
         flow_rate = crossing_rate(window_crossings, frames, traj.frame_rate)
+    if frame_stride > 1:  # PedPy fills the frames between the sampled ones with zeros: keep the sampled
+        frames_kept = sampled.data["frame"].unique()
+        density, classic, speed, voronoi_speed = (table[table["frame"].isin(frames_kept)]
+                                                  for table in (density, classic, speed, voronoi_speed))
     result = {"density": _finite_mean(density["density"]), "classic_density": _finite_mean(classic["density"]),
               "speed": _finite_mean(speed["speed"]), "voronoi_speed": _finite_mean(voronoi_speed["speed"]), "flow": flow_rate / exp.width, "flow_rate": flow_rate,
               "crossings": int(len(window_crossings)), "steady_frames": list(frames),
@@ -147,6 +159,15 @@ def analyse(traj, exp: Experiment, *, steady: tuple | None = None, last_window: 
         result["time_gaps"] = time_gap_summary(gaps)
         result["gaps"] = [round(float(g), 4) for g in gaps]
     return result
+
+
+def _every(traj, stride: int):
+    """The frames ``first, first + stride, ...`` of ``traj`` (a PedPy trajectory)."""
+    pp = pedpy()
+    data = traj.data
+    first = int(data["frame"].min())
+    keep = (data["frame"] - first) % stride == 0
+    return pp.TrajectoryData(data=data[keep].reset_index(drop=True), frame_rate=traj.frame_rate)
 
 
 def crossing_rate(crossing_frames: np.ndarray, frames: tuple, frame_rate: float) -> float:

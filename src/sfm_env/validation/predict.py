@@ -45,11 +45,13 @@ class SimulatedRun:
     wall_time: float
 
 
-def simulate(exp: Experiment, params: SFMParams, *, seed: int = 0, max_duration: float = MAX_DURATION) -> SimulatedRun:
-    """Run ``exp``'s scene with ``params`` until everyone is out, it clogs, or ``max_duration`` [s]."""
+def simulate(exp: Experiment, params: SFMParams, *, seed: int = 0, max_duration: float = MAX_DURATION,
+             dt: float | str | None = None) -> SimulatedRun:
+    """Run ``exp``'s scene with ``params`` until everyone is out, it clogs, or ``max_duration`` [s];
+    ``dt``: the physics step [s] (None: :data:`DT`)."""
     max_duration = require_positive("max_duration", max_duration, "s")
     scene = build_scene(exp.scene, params=params, seed=seed, **exp.scene_options)
-    sim = Simulator(scene, dt=DT)
+    sim = Simulator(scene, dt=DT if dt is None else dt)
     recorder = TrajectoryRecorder(frame_interval=1.0 / exp.frame_rate)
     recorder.record(sim)
     started = time.perf_counter()
@@ -72,23 +74,26 @@ def simulate(exp: Experiment, params: SFMParams, *, seed: int = 0, max_duration:
     return SimulatedRun(trajectory=trajectory, clogged=clogged, remaining=remaining, duration=sim.time, wall_time=wall)
 
 
-def measure(run: SimulatedRun, exp: Experiment) -> dict:
+def measure(run: SimulatedRun, exp: Experiment, *, frame_stride: int = 1) -> dict:
     """:func:`~.analysis.analyse` of a simulated run: a clogged one over the steady state of its
-    flowing phase, or, if fewer than ``analysis.MIN_CROSSINGS`` crossed the line, over its last ``CLOG_WINDOW`` s."""
-    result = analysis.analyse(run.trajectory, exp, last_window=CLOG_WINDOW if run.clogged else None)
+    flowing phase, or, if fewer than ``analysis.MIN_CROSSINGS`` crossed the line, over its last ``CLOG_WINDOW`` s
+    (``frame_stride``: see :func:`~.analysis.analyse`)."""
+    result = analysis.analyse(run.trajectory, exp, last_window=CLOG_WINDOW if run.clogged else None,
+                              frame_stride=frame_stride)
     result.update(clogged=run.clogged, remaining=run.remaining, simulated_time=round(run.duration, 3),
                   wall_time=round(run.wall_time, 3))
     return result
 
 
-def predict(name: str, params: SFMParams, *, seeds=(0, 1, 2)) -> dict:
+def predict(name: str, params: SFMParams, *, seeds=(0, 1, 2), dt: float | str | None = None) -> dict:
     """The model's measurements of experiment ``name``: the mean over ``seeds`` of each key, the
-    seed-to-seed standard deviation under ``sd``, and every seed's result under ``runs``."""
+    seed-to-seed standard deviation under ``sd``, and every seed's result under ``runs``
+    (``dt``: the physics step, see :func:`simulate`)."""
     exp = experiment(name)
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise InvalidParameter("predict needs at least one seed")
-    runs = [measure(simulate(exp, params, seed=s), exp) for s in seeds]
+    runs = [measure(simulate(exp, params, seed=s, dt=dt), exp) for s in seeds]
     summary = {"name": name}
     for key in ("density", "classic_density", "speed", "voronoi_speed", "flow", "flow_rate"):
         values = np.array([r[key] for r in runs], dtype=float)
@@ -115,10 +120,10 @@ def measured(name: str) -> dict | None:
     return result
 
 
-def validate(name: str, params: SFMParams, *, seeds=(0, 1, 2)) -> dict:
+def validate(name: str, params: SFMParams, *, seeds=(0, 1, 2), dt: float | str | None = None) -> dict:
     """:func:`predict` with ``measured`` (None when the package has no trajectories of ``name``) and
     each key's relative error ``(model - measured) / measured`` under ``error``."""
-    result = predict(name, params, seeds=seeds)
+    result = predict(name, params, seeds=seeds, dt=dt)
     result["measured"] = measured(name)
     if result["measured"] is not None:
         result["error"] = {k: (result[k] - result["measured"][k]) / result["measured"][k] for k in KEYS}

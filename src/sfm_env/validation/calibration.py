@@ -1,0 +1,203 @@
+"""Calibration of the ``validated`` parameter set: CMA-ES over the reduced numbers and the opt-in terms.
+
+The search space (:data:`SPACE`; each coordinate scaled to [0, 1], log-scaled where marked):
+
+=============  ===============================  ==========================================
+coordinate     range                            meaning
+=============  ===============================  ==========================================
+anisotropy     [0, 1]                           lambda of the anisotropic social force [-]
+A_reduced      [2, 40] (log)                    𝒜 = A tau/(m v_d) [-] (paper 14.3 at v_d = 1)
+B              [0.03, 0.3] m (log)              social fall-off length
+tau            [0.25, 1.0] s                    relaxation time
+K              [10, 400] (log)                  𝒦 = k_t B tau/m [-] (paper 137)
+K_c            [10, 300] (log)                  𝒦c = k_n B tau/(m v_d) [-] (paper 68.6)
+desired_speed  [0.9, 1.5] m/s                   mean desired speed
+radius         [0.17, 0.24] m                   mean body radius
+=============  ===============================  ==========================================
+
+Not searched: m = 70 kg, the cut-off 0.88 m, and the spread of the desired speeds,
+``desired_speed_sd = SPEED_CV * desired_speed`` with :data:`SPEED_CV` = 0.13, the coefficient of
+variation of the individual mean speeds measured in the lowest-density run uo-050-180-180 (47
+pedestrians in the measurement area: mean 1.37 m/s, sd 0.18 m/s; a normal distribution truncated
+at 2 sd, :func:`sfm_env.params.draw_heterogeneous`).
+
+Objective of a candidate (:func:`cost`): the mean over the fit runs of
+``e_density^2 + e_speed^2 + e_flow^2 + L^2``, e the relative error of the seed mean against the
+measured value and L the mean fraction of pedestrians a clog left behind; a run that raised
+(unstable, no steady state) counts e = 1 and L = 1. Runs use velocity Verlet at :data:`DT`
+(1 ms: inside the accuracy noise and stable to 1.25 ms at the paper's friction, docs/accuracy.md)
+and the analysis' frame means over every :data:`FRAME_STRIDE`-th frame.
+
+Each generation's runs go through :func:`sfm_env.sweep.sweep` (one file per run under
+``out_dir/runs``: an interrupted search replays the evaluations done and continues; ``workers``
+processes or a Dask cluster), and each evaluated candidate is appended to
+``out_dir/evaluations.jsonl``. CMA-ES (the ``cma`` package, the ``[calibration]`` extra) is seeded,
+so a rerun asks for the same candidates and finds their runs on disk.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InvalidParameter, require_integer
+from ..params import SFMParams
+
+#: (name, low, high, log scale)
+SPACE = (("anisotropy", 0.0, 1.0, False), ("A_reduced", 2.0, 40.0, True), ("B", 0.03, 0.3, True),
+         ("tau", 0.25, 1.0, False), ("K", 10.0, 400.0, True), ("K_c", 10.0, 300.0, True),
+         ("desired_speed", 0.9, 1.5, False), ("radius", 0.17, 0.24, False))
+#: where the search starts (in the space's units): the paper's numbers at v_d = 1.09 m/s, lambda 0.5, R 0.21 m
+START = {"anisotropy": 0.5, "A_reduced": 13.1, "B": 0.08, "tau": 0.5, "K": 137.0, "K_c": 63.0,
+         "desired_speed": 1.09, "radius": 0.21}
+SPEED_CV = 0.13
+MASS = 70.0  # [kg]
+DT = 1e-3  # [s]
+FRAME_STRIDE = 4
+FIT_RUNS = ("uo-050-180-180", "uo-180-180-070", "uo-180-180-180")
+KEYS = ("density", "speed", "flow")
+EVALUATIONS_FILE = "evaluations.jsonl"
+
+
+def to_unit(values: dict) -> np.ndarray:
+    """The point ``values`` ({name: value}) in the unit cube of :data:`SPACE`."""
+    out = []
+    for name, low, high, log in SPACE:
+        v = float(values[name])
+        out.append((math.log(v / low) / math.log(high / low)) if log else (v - low) / (high - low))
+    return np.array(out)
+
+
+def from_unit(u) -> dict:
+    """{name: value} of a point ``u`` of the unit cube (clipped into it)."""
+    values = {}
+    for (name, low, high, log), x in zip(SPACE, np.clip(np.asarray(u, dtype=float), 0.0, 1.0)):
+        values[name] = float(low * (high / low) ** x) if log else float(low + x * (high - low))
+    return {k: round(v, 6) for k, v in values.items()}
+
+
+def candidate_params(candidate: dict) -> SFMParams:
+    """The :class:`SFMParams` of a point of :data:`SPACE` (raw A, k_t, k_n from the reduced numbers)."""
+    v_d, tau, B = candidate["desired_speed"], candidate["tau"], candidate["B"]
+    return SFMParams(mass=MASS, radius=candidate["radius"], tau=tau, desired_speed=v_d,
+                     A=candidate["A_reduced"] * MASS * v_d / tau, B=B,
+                     k_t=candidate["K"] * MASS / (B * tau), k_n=candidate["K_c"] * MASS * v_d / (B * tau),
+                     anisotropy=candidate["anisotropy"], desired_speed_sd=round(SPEED_CV * v_d, 6))
+
+
+def calibration_run(*, candidate: dict, name: str, seed: int) -> dict:
+    """One fit run (a :func:`sfm_env.sweep.sweep` experiment): density, speed, flow and the fraction
+    ``left_behind`` of experiment ``name`` simulated with ``candidate`` (see the module docstring)."""
+    from .experiments import experiment
+    from .predict import measure, simulate
+
+    exp = experiment(name)
+    run = simulate(exp, candidate_params(candidate), seed=seed, dt=DT)
+    result = measure(run, exp, frame_stride=FRAME_STRIDE)
+    n = run.trajectory.data["id"].nunique()
+    return {**{k: result[k] for k in KEYS}, "left_behind": run.remaining / max(n, 1), "clogged": run.clogged}
+
+
+def cost(rows: list, targets: dict) -> tuple[float, dict]:
+    """``(cost, per-run errors)`` of one candidate's sweep rows (see the module docstring)."""
+    errors = {}
+    for name, target in targets.items():
+        mine = [r for r in rows if r["name"] == name]
+        per_seed = []
+        for r in mine:
+            if r.get("error") or not all(_finite(r.get(k)) for k in KEYS):
+                per_seed.append({"density": 1.0, "speed": 1.0, "flow": 1.0, "left_behind": 1.0})
+            else:
+                per_seed.append({**{k: (float(r[k]) - target[k]) / target[k] for k in KEYS},
+                                 "left_behind": float(r["left_behind"])})
+        errors[name] = {k: float(np.mean([e[k] for e in per_seed])) for k in (*KEYS, "left_behind")}
+    total = float(np.mean([sum(e[k] ** 2 for k in (*KEYS, "left_behind")) for e in errors.values()]))
+    return total, errors
+
+
+def _finite(value) -> bool:
+    try:
+        return math.isfinite(float(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def cma_module():
+    """The ``cma`` module (a clear message without the ``[calibration]`` extra)."""
+    try:
+        import cma
+    except ImportError as error:
+        raise ImportError("the calibration needs CMA-ES: pip install 'sfm_env[calibration]' (the cma package)") from error
+    return cma
+
+
+def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 1), sigma: float = 0.25,
+              workers: int = 1, backend: str = "process", scheduler: str | None = None, fit_runs=FIT_RUNS,
+              random_seed: int = 1, log=print) -> dict:
+    """Run the CMA-ES search (module docstring); returns the best candidate found, its cost and errors,
+    and writes it to ``out_dir/best.json``. Resumable: evaluations already on disk are reused."""
+    from ..sweep import sweep
+    from .predict import measured
+
+    generations = require_integer("generations", generations, minimum=1)
+    population = require_integer("population", population, minimum=2)
+    if not 0.0 < sigma <= 1.0:
+        raise InvalidParameter(f"sigma must be in (0, 1] (a step in the unit cube), got {sigma!r}")
+    cma = cma_module()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    targets = {name: {k: measured(name)[k] for k in KEYS} for name in fit_runs}
+    strategy = cma.CMAEvolutionStrategy(to_unit(START), sigma, {
+        "popsize": population, "bounds": [0.0, 1.0], "seed": random_seed, "verbose": -9})
+    logged = _logged(out_dir / EVALUATIONS_FILE)
+    best = None
+    started = time.process_time()
+    for generation in range(generations):
+        points = strategy.ask()
+        candidates = [from_unit(u) for u in points]
+        rows = sweep(experiment=calibration_run, grid={"candidate": candidates, "name": list(fit_runs)},
+                     seeds=list(seeds), out_dir=out_dir, backend=backend, workers=workers, scheduler=scheduler,
+                     progress=False)
+        costs = []
+        for candidate in candidates:
+            mine = [r for r in rows if _same(r["candidate"], candidate)]
+            value, errors = cost(mine, targets)
+            costs.append(value)
+            record = {"generation": generation, "candidate": candidate, "cost": value, "errors": errors,
+                      "cpu_s": round(time.process_time() - started, 1)}
+            key = json.dumps([generation, candidate], sort_keys=True)
+            if key not in logged:  # a resumed search replays the evaluations it logged before
+                logged.add(key)
+                with open(out_dir / EVALUATIONS_FILE, "a") as handle:
+                    handle.write(json.dumps(record) + "\n")
+            if best is None or value < best["cost"]:
+                best = record
+        strategy.tell(points, costs)
+        log(f"generation {generation}: best {min(costs):.4f}, best so far {best['cost']:.4f} {best['candidate']}")
+        (out_dir / "best.json").write_text(json.dumps({**best, "fit_runs": list(fit_runs), "seeds": list(seeds),
+                                                       "targets": targets}, indent=1))
+    return best
+
+
+def _logged(path: Path) -> set:
+    """The (generation, candidate) keys already in the evaluations file."""
+    if not path.exists():
+        return set()
+    keys = set()
+    for line in path.read_text().splitlines():
+        if line.strip():
+            record = json.loads(line)
+            keys.add(json.dumps([record["generation"], record["candidate"]], sort_keys=True))
+    return keys
+
+
+def _same(stored, candidate: dict) -> bool:
+    """Whether a sweep row's ``candidate`` cell (a dict, or its text in a reloaded table) is ``candidate``."""
+    if isinstance(stored, str):
+        import ast
+
+        stored = ast.literal_eval(stored)
+    return stored == candidate
