@@ -2,6 +2,7 @@
 
     python baselines/calibrate_validated.py [--generations 10] [--population 8] [--seeds 0 1]
         [--workers 1] [--backend process|dask] [--scheduler tcp://host:port] [--out docs/validation/cma]
+    python baselines/calibrate_validated.py --confirm 3 [--confirm-seeds 0 1 2]   # re-rank the best on more seeds
 
 Space, objective, step and fit runs: :mod:`sfm_env.validation.calibration`. Resumable: a rerun with
 the same options replays the evaluations already in ``--out`` (one file per run) and goes on.
@@ -13,7 +14,7 @@ import argparse
 import json
 from pathlib import Path
 
-from sfm_env.validation.calibration import FIT_RUNS, calibrate
+from sfm_env.validation.calibration import FIT_RUNS, calibrate, confirm
 
 
 def main(argv=None) -> int:
@@ -27,7 +28,15 @@ def main(argv=None) -> int:
     parser.add_argument("--scheduler", default=None, help="dask scheduler address (backend dask)")
     parser.add_argument("--fit-runs", nargs="+", default=list(FIT_RUNS))
     parser.add_argument("--out", type=Path, default=Path("docs/validation/cma"))
+    parser.add_argument("--confirm", type=int, default=0, help="only re-evaluate the N best candidates on more seeds")
+    parser.add_argument("--confirm-seeds", nargs="+", type=int, default=[0, 1, 2])
     args = parser.parse_args(argv)
+    if args.confirm:
+        best = confirm(args.out, top=args.confirm, seeds=args.confirm_seeds, workers=args.workers,
+                       backend=args.backend, scheduler=args.scheduler, fit_runs=tuple(args.fit_runs),
+                       log=lambda text: print(text, flush=True))
+        print(json.dumps(best))
+        return 0
     best = calibrate(args.out, generations=args.generations, population=args.population, seeds=args.seeds,
                      sigma=args.sigma, workers=args.workers, backend=args.backend, scheduler=args.scheduler,
                      fit_runs=tuple(args.fit_runs), log=lambda text: print(text, flush=True))

@@ -1,7 +1,9 @@
 """The validation figure and table (docs/validation.md): every experiment the package holds,
 predicted with both parameter sets and measured, through the same PedPy analysis.
 
-    python baselines/fig_validation.py [--seeds 0 1 2] [--out docs/validation]
+    python baselines/fig_validation.py [--seeds 0 1 2] [--sets paper calibrated validated] [--out docs/validation]
+
+``--sets`` computes only those sets and keeps the other sets' records already in ``results.json``.
 
 Writes ``results.json`` (every ``sfm-env validate --json`` record), ``table.md`` (model vs measured,
 relative errors, which runs the calibration saw) and ``docs/figures/validation.png`` (speed-density
@@ -19,25 +21,29 @@ import numpy as np
 from sfm_env.validation import experiments_with_data, parameter_set, validate
 from sfm_env.validation.analysis import load_measured, analyse
 from sfm_env.validation.experiments import experiment
-from sfm_env.validation.parameters import CALIBRATED, CALIBRATION_RUNS, FREE_FLOW_SPEED, PARAMETER_SETS
+from sfm_env.validation.parameters import (CALIBRATED, FREE_FLOW_SPEED, PARAMETER_SETS, fit_runs, physics_step)
 from sfm_env.validation.cli import json_safe
 
-STYLE = {"paper": ("tab:red", "s"), "calibrated": ("tab:blue", "^")}
+STYLE = {"paper": ("tab:red", "s"), "calibrated": ("tab:blue", "^"), "validated": ("tab:green", "D")}
 
 
-def run_all(seeds, out: Path) -> list[dict]:
+def run_all(seeds, out: Path, sets=PARAMETER_SETS) -> list[dict]:
+    path = out / "results.json"
+    kept = [r for r in json.loads(path.read_text())["results"] if r["parameters"] not in sets] if path.exists() else []
     results = []
     for name in experiments_with_data():
-        for set_name in PARAMETER_SETS:
+        for set_name in sets:
             started = time.perf_counter()
-            result = validate(name, parameter_set(set_name), seeds=seeds)
+            result = validate(name, parameter_set(set_name), seeds=seeds, dt=physics_step(set_name))
             result = {"name": name, "parameters": set_name, **{k: v for k, v in result.items() if k != "name"},
-                      "role": "fit" if set_name == "calibrated" and name in CALIBRATION_RUNS else "test",
+                      "role": "fit" if name in fit_runs(set_name) else "test",
                       "wall_time_total": round(time.perf_counter() - started, 1)}
             results.append(json_safe(result))
             print(json.dumps({k: result[k] for k in ("name", "parameters", "density", "speed", "flow")}), flush=True)
+    order = {s: k for k, s in enumerate(PARAMETER_SETS)}
+    results = sorted(kept + results, key=lambda r: (r["name"], order.get(r["parameters"], 99)))
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps({"seeds": list(seeds), "results": results}, indent=1))
+    path.write_text(json.dumps({"seeds": list(seeds), "results": results}, indent=1))
     return results
 
 
@@ -51,14 +57,17 @@ def _num(value, digits=2) -> str:
 
 def table(results: list[dict], seeds) -> str:
     lines = [f"Seeds {list(seeds)} per run (mean; sd in results.json). Paper set: SFMParams() with v_d = "
-             f"{FREE_FLOW_SPEED} m/s; calibrated: {CALIBRATED} (fit on {', '.join(CALIBRATION_RUNS)}).", "",
-             "| run | set | role | density model / measured [1/m²] | speed model / measured [m/s] | err | "
+             f"{FREE_FLOW_SPEED} m/s; calibrated: {CALIBRATED} (fit on {', '.join(fit_runs('calibrated'))}); "
+             f"validated: SFMParams.validated() (fit on {', '.join(fit_runs('validated'))}, dt = "
+             f"{physics_step('validated')} s).", "",
+             "| run | set | role | density model / measured [1/m²] | err | speed model / measured [m/s] | err | "
              "flow model / measured [1/(m s)] | err | clogged |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         m = r["measured"]
         e = r.get("error", {})
         lines.append(f"| {r['name']} | {r['parameters']} | {r['role']} | {_num(r['density'])} / {_num(m['density'])} | "
+                     f"{_pct(e.get('density'))} | "
                      f"{_num(r['speed'])} / {_num(m['speed'])} | {_pct(e.get('speed'))} | {_num(r['flow'])} / "
                      f"{_num(m['flow'])} | {_pct(e.get('flow'))} | {r['clogged']} of {len(r['seeds'])} |")
     gaps = [r for r in results if "time_gaps" in r]
@@ -127,13 +136,14 @@ def main(argv=None) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--out", type=Path, default=Path("docs/validation"))
     parser.add_argument("--figure", type=Path, default=Path("docs/figures/validation.png"))
+    parser.add_argument("--sets", nargs="+", choices=PARAMETER_SETS, default=list(PARAMETER_SETS))
     parser.add_argument("--replot", action="store_true", help="only redraw from OUT/results.json")
     args = parser.parse_args(argv)
     if args.replot:
         stored = json.loads((args.out / "results.json").read_text())
         results, seeds = stored["results"], stored["seeds"]
     else:
-        results, seeds = run_all(args.seeds, args.out), args.seeds
+        results, seeds = run_all(args.seeds, args.out, tuple(args.sets)), args.seeds
     (args.out / "table.md").write_text(table(results, seeds))
     figure(results, args.figure)
     print((args.out / "table.md").read_text())

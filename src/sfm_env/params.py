@@ -107,6 +107,16 @@ class SFMParams:
         }
 
     @classmethod
+    def validated(cls) -> "SFMParams":
+        """The ``validated`` set (docs/validation.md; :mod:`sfm_env.validation.parameters`): fitted by
+        CMA-ES on three Jülich corridor runs, with the anisotropic social force and heterogeneous
+        desired speeds; validated at a physics step of
+        :data:`sfm_env.validation.parameters.VALIDATED_DT` (velocity Verlet)."""
+        from .validation.parameters import parameter_set
+
+        return parameter_set("validated")
+
+    @classmethod
     def from_reduced(cls, *, A: float, K: float, K_c: float, **fields) -> "SFMParams":
         """Parameters with the given reduced numbers; the other fields (m, tau, v_d, B, ...) from ``fields`` or defaults.
 

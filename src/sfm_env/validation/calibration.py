@@ -182,6 +182,43 @@ def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 
     return best
 
 
+def confirm(out_dir, *, top: int = 3, seeds=(0, 1, 2), workers: int = 1, backend: str = "process",
+            scheduler: str | None = None, fit_runs=FIT_RUNS, log=print) -> dict:
+    """Re-evaluate the ``top`` candidates of ``out_dir/evaluations.jsonl`` (lowest cost first) on the fit
+    runs with every one of ``seeds`` (runs already on disk reused) and write the best by the
+    seed-averaged cost to ``out_dir/best.json`` (with ``confirmed_seeds``); the search's own costs
+    come from fewer seeds, so its ranking is noisy."""
+    from ..sweep import sweep
+    from .predict import measured
+
+    top = require_integer("top", top, minimum=1)
+    path = Path(out_dir) / EVALUATIONS_FILE
+    if not path.exists():
+        raise InvalidParameter(f"no evaluations to confirm in {str(path)!r}: run the search first")
+    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    ranked, seen = [], set()
+    for record in sorted(records, key=lambda r: r["cost"]):
+        key = json.dumps(record["candidate"], sort_keys=True)
+        if key not in seen:
+            seen.add(key)
+            ranked.append(record)
+    targets = {name: {k: measured(name)[k] for k in KEYS} for name in fit_runs}
+    candidates = [r["candidate"] for r in ranked[:top]]
+    rows = sweep(experiment=calibration_run, grid={"candidate": candidates, "name": list(fit_runs)},
+                 seeds=list(seeds), out_dir=out_dir, backend=backend, workers=workers, scheduler=scheduler,
+                 progress=False)
+    best = None
+    for record, candidate in zip(ranked, candidates):
+        value, errors = cost([r for r in rows if _same(r["candidate"], candidate)], targets)
+        log(f"confirm: search cost {record['cost']:.4f} -> {value:.4f} over seeds {list(seeds)}: {candidate}")
+        if best is None or value < best["cost"]:
+            best = {"candidate": candidate, "cost": value, "errors": errors, "search_cost": record["cost"],
+                    "generation": record["generation"]}
+    best.update(fit_runs=list(fit_runs), confirmed_seeds=list(seeds), evaluations=len(records), targets=targets)
+    (Path(out_dir) / "best.json").write_text(json.dumps(best, indent=1))
+    return best
+
+
 def _logged(path: Path) -> set:
     """The (generation, candidate) keys already in the evaluations file."""
     if not path.exists():

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import math
 
-from .parameters import PARAMETER_SETS, parameter_set
+from .parameters import PARAMETER_SETS, parameter_set, physics_step
 from .predict import validate
 from .experiments import experiment
 
@@ -21,8 +21,9 @@ from .experiments import experiment
 def add_validate_arguments(parser) -> None:
     parser.add_argument("names", nargs="+", metavar="NAME",
                         help="experiments: uo-<entrance>-180-<exit> (widths in cm, e.g. uo-050-180-180) or 040_c_56_h-")
-    parser.add_argument("--parameters", nargs="+", choices=PARAMETER_SETS, default=["paper", "calibrated"],
-                        help="parameter sets (docs/validation.md): the paper's with the free-flow v_d, the calibrated one")
+    parser.add_argument("--parameters", nargs="+", choices=PARAMETER_SETS, default=list(PARAMETER_SETS),
+                        help="parameter sets (docs/validation.md): the paper's with the free-flow v_d, the calibrated "
+                             "one, the validated one (each at its own physics step)")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2], help="seeds of the simulated runs")
     parser.add_argument("--json", action="store_true", help="one JSON object per experiment and parameter set")
 
@@ -48,7 +49,7 @@ def run_validate(args) -> list[dict]:
     results = []
     for name in args.names:
         for set_name in args.parameters:
-            result = validate(name, parameter_set(set_name), seeds=args.seeds)
+            result = validate(name, parameter_set(set_name), seeds=args.seeds, dt=physics_step(set_name))
             result = {"name": name, "parameters": set_name, **{k: v for k, v in result.items() if k != "name"}}
             results.append(result)
             if args.json:

@@ -1,4 +1,4 @@
-"""The two parameter sets the model is validated with (docs/validation.md).
+"""The three parameter sets the model is validated with (docs/validation.md).
 
 * ``"paper"``: the paper's parameters (:class:`~sfm_env.SFMParams` defaults: m = 70 kg, R = 0.23 m,
   tau = 0.5 s, A = 2000 N, B = 0.08 m, k_n = 1.2e5 kg/s^2, k_t = 2.4e5 kg/(m s)) with the desired
@@ -7,8 +7,14 @@
   recomputes it).
 * ``"calibrated"``: v_d, tau, A and B fitted by ``baselines/calibrate_validation.py`` on the runs
   :data:`CALIBRATION_RUNS` only (the other runs are the test); body force and friction stay the paper's.
+* ``"validated"``: the CMA-ES fit of :mod:`.calibration` (reduced numbers, anisotropy lambda, body
+  radius, mean desired speed; desired speeds spread by 13 %) on :data:`VALIDATED_FIT_RUNS` only,
+  run at its physics step :data:`VALIDATED_DT` (velocity Verlet); ``SFMParams.validated()``.
 """
 from __future__ import annotations
+
+import json
+from importlib import resources
 
 from ..errors import UnknownOption
 from ..params import SFMParams
@@ -18,15 +24,36 @@ FREE_FLOW_SPEED = 1.09  # [m/s]
 CALIBRATION_RUNS = ("uo-050-180-180", "uo-180-180-070")
 #: the fit's result (baselines/calibrate_validation.py; docs/validation.md gives its command and objective)
 CALIBRATED = {"desired_speed": 1.123, "tau": 0.506, "A": 809.0, "B": 0.0601}
+#: the ``validated`` set as a point of :data:`.calibration.SPACE`, with its fit runs, cost and errors
+#: (``validated.json``: written from ``baselines/calibrate_validated.py``'s docs/validation/cma/best.json)
+VALIDATED_RECORD = json.loads((resources.files("sfm_env.validation") / "validated.json").read_text())
+VALIDATED = VALIDATED_RECORD["candidate"]
+VALIDATED_FIT_RUNS = tuple(VALIDATED_RECORD["fit_runs"])
+#: the validated set's physics step [s] (velocity Verlet; the fit's, docs/accuracy.md: 1 ms is inside the noise)
+VALIDATED_DT = 1e-3
+PARAMETER_SETS = ("paper", "calibrated", "validated")
 
 
 def parameter_set(name: str) -> SFMParams:
-    """``"paper"`` or ``"calibrated"`` (see the module docstring)."""
+    """``"paper"``, ``"calibrated"`` or ``"validated"`` (see the module docstring)."""
     if name == "paper":
         return SFMParams(desired_speed=FREE_FLOW_SPEED)
     if name == "calibrated":
         return SFMParams(**CALIBRATED)
-    raise UnknownOption(f"unknown parameter set {name!r}; choose 'paper' or 'calibrated'")
+    if name == "validated":
+        from .calibration import candidate_params
+
+        return candidate_params(VALIDATED)
+    raise UnknownOption(f"unknown parameter set {name!r}; choose one of {list(PARAMETER_SETS)}")
 
 
-PARAMETER_SETS = ("paper", "calibrated")
+def physics_step(name: str) -> float | str:
+    """The step a set is validated at: ``"auto"`` (:data:`.predict.DT`) for paper and calibrated, :data:`VALIDATED_DT`."""
+    parameter_set(name)
+    return VALIDATED_DT if name == "validated" else "auto"
+
+
+def fit_runs(name: str) -> tuple:
+    """The runs a set was fitted on (never report them as a test): none for the paper's."""
+    parameter_set(name)
+    return {"paper": (), "calibrated": CALIBRATION_RUNS, "validated": VALIDATED_FIT_RUNS}[name]

@@ -1,0 +1,77 @@
+"""The validated set's calibration (sfm_env.validation.calibration) and the three named sets:
+the search space's mapping, the objective, the lazy optimiser import, and the fit/test split."""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from sfm_env import SFMParams
+from sfm_env.validation import calibration as cal
+from sfm_env.validation.parameters import PARAMETER_SETS, fit_runs, parameter_set, physics_step
+
+
+def test_unit_cube_round_trip_and_bounds():
+    point = dict(cal.START)
+    assert cal.from_unit(cal.to_unit(point)) == pytest.approx(point, rel=1e-5)
+    low, high = cal.from_unit(np.zeros(len(cal.SPACE))), cal.from_unit(np.full(len(cal.SPACE), 2.0))  # clipped
+    for name, lo, hi, _ in cal.SPACE:
+        assert low[name] == pytest.approx(lo) and high[name] == pytest.approx(hi)
+
+
+def test_candidate_params_have_the_reduced_numbers_asked_for():
+    params = cal.candidate_params(cal.START)
+    reduced = params.reduced()
+    assert reduced["A"] == pytest.approx(cal.START["A_reduced"])
+    assert reduced["K"] == pytest.approx(cal.START["K"])
+    assert reduced["K_c"] == pytest.approx(cal.START["K_c"])
+    assert params.anisotropy == cal.START["anisotropy"] and params.radius == cal.START["radius"]
+    assert params.desired_speed_sd == pytest.approx(cal.SPEED_CV * cal.START["desired_speed"], abs=1e-6)
+
+
+def test_cost_is_the_mean_squared_relative_error_and_a_failed_run_is_the_worst():
+    targets = {"a": {"density": 2.0, "speed": 1.0, "flow": 2.0}, "b": {"density": 1.0, "speed": 1.0, "flow": 1.0}}
+    rows = [{"name": "a", "density": 2.2, "speed": 0.9, "flow": 2.0, "left_behind": 0.0, "error": ""},
+            {"name": "a", "density": 2.2, "speed": 0.7, "flow": 2.0, "left_behind": 0.2, "error": ""},
+            {"name": "b", "error": "SimulationUnstable: ..."}]
+    total, errors = cal.cost(rows, targets)
+    assert errors["a"] == pytest.approx({"density": 0.1, "speed": -0.2, "flow": 0.0, "left_behind": 0.1})
+    assert errors["b"] == {"density": 1.0, "speed": 1.0, "flow": 1.0, "left_behind": 1.0}
+    assert total == pytest.approx((0.01 + 0.04 + 0.0 + 0.01 + 4.0) / 2)
+
+
+def test_without_cma_the_message_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "cma", None)
+    with pytest.raises(ImportError, match=r"sfm_env\[calibration\]"):
+        cal.cma_module()
+
+
+def test_calibrate_refuses_bad_budgets(tmp_path):
+    from sfm_env.errors import InvalidParameter
+
+    with pytest.raises(InvalidParameter):
+        cal.calibrate(tmp_path, generations=0)
+    with pytest.raises(InvalidParameter):
+        cal.calibrate(tmp_path, sigma=2.0)
+
+
+def test_the_named_sets():
+    assert PARAMETER_SETS == ("paper", "calibrated", "validated")
+    validated = SFMParams.validated()
+    assert validated == parameter_set("validated")
+    assert validated.anisotropy < 1.0 and validated.desired_speed_sd > 0.0  # the opt-in terms are used
+    assert physics_step("validated") == 1e-3 and physics_step("paper") == "auto"
+    assert SFMParams(desired_speed=1.09) == parameter_set("paper")  # the default model, unchanged
+    assert not set(fit_runs("validated")) & {"uo-100-180-180", "uo-180-180-120", "040_c_56_h-"}  # the test runs
+    assert set(fit_runs("validated")) == set(cal.FIT_RUNS)
+
+
+def test_validate_lists_every_set_by_default():
+    import argparse
+
+    from sfm_env.validation.cli import add_validate_arguments
+
+    parser = argparse.ArgumentParser()
+    add_validate_arguments(parser)
+    assert parser.parse_args(["uo-050-180-180"]).parameters == list(PARAMETER_SETS)
