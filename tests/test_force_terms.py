@@ -31,11 +31,21 @@ def test_every_declared_parameter_is_a_parameter_and_the_lists_derive_from_the_d
     assert set(force_law.DISSIPATIVE_TERMS) | set(force_law.CONSERVATIVE_TERMS) == {t.name for t in force_law.TERMS}
 
 
-def test_the_split_integrators_have_a_flow_for_every_velocity_dependent_term():
-    assert set(friction_split.FLOWS) == set(force_law.DISSIPATIVE_TERMS)
+#: a value of each declared term's first parameter at which it acts
+ON_VALUES = {"desire": {}, "social": dict(A=2000.0), "body": dict(k_n=1.2e5), "friction": dict(k_t=2.4e5),
+             "anisotropy": dict(anisotropy=0.5)}
+
+
+def test_the_split_integrators_have_a_flow_for_every_velocity_dependent_term_or_refuse_it():
+    assert set(friction_split.FLOWS) <= set(force_law.DISSIPATIVE_TERMS)
     for names in friction_split.FLOWS.values():
         for name in names:
             assert callable(getattr(friction_split, name))
+    assert set(ON_VALUES) == {t.name for t in force_law.TERMS}  # a new term must say how it is switched on here
+    for name in set(force_law.DISSIPATIVE_TERMS) - set(friction_split.FLOWS):
+        scene = sfm_env.scenarios.bottleneck(n_pedestrians=4, params=SFMParams(**ON_VALUES[name]))
+        with pytest.raises(InvalidParameter, match=f"no exact or implicit flow for the force term '{name}'"):
+            sfm_env.Simulator(scene, dt=1e-3, integrator="split_implicit")
 
 
 @pytest.mark.parametrize("name", ["social", "body"])
