@@ -121,3 +121,22 @@ def test_a_new_velocity_dependent_term_is_refused_by_the_split_integrators_until
     sfm_env.Simulator(scene, dt=1e-3, integrator="velocity_verlet")  # explicit: nothing to refuse
     quiet = sfm_env.scenarios.bottleneck(n_pedestrians=4, params=ParamsWithDrag(k_drag=0.0))
     sfm_env.Simulator(quiet, dt=1e-3, integrator="split")  # the term is off: no flow needed
+
+
+def test_a_validated_step_covers_a_new_term_only_where_its_evidence_bounds_it(with_drag):
+    from sfm_env.stability import ValidatedStep
+
+    step = ValidatedStep(1e-3, "test", k_n_min=1e5)
+    assert step.covers(ParamsWithDrag(k_drag=0.0)) and not step.covers(ParamsWithDrag(k_drag=2.0))
+    bounded = ValidatedStep(1e-3, "test", k_n_min=1e5, bounds=(("k_drag", 0.0, 5.0),))
+    assert bounded.covers(ParamsWithDrag(k_drag=2.0)) and not bounded.covers(ParamsWithDrag(k_drag=6.0))
+    assert "0 <= k_drag <= 5" in bounded.region
+
+
+def test_changed_paper_values_fall_back_to_the_papers_step():
+    """The evidence of the declared steps ran the paper's A, B, tau and an isotropic social force."""
+    from sfm_env.stability import PAPER_DT, validated_dt
+
+    assert validated_dt(scene_name="bottleneck", params=SFMParams(desired_speed=4.0))[0] == 1e-3
+    for changed in (dict(tau=0.3), dict(A=3000.0), dict(anisotropy=0.5)):
+        assert validated_dt(scene_name="bottleneck", params=SFMParams(desired_speed=4.0, **changed))[0] == PAPER_DT

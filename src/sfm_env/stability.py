@@ -34,6 +34,7 @@ import numpy as np
 
 from .errors import (InvalidParameter, reject_unknown_options, require_at_least, require_integer, require_non_negative,
                      require_positive)
+from .kernels import force_law
 from .kernels.force_law import friction_coefficient
 from .kernels.local_steps import MAX_LEVEL
 from .kernels.state import model_record
@@ -238,6 +239,9 @@ class ValidatedStep:
     density_max: float = math.inf
     k_n_max: float = math.inf
     desired_speed_max: float = math.inf
+    #: other force-term parameters the evidence covers: ``(name, low, high)`` triples (any term
+    #: parameter not bounded here or by the fields above must be at its default)
+    bounds: tuple = ()
 
     def __post_init__(self):
         require_positive("ValidatedStep.dt", self.dt, "s")
@@ -261,6 +265,7 @@ class ValidatedStep:
         parts.append("k_n2 = 0" if self.k_n2_max == 0.0 else f"k_n2 <= {self.k_n2_max:g}")
         if self.desired_speed_max < math.inf:
             parts.append(f"desired speeds <= {self.desired_speed_max:g} m/s")
+        parts.extend(f"{low:g} <= {name} <= {high:g}" for name, low, high in self.bounds)
         if self.density_min > 0.0:
             parts.append(f"density >= {self.density_min:g}")
         if self.density_max < math.inf:
@@ -277,10 +282,45 @@ class ValidatedStep:
             return False
         if top_desired_speed(params, scene, desired_speed) > self.desired_speed_max:
             return False
+        if unvalidated_term_parameters(params, self.bounds):
+            return False
         if self.density_min > 0.0 or self.density_max < math.inf:
             density = periodic_density(scene)
             return density is not None and self.density_min <= density < self.density_max
         return True
+
+
+#: the term parameters every validated step bounds by its named fields (k_n_min/k_n_max, k_t_max,
+#: k_n2_max, desired_speed_max)
+BOUNDED_BY_FIELDS = ("k_n", "k_t", "k_n2", "desired_speed")
+
+
+def unvalidated_term_parameters(params, bounds=()) -> list[str]:
+    """The parameters of the declared force terms (:data:`sfm_env.kernels.force_law.TERMS`) that
+    ``params`` sets outside what a validated step's evidence ran: a parameter the step bounds by a
+    named field or in ``bounds`` (``(name, low, high)`` triples) is checked against them; any other
+    must be at its :class:`~sfm_env.SFMParams` default - the evidence ran the paper's values, so a new
+    term (or a changed A, B, tau) is covered by no step until a step's evidence bounds it."""
+    from .params import SFMParams
+
+    given = {name: (low, high) for name, low, high in bounds}
+    try:
+        defaults = type(params)()  # the parameter set's own defaults (SFMParams, or an extension of it)
+    except TypeError:
+        defaults = SFMParams()
+    outside = []
+    for term in force_law.TERMS:
+        for name in term.parameters:
+            if name in BOUNDED_BY_FIELDS or not hasattr(params, name):
+                continue
+            value = getattr(params, name)
+            if name in given:
+                low, high = given[name]
+                if not low <= value <= high:
+                    outside.append(name)
+            elif value != getattr(defaults, name, value):
+                outside.append(name)
+    return outside
 
 
 def top_desired_speed(params, scene=None, desired_speed: float | None = None) -> float:
