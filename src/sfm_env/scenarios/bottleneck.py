@@ -61,7 +61,7 @@ BOTTLENECK_STEPS = (
                   k_n_min=6e5, k_n_max=1.2e6, k_t_max=2.4e5, desired_speed_max=10.0),
     *STIFF_CROWD_STEPS,
     ValidatedStep(5e-4, "docs/accuracy.md, 'Larger steps for the RL tasks': velocity Verlet 0.5 ms over v_d = 0.5-10, "
-                        "10 seeds, 0 of 120 runs unstable; vs 1e-4 chi-square 17.7/12 (fast-math tables) and 5.3/5 "
+                        "10 seeds, 0 of 120 runs unstable; vs 1e-4 chi-square 17.7/12 (fast-math tables) and 5.6/7 "
                         "(deterministic kernels); the worst points with 30 seeds z = -0.1 (v_d = 3), +1.0 (8)",
                   k_n_max=0.0, k_t_max=2.4e5, desired_speed_max=10.0),
 )
