@@ -238,7 +238,12 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
                 dvx[q] = v[j, 0] - v[u, 0]
                 dvy[q] = v[j, 1] - v[u, 1]
                 contact[q] = radius[u] + radius[j]
-                if anisotropic:
+        if anisotropic:  # a loop of its own: the isotropic gather above stays branch-free
+            for i in range(first, last):
+                u = row(i)
+                for k in range(ptr[u], ptr[i + 1]):
+                    j = row(index[row(k)])
+                    q = row(k - k0)
                     buffers[9, q], buffers[10, q] = motion_direction(v[u, 0], v[u, 1])
                     buffers[11, q], buffers[12, q] = motion_direction(v[j, 0], v[j, 1])
         m = ptr[last] - k0
