@@ -107,6 +107,17 @@ def add_pair_forces(bodies, out, lists, model, guards, dissipative):
 PAIR_BLOCK = 256
 
 
+@njit(cache=True, inline="always")
+def pair_distance(rx, ry, contact_distance, rc2, min_distance_fraction):
+    """``(d, inside, close)`` of one gathered pair: its centre distance ``d = |(rx, ry)|`` [m],
+    whether it lies within the cut-off (``d^2 < rc2`` [m^2]), and 1 if it is inside and closer than
+    ``min_distance_fraction x contact_distance`` [m] (an impossible overlap), else 0."""
+    d2 = rx * rx + ry * ry
+    d = math.sqrt(d2)
+    inside = d2 < rc2
+    return d, inside, 1 if (inside and d < min_distance_fraction * contact_distance) else 0
+
+
 @njit(cache=True)
 def pair_forces_of_block(m, gathered, forces, model, has_contact, friction, rc2, min_distance_fraction):
     """``(gx[q], gy[q])`` = :func:`interaction_force` of the pairs q < m (zero beyond the cut-off
@@ -118,10 +129,8 @@ def pair_forces_of_block(m, gathered, forces, model, has_contact, friction, rc2,
     gx, gy = forces
     too_close = 0
     for q in range(m):
-        d2 = rx[q] * rx[q] + ry[q] * ry[q]
-        d = math.sqrt(d2)
-        inside = d2 < rc2
-        too_close += 1 if (inside and d < min_distance_fraction * contact_distance[q]) else 0
+        d, inside, close = pair_distance(rx[q], ry[q], contact_distance[q], rc2, min_distance_fraction)
+        too_close += close
         fx, fy = interaction_force(rx[q], ry[q], d if d > 0.0 else 1.0, contact_distance[q], dvx[q], dvy[q],
                                    model, has_contact, friction)
         keep = inside and d > 0.0
@@ -142,10 +151,8 @@ def anisotropic_pair_forces_of_block(m, gathered, directions, forces, model, has
     gx, gy, hx, hy = forces
     too_close = 0
     for q in range(m):
-        d2 = rx[q] * rx[q] + ry[q] * ry[q]
-        d = math.sqrt(d2)
-        inside = d2 < rc2
-        too_close += 1 if (inside and d < min_distance_fraction * contact_distance[q]) else 0
+        d, inside, close = pair_distance(rx[q], ry[q], contact_distance[q], rc2, min_distance_fraction)
+        too_close += close
         fx, fy, ux, uy = anisotropic_interaction_force((rx[q], ry[q]), d if d > 0.0 else 1.0, contact_distance[q],
                                                        (dvx[q], dvy[q]), model, (has_contact, friction),
                                                        (eix[q], eiy[q]), (ejx[q], ejy[q]))
@@ -396,7 +403,6 @@ def finish_boundary_rows(start, stop, bodies, desire, routes, lists, tau, dissip
     blocks' first, then its own block's), plus its own sum, plus its walls. The other rows were
     finished by the first half."""
     f = bodies.f
-    ptr = lists.ptr
     in_ptr = lists.in_ptr
     in_pair = lists.in_pair
     pair_force = lists.pair_force
