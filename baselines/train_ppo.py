@@ -121,7 +121,9 @@ def train(args) -> dict:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", choices=task_names(), default="stiff")
-    ap.add_argument("--reward", choices=("shared", "time"), default="shared")
+    ap.add_argument("--reward", choices=("shared", "local", "time"), default="shared",
+                    help="shared: the crowd's time inside; local: the time inside within the sensing circle "
+                         "(local shared reward); time: one's own (selfish)")
     ap.add_argument("--decisions", type=float, default=20e6, help="agent decisions of training (SB3 timesteps)")
     ap.add_argument("--scenes", type=int, default=4, help="scenes stepped together (B); slots = B x 225")
     ap.add_argument("--n-steps", type=int, default=32, help="control steps per slot per rollout")

@@ -26,7 +26,7 @@ def varied_actions(rng, env):
     return actions.astype(np.float32)
 
 
-@pytest.mark.parametrize("reward", ["time", "shared", "progress"])
+@pytest.mark.parametrize("reward", ["time", "shared", "local", "progress"])
 @pytest.mark.parametrize("action_mode", ["relative", "velocity", "residual"])
 def test_one_scene_vector_env_equals_the_pettingzoo_env_bit_for_bit(reward, action_mode):
     kwargs = dict(ROOM, reward=reward, action_mode=action_mode, max_cycles=80)

@@ -79,8 +79,9 @@ DOCSTRING_TEMPLATE = """
     ``"time"``: minus the time [s] spent inside during the step (-control_interval, or less in the
     exit step; 0 after exit), so an agent's return is minus its exit time. ``"shared"``: every
     agent gets minus the crowd's total time inside during the step (about -n_inside x
-    control_interval). ``"progress"``: the displacement [m] along the direction to the target
-    during the step.
+    control_interval). ``"local"`` (the local shared reward): every agent gets minus the total time
+    inside of the agents within its sensing circle (``sensing_radius``) at the step start, itself
+    included. ``"progress"``: the displacement [m] along the direction to the target during the step.
 
     ## Episode
     ``exit_mode="remove"`` (default): an agent whose centre crosses an exit is ``terminated`` in that

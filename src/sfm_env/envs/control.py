@@ -35,6 +35,7 @@ import numpy as np
 
 from ..errors import SimulationUnstable
 from .crowd import background_actions, merged_desire
+from .task import POSITION_REWARDS
 
 
 class OneScene:
@@ -184,7 +185,8 @@ class ControlStep:
         task, world = self.task, self.world
         self.set_desire(values, given & self.alive, name_of)
         progress = task.reward == "progress"
-        start = task.step_start(time=world.times, alive=self.alive, positions=world.positions if progress else None,
+        start = task.step_start(time=world.times, alive=self.alive,
+                                positions=world.positions if task.reward in POSITION_REWARDS else None,
                                 directions=world.target_directions() if progress else None)
         unstable = world.advance(substeps=self.substeps, interval=self.interval, raise_unstable=self.raise_unstable)
         a = world.arrays

@@ -38,7 +38,9 @@ from ..params import MAX_DESIRED_SPEED
 from . import observations as layout
 
 ACTION_MODES = ("relative", "velocity", "residual")
-REWARDS = ("time", "shared", "progress")
+REWARDS = ("time", "shared", "local", "progress")
+#: the rewards that need the agents' positions at the step start
+POSITION_REWARDS = ("local", "progress")
 EXIT_MODES = ("remove", "absorb")
 #: the residual action's heading range: a_heading = 1 turns the desire by this much [rad]
 RESIDUAL_HEADING = 0.5 * math.pi
@@ -123,11 +125,37 @@ def observe_scenes_parallel(crowd, routes, surroundings, sensing, out):
         _observe_scene(np.int64(b), crowd, routes, surroundings, sensing, out)
 
 
+@njit(cache=True)
+def neighbourhood_sums(values, positions, alive, radius, period):
+    """``out[b, i] = sum_j values[b, j]`` over the alive agents j within ``radius`` [m] of alive agent i
+    (i itself included; |x_j - x_i| <= radius, x separations by minimum image when ``period`` > 0),
+    0 for agents not alive: the local shared reward's neighbourhood sum, O(N^2) per scene (B, N)."""
+    n_scenes, n = values.shape
+    out = np.zeros((n_scenes, n))
+    r2 = radius * radius
+    for b in range(n_scenes):
+        for i in range(n):
+            if not alive[b, i]:
+                continue
+            total = 0.0
+            for j in range(n):
+                if not alive[b, j]:
+                    continue
+                dx = positions[b, j, 0] - positions[b, i, 0]
+                if period > 0.0:
+                    dx -= period * np.rint(dx / period)
+                dy = positions[b, j, 1] - positions[b, i, 1]
+                if dx * dx + dy * dy <= r2:
+                    total += values[b, j]
+            out[b, i] = total
+    return out
+
+
 @dataclass(frozen=True)
 class StepStart:
     """What the rewards need from the start of a control step: time [s] of each scene (B,), the
-    agents alive (B, N), and for the progress reward their wrapped positions (B, N, 2) [m] and
-    target directions (B, N, 2)."""
+    agents alive (B, N), for the local and progress rewards their wrapped positions (B, N, 2) [m], for
+    the progress reward their target directions (B, N, 2)."""
 
     time: np.ndarray
     alive: np.ndarray
@@ -231,9 +259,9 @@ class Task:
 
     # ------------------------------------------------------------------ rewards and exits
     def step_start(self, *, time, alive, positions, directions) -> StepStart:
-        progress = self.reward == "progress"
         return StepStart(time=np.asarray(time, float), alive=alive.copy(),
-                         positions=positions if progress else None, directions=directions if progress else None)
+                         positions=positions if self.reward in POSITION_REWARDS else None,
+                         directions=directions if self.reward == "progress" else None)
 
     def outcome(self, start: StepStart, *, time, exit_time, evacuated, positions=None, period=None):
         """Rewards (B, N) and the agents that exited in the step (B, N), from the state after it.
@@ -241,7 +269,10 @@ class Task:
         ``time`` (B,) [s] and ``exit_time`` (B, N) [s], ``evacuated`` (B, N); agents not alive at the
         step start get a zero reward. ``"time"``: minus the time inside during the step (so an agent's
         return is minus its exit time); ``"shared"``: every alive agent gets minus the scene's total
-        time inside; ``"progress"``: the displacement [m] along the target direction."""
+        time inside; ``"local"`` (the local shared reward, a credit assignment between the two):
+        every alive agent gets minus the time inside of the alive agents within its sensing circle
+        (``sensing_radius``) at the step start, itself included; ``"progress"``: the displacement [m]
+        along the target direction."""
         alive = start.alive
         exited = alive & evacuated & (exit_time > start.time[:, None])
         end = np.asarray(time, float)[:, None]
@@ -250,6 +281,9 @@ class Task:
             rewards = -inside
         elif self.reward == "shared":
             rewards = np.where(alive, -inside.sum(axis=1, keepdims=True), 0.0)
+        elif self.reward == "local":
+            rewards = -neighbourhood_sums(inside, start.positions, alive, self.sensing_radius,
+                                          float(period) if period and np.isfinite(period) else 0.0)
         else:
             moved = positions - start.positions
             moved[..., 0] = minimum_image_x(moved[..., 0], period=period)

@@ -19,11 +19,12 @@ from .parallel import build_neighbor_list_parallel, forces_kick_drift_parallel, 
     total_forces_parallel
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def compute_forces(state, lists, partial, dissipative, crossing_dt):
     """F into ``state.bodies.f`` [N]: every term (``dissipative`` True) or the conservative ones only
     (the split integrators). ``crossing_dt`` > 0 [s]: check the drift that led here for wall
-    crossings. Returns ``(code, pedestrian, wall)`` of the guards."""
+    crossings. Returns ``(code, pedestrian, wall)`` of the guards. (Inlined: a call that passes
+    the whole state costs its ~40 arrays' reference counts, a fixed cost a sparse scene's pass felt.)"""
     if partial is not None:
         return total_forces_parallel(state.bodies, state.desire, state.routes, state.boundary, state.model,
                                      state.guards, lists, partial, dissipative, crossing_dt)
@@ -47,7 +48,7 @@ def _kick_and_drift_serial(bodies, h, dt, check_speed, max_speed2, drift):
     return kick_drift_rows(0, bodies.x.shape[0], bodies, h, dt, check_speed, max_speed2, drift)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def forces_and_closing_kick(state, lists, partial, dt, max_speed2, open_next, drift):
     """Velocity Verlet's close: the forces of the new positions (wall crossings of the drift of
     ``dt`` [s] checked), the closing half kick and, on several cores with ``open_next``, already the

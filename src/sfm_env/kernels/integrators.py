@@ -85,7 +85,7 @@ def verlet_open(bodies, dt, max_speed2, drift, partial, opened, moved_in_pass):
     return kick_and_drift(bodies, 0.5 * dt, dt, False, max_speed2, drift, partial)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def verlet_close(state, lists, partial, dt, max_speed2, open_next, drift):
     """Forces of the new positions (wall crossings of the drift checked), closing half kick and, on
     several cores with ``open_next``, the next step's opening. Returns ``(code, pedestrian, wall,
