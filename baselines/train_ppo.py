@@ -41,13 +41,20 @@ def build(args):
 
     from sfm_env.rl.sb3 import sb3_vec_env
 
+    extra = {"team_spirit": args.team_spirit} if args.reward == "team" else {}
     vec = sfm_env.make_vec(task=args.task, num_envs=args.scenes, seed=0, action_mode=PPO_ACTION_MODE,
-                           reward=args.reward)
+                           reward=args.reward, **extra)
     venv = VecNormalize(sb3_vec_env(vec), norm_obs=True, norm_reward=True, gamma=args.gamma)
     model = PPO("MlpPolicy", venv, n_steps=args.n_steps, batch_size=args.batch_size, n_epochs=args.epochs,
                 learning_rate=args.learning_rate, gamma=args.gamma, gae_lambda=0.95, clip_range=0.2,
                 ent_coef=0.0, seed=args.seed, device="cpu",
                 policy_kwargs=dict(net_arch=[64, 64], log_std_init=args.log_std_init), verbose=0)
+    if args.start_speed is not None:  # the mean action starts at a constant speed instead of the SFM
+        import torch
+
+        v_d = float(np.max(vec.template.task.default_speed))
+        with torch.no_grad():
+            model.policy.action_net.bias[0] = args.start_speed / v_d - 1.0  # residual: v_d (1 + a_speed)
     return model, venv
 
 
@@ -121,9 +128,14 @@ def train(args) -> dict:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", choices=task_names(), default="stiff")
-    ap.add_argument("--reward", choices=("shared", "local", "time"), default="shared",
-                    help="shared: the crowd's time inside; local: the time inside within the sensing circle "
-                         "(local shared reward); time: one's own (selfish)")
+    ap.add_argument("--reward", choices=("shared", "team", "local", "time"), default="shared",
+                    help="shared: the crowd's time inside; team: (1 - tau) own + tau crowd / N (--team-spirit); "
+                         "local: the time inside within the sensing circle (local shared reward); time: one's own "
+                         "(selfish)")
+    ap.add_argument("--team-spirit", type=float, default=0.5, help="tau of --reward team, in [0, 1]")
+    ap.add_argument("--start-speed", type=float, default=None,
+                    help="m/s: start the mean action at this constant speed (e.g. the best constant chosen on the "
+                         "validation seeds) instead of the plain SFM (residual action 0)")
     ap.add_argument("--decisions", type=float, default=20e6, help="agent decisions of training (SB3 timesteps)")
     ap.add_argument("--scenes", type=int, default=4, help="scenes stepped together (B); slots = B x 225")
     ap.add_argument("--n-steps", type=int, default=32, help="control steps per slot per rollout")

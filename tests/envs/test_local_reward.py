@@ -71,3 +71,24 @@ def test_the_vector_env_trains_on_the_local_reward_and_its_returns_lie_between_s
 def test_an_unknown_reward_is_refused_with_the_choices():
     with pytest.raises(ValueError, match="local"):
         task_of("nearby")
+
+
+def test_the_team_reward_mixes_the_own_time_and_the_crowds_mean():
+    alive = np.array([[True, True, True, True, True, False]])
+    positions = np.zeros((1, 6, 2))
+    own = outcome("time", positions, alive)
+    shared = outcome("shared", positions, alive)
+    for tau in (0.0, 0.3, 1.0):
+        task = task_of("team")
+        task.team_spirit = tau
+        start = StepStart(time=np.zeros(1), alive=alive, positions=None, directions=None)
+        exit_time = np.full(alive.shape, np.inf)
+        exit_time[0, 0] = 0.04
+        team, _ = task.outcome(start, time=np.array([0.1]), exit_time=exit_time, evacuated=np.isfinite(exit_time))
+        assert np.allclose(team[0], (1 - tau) * own + tau * shared / 6)
+
+
+@pytest.mark.parametrize("tau", [-0.1, 1.5, float("nan")])
+def test_a_team_spirit_outside_zero_one_is_refused(tau):
+    with pytest.raises(ValueError, match="team_spirit"):
+        sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=1, n_pedestrians=6, reward="team", team_spirit=tau)

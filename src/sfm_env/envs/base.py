@@ -79,7 +79,9 @@ DOCSTRING_TEMPLATE = """
     ``"time"``: minus the time [s] spent inside during the step (-control_interval, or less in the
     exit step; 0 after exit), so an agent's return is minus its exit time. ``"shared"``: every
     agent gets minus the crowd's total time inside during the step (about -n_inside x
-    control_interval). ``"local"`` (the local shared reward): every agent gets minus the total time
+    control_interval). ``"team"`` (team spirit): ``(1 - tau)`` x one's own ``"time"`` reward plus ``tau``
+    x the crowd's ``"shared"`` reward divided by the pedestrian count, ``tau = team_spirit`` (default
+    0.5). ``"local"`` (the local shared reward): every agent gets minus the total time
     inside of the agents within its sensing circle (``sensing_radius``) at the step start, itself
     included. ``"progress"``: the displacement [m] along the direction to the target during the step.
 
@@ -109,7 +111,7 @@ DOCSTRING_TEMPLATE = """
     default the policy's ``action_mode`` attribute if it has one, else the env's ``action_mode``),
     ``render_mode`` (``"rgb_array"``, ``"human"``), ``action_mode``, ``exit_mode``, ``reward``
     (default ``"{reward}"``), ``n_neighbors`` (at most ``sfm_env.envs.task.MAX_NEIGHBORS`` = 256),
-    ``sensing_radius``, ``max_desired_speed`` (v_max, default 2 x the largest v_d), ``on_unstable``,
+    ``sensing_radius``, ``team_spirit`` (the ``"team"`` reward's weight in [0, 1]), ``max_desired_speed`` (v_max, default 2 x the largest v_d), ``on_unstable``,
     ``color_by`` (``"speed"`` or ``"contacts"``), ``seed`` (first reset).
 """
 
@@ -137,7 +139,7 @@ class SFMParallelEnv(ParallelEnv):
                  integrator: str = "velocity_verlet", max_cycles: int | None = None, render_mode: str | None = None,
                  action_mode: str = "relative", reward: str | None = None, exit_mode: str = "remove",
                  n_neighbors: int = 6, sensing_radius: float = 3.0, max_desired_speed: float | None = None,
-                 color_by: str = "speed", seed: int = 0, parallel: bool | str = False, on_unstable: str = "raise",
+                 team_spirit: float = 0.5, color_by: str = "speed", seed: int = 0, parallel: bool | str = False, on_unstable: str = "raise",
                  skin: float | str | None = None, controlled: int | float | list | None = None,
                  background: Policy | None = None, background_action_mode: str | None = None, **scene_options):
         self.control_interval = require_at_most(
@@ -190,7 +192,8 @@ class SFMParallelEnv(ParallelEnv):
         def task_with(mode):
             return Task(scene, speed_limit=probe.max_speed, action_mode=mode,
                         reward=self.default_reward if reward is None else reward, exit_mode=exit_mode,
-                        n_neighbors=n_neighbors, sensing_radius=sensing_radius, max_desired_speed=max_desired_speed)
+                        n_neighbors=n_neighbors, sensing_radius=sensing_radius, max_desired_speed=max_desired_speed,
+                        team_spirit=team_spirit)
 
         self.task = task_with(action_mode)
         #: the policy driving the pedestrians that are not agents (None: the plain SFM desire force)

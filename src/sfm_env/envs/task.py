@@ -31,14 +31,15 @@ import numpy as np
 from gymnasium import spaces
 from numba import njit, prange
 
-from ..errors import InvalidParameter, require_at_most, require_choice, require_integer, require_positive
+from ..errors import InvalidParameter, require_at_most, require_choice, require_integer, require_non_negative, \
+    require_positive
 from ..geometry import dot2, minimum_image_x
 from ..kernels.ieee_math import norm_of
 from ..params import MAX_DESIRED_SPEED
 from . import observations as layout
 
 ACTION_MODES = ("relative", "velocity", "residual")
-REWARDS = ("time", "shared", "local", "progress")
+REWARDS = ("time", "shared", "team", "local", "progress")
 #: the rewards that need the agents' positions at the step start
 POSITION_REWARDS = ("local", "progress")
 EXIT_MODES = ("remove", "absorb")
@@ -183,9 +184,11 @@ class Task:
 
     def __init__(self, scene, *, speed_limit: float, action_mode: str = "relative", reward: str = "time",
                  exit_mode: str = "remove", n_neighbors: int = 6, sensing_radius: float = 3.0,
-                 max_desired_speed: float | None = None):
+                 max_desired_speed: float | None = None, team_spirit: float = 0.5):
         self.action_mode = require_choice("action_mode", action_mode, ACTION_MODES)
         self.reward = require_choice("reward", reward, REWARDS)
+        self.team_spirit = require_at_most("team_spirit", require_non_negative("team_spirit", team_spirit), 1.0,
+                                           "", "a weight in [0, 1]: 0 the own time, 1 the crowd's")
         self.exit_mode = require_choice("exit_mode", exit_mode, EXIT_MODES)
         self.n_neighbors = require_integer("n_neighbors", n_neighbors, minimum=0)
         require_at_most("n_neighbors", self.n_neighbors, MAX_NEIGHBORS, "", "sfm_env.envs.task.MAX_NEIGHBORS: "
@@ -269,7 +272,9 @@ class Task:
         ``time`` (B,) [s] and ``exit_time`` (B, N) [s], ``evacuated`` (B, N); agents not alive at the
         step start get a zero reward. ``"time"``: minus the time inside during the step (so an agent's
         return is minus its exit time); ``"shared"``: every alive agent gets minus the scene's total
-        time inside; ``"local"`` (the local shared reward, a credit assignment between the two):
+        time inside; ``"team"`` (team spirit, Durugkar, Liebman & Stone 2020):
+        ``(1 - tau) r_time + tau r_shared / N`` with ``tau = team_spirit`` and N the scene's
+        pedestrians (tau = 0: "time"; tau = 1: "shared" / N); ``"local"`` (the local shared reward, a credit assignment between the two):
         every alive agent gets minus the time inside of the alive agents within its sensing circle
         (``sensing_radius``) at the step start, itself included; ``"progress"``: the displacement [m]
         along the target direction."""
@@ -281,6 +286,9 @@ class Task:
             rewards = -inside
         elif self.reward == "shared":
             rewards = np.where(alive, -inside.sum(axis=1, keepdims=True), 0.0)
+        elif self.reward == "team":
+            crowd = inside.sum(axis=1, keepdims=True) / inside.shape[1]
+            rewards = np.where(alive, -((1.0 - self.team_spirit) * inside + self.team_spirit * crowd), 0.0)
         elif self.reward == "local":
             rewards = -neighbourhood_sums(inside, start.positions, alive, self.sensing_radius,
                                           float(period) if period and np.isfinite(period) else 0.0)
