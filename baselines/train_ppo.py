@@ -42,6 +42,8 @@ def build(args):
     from sfm_env.rl.sb3 import sb3_vec_env
 
     extra = {"team_spirit": args.team_spirit} if args.reward == "team" else {}
+    if args.reward == "crowd":  # paid until the scene ends, to those out too: the slots absorb
+        extra["exit_mode"] = "absorb"
     vec = sfm_env.make_vec(task=args.task, num_envs=args.scenes, seed=0, action_mode=PPO_ACTION_MODE,
                            reward=args.reward, **extra)
     venv = VecNormalize(sb3_vec_env(vec), norm_obs=True, norm_reward=True, gamma=args.gamma)
@@ -128,8 +130,9 @@ def train(args) -> dict:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", choices=task_names(), default="stiff")
-    ap.add_argument("--reward", choices=("shared", "team", "local", "time"), default="shared",
-                    help="shared: the crowd's time inside; team: (1 - tau) own + tau crowd / N (--team-spirit); "
+    ap.add_argument("--reward", choices=("shared", "crowd", "team", "local", "time"), default="shared",
+                    help="shared: the crowd's time inside while one is in; crowd: the same to everyone until the "
+                         "scene ends (absorbing exits); team: (1 - tau) own + tau crowd / N (--team-spirit); "
                          "local: the time inside within the sensing circle (local shared reward); time: one's own "
                          "(selfish)")
     ap.add_argument("--team-spirit", type=float, default=0.5, help="tau of --reward team, in [0, 1]")

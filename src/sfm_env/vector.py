@@ -308,7 +308,10 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
     float32. With B = 1 and ``exit_mode="remove"`` an episode equals the PettingZoo env's bit for bit.
 
     Slots: an agent that exits is ``terminated`` in that step; its slot then stays dead until its
-    scene ends - ``infos["alive"]`` False, reward 0, observation frozen (mask it). A scene ends when
+    scene ends - ``infos["alive"]`` False, reward 0, observation frozen (mask it). With the env's
+    ``exit_mode="absorb"`` it is not terminated: every slot of a scene terminates (or truncates)
+    together when the scene ends, as in the PettingZoo env, and a dead slot's reward is the task's
+    for an agent that is out (0, or the crowd's for ``reward="crowd"``). A scene ends when
     nobody in it is alive, or at ``max_cycles`` (alive slots ``truncated``), or when a step blows up
     (``infos["unstable"][b]``; alive slots truncated). ``metadata["autoreset_mode"]`` is
     ``SAME_STEP``: an ended scene is reset within the step - the returned observations of its slots
@@ -409,8 +412,12 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
         infos = {"alive": learners_alive.ravel().copy(),
                  "exit_time": self._slots(self.batch.arrays["exits.exit_time"]).ravel().copy(),
                  "unstable": unstable, "seeds": self.seeds.copy()}
-        terminations = self._slots(out.exited).ravel().copy()
-        truncations = (learners_alive & out.truncated[:, None]).ravel()
+        if self.task.exit_mode == "absorb":  # every slot of a scene ends with it
+            terminations = np.repeat(out.learners_out, self.n_agents)
+            truncations = np.repeat(out.truncated & ~out.learners_out, self.n_agents)
+        else:
+            terminations = self._slots(out.exited).ravel().copy()
+            truncations = (learners_alive & out.truncated[:, None]).ravel()
         rewards = self._slots(out.rewards).ravel().astype(np.float32)
         observations = self._slots(out.observations).reshape(self.num_envs, -1).copy()
         if ended.any():

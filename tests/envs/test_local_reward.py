@@ -92,3 +92,18 @@ def test_the_team_reward_mixes_the_own_time_and_the_crowds_mean():
 def test_a_team_spirit_outside_zero_one_is_refused(tau):
     with pytest.raises(ValueError, match="team_spirit"):
         sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=1, n_pedestrians=6, reward="team", team_spirit=tau)
+
+
+def test_the_crowd_reward_pays_everyone_the_crowds_time_and_needs_absorbing_exits():
+    alive = np.array([[True, True, False, True, True, True]])  # agent 2 left in an earlier step
+    positions = np.zeros((1, 6, 2))
+    task = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=1, n_pedestrians=6, reward="crowd",
+                            exit_mode="absorb").control.task
+    start = StepStart(time=np.zeros(1), alive=alive, positions=None, directions=None)
+    exit_time = np.full(alive.shape, np.inf)
+    exit_time[0, 0] = 0.04
+    exit_time[0, 2] = -1.0
+    crowd, _ = task.outcome(start, time=np.array([0.1]), exit_time=exit_time, evacuated=np.isfinite(exit_time))
+    assert np.allclose(crowd[0], -(0.04 + 4 * 0.1))  # the same for all, the one out included
+    with pytest.raises(ValueError, match="absorb"):
+        task_of("crowd")

@@ -56,6 +56,38 @@ def test_one_scene_vector_env_equals_the_pettingzoo_env_bit_for_bit(reward, acti
     assert exits > 5
 
 
+@pytest.mark.parametrize("reward", ["crowd", "time"])
+def test_absorbing_vector_env_equals_the_absorbing_pettingzoo_env(reward):
+    """exit_mode="absorb": every slot stays until its scene ends (the PettingZoo env's agents stay in
+    env.agents), rewards of those out as the task pays them (the crowd's with reward="crowd")."""
+    kwargs = dict(ROOM, reward=reward, exit_mode="absorb", max_cycles=60)
+    env = pettingzoo.make("parallel", "sfm_env/Bottleneck-v0", **kwargs)
+    vec = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=1, **kwargs)
+    env.reset(seed=5)
+    vec.reset(seed=5)
+    rng = np.random.default_rng(2)
+    out_rewards, out_before = [], set()
+    while env.agents:
+        actions = varied_actions(rng, env)
+        obs, rew, term, trunc, infos = env.step({a: actions[env.agent_index[a]] for a in env.agents})
+        vobs, vrew, vterm, vtrunc, vinfo = vec.step(actions)
+        if vinfo.get("_final_obs", np.zeros(1, bool)).any():
+            vobs = vinfo["final_obs"]
+        for name in obs:
+            i = env.agent_index[name]
+            assert np.array_equal(obs[name], vobs[i]) and rew[name] == vrew[i]
+            assert term[name] == vterm[i] and trunc[name] == vtrunc[i]
+            if name in out_before:  # out before this step
+                out_rewards.append(rew[name])
+        out_before = {name for name in obs if not infos[name]["alive"]}
+        assert len(set(term.values())) == 1 and len(set(trunc.values())) == 1  # everyone ends together
+    assert out_rewards  # someone left before the end
+    if reward == "crowd":
+        assert min(out_rewards) < 0.0  # those out still pay the crowd's time
+    else:
+        assert set(out_rewards) == {0.0}
+
+
 def test_slots_autoreset_and_alive_mask():
     vec = sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=3, max_cycles=40, n_pedestrians=16, desired_speed=3.0)
     obs, info = vec.reset(seed=0)

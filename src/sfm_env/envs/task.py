@@ -39,7 +39,9 @@ from ..params import MAX_DESIRED_SPEED
 from . import observations as layout
 
 ACTION_MODES = ("relative", "velocity", "residual")
-REWARDS = ("time", "shared", "team", "local", "progress")
+REWARDS = ("time", "shared", "crowd", "team", "local", "progress")
+#: rewards paid to every agent until the episode ends, out or not: they need ``exit_mode="absorb"``
+WHOLE_EPISODE_REWARDS = ("crowd",)
 #: the rewards that need the agents' positions at the step start
 POSITION_REWARDS = ("local", "progress")
 EXIT_MODES = ("remove", "absorb")
@@ -187,9 +189,13 @@ class Task:
                  max_desired_speed: float | None = None, team_spirit: float = 0.5):
         self.action_mode = require_choice("action_mode", action_mode, ACTION_MODES)
         self.reward = require_choice("reward", reward, REWARDS)
+        self.exit_mode = require_choice("exit_mode", exit_mode, EXIT_MODES)
+        if self.reward in WHOLE_EPISODE_REWARDS and self.exit_mode != "absorb":
+            raise InvalidParameter(f"reward={self.reward!r} pays every agent until the episode ends, including those "
+                                   f"out: it needs exit_mode='absorb' (got {self.exit_mode!r}; with 'remove' an agent "
+                                   f"that left receives nothing, which is reward='shared')")
         self.team_spirit = require_at_most("team_spirit", require_non_negative("team_spirit", team_spirit), 1.0,
                                            "", "a weight in [0, 1]: 0 the own time, 1 the crowd's")
-        self.exit_mode = require_choice("exit_mode", exit_mode, EXIT_MODES)
         self.n_neighbors = require_integer("n_neighbors", n_neighbors, minimum=0)
         require_at_most("n_neighbors", self.n_neighbors, MAX_NEIGHBORS, "", "sfm_env.envs.task.MAX_NEIGHBORS: "
                         "each neighbour is 5 floats per agent; more than the sensing circle holds")
@@ -272,7 +278,10 @@ class Task:
         ``time`` (B,) [s] and ``exit_time`` (B, N) [s], ``evacuated`` (B, N); agents not alive at the
         step start get a zero reward. ``"time"``: minus the time inside during the step (so an agent's
         return is minus its exit time); ``"shared"``: every alive agent gets minus the scene's total
-        time inside; ``"team"`` (team spirit, Durugkar, Liebman & Stone 2020):
+        time inside (so its return counts the crowd only until its own exit: leaving early pays);
+        ``"crowd"`` (with ``exit_mode="absorb"``): every agent, in or out, gets minus the scene's total
+        time inside, so every agent's return is minus the crowd's total time inside (minus the sum of
+        the exit times), the evacuation objective itself; ``"team"`` (team spirit, Durugkar, Liebman & Stone 2020):
         ``(1 - tau) r_time + tau r_shared / N`` with ``tau = team_spirit`` and N the scene's
         pedestrians (tau = 0: "time"; tau = 1: "shared" / N); ``"local"`` (the local shared reward, a credit assignment between the two):
         every alive agent gets minus the time inside of the alive agents within its sensing circle
@@ -286,6 +295,8 @@ class Task:
             rewards = -inside
         elif self.reward == "shared":
             rewards = np.where(alive, -inside.sum(axis=1, keepdims=True), 0.0)
+        elif self.reward == "crowd":
+            rewards = np.broadcast_to(-inside.sum(axis=1, keepdims=True), inside.shape).copy()
         elif self.reward == "team":
             crowd = inside.sum(axis=1, keepdims=True) / inside.shape[1]
             rewards = np.where(alive, -((1.0 - self.team_spirit) * inside + self.team_spirit * crowd), 0.0)
