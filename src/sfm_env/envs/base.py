@@ -79,11 +79,13 @@ DOCSTRING_TEMPLATE = """
     ``"time"``: minus the time [s] spent inside during the step (-control_interval, or less in the
     exit step; 0 after exit), so an agent's return is minus its exit time. ``"shared"``: every
     agent gets minus the crowd's total time inside during the step (about -n_inside x
-    control_interval). ``"team"`` (team spirit): ``(1 - tau)`` x one's own ``"time"`` reward plus ``tau``
-    x the crowd's ``"shared"`` reward divided by the pedestrian count, ``tau = team_spirit`` (default
-    0.5). ``"local"`` (the local shared reward): every agent gets minus the total time
-    inside of the agents within its sensing circle (``sensing_radius``) at the step start, itself
-    included. ``"progress"``: the displacement [m] along the direction to the target during the step.
+    control_interval; nothing once it is out, so its return counts the crowd until its own exit).
+    ``"crowd"`` (needs ``exit_mode="absorb"``): the same paid to every agent, in or out, until the
+    episode ends, so every agent's return is minus the crowd's total time inside. ``"team"`` (team
+    spirit): ``(1 - tau)`` x one's own ``"time"`` reward plus ``tau`` x the ``"shared"`` reward divided by
+    the pedestrian count, ``tau = team_spirit`` (default 0.5). ``"local"`` (the local shared reward):
+    every agent gets minus the total time inside of the agents within its sensing circle
+    (``sensing_radius``) at the step start, itself included. ``"progress"``: the displacement [m] along the direction to the target during the step.
 
     ## Episode
     ``exit_mode="remove"`` (default): an agent whose centre crosses an exit is ``terminated`` in that
