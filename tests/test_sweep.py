@@ -176,6 +176,18 @@ def test_command_line_arguments_run_a_sweep(tmp_path, capsys):
     assert "2 runs (0 failed)" in capsys.readouterr().out
 
 
+def test_one_seed_on_the_command_line_is_a_list_of_one_and_a_zero_count_says_how(tmp_path):
+    import argparse
+
+    parser = add_sweep_arguments(argparse.ArgumentParser())
+    base = ["--experiment", "evacuation", "--grid", "desired_speed=3", "--set", "n_pedestrians=4", "--set", "t_max=20",
+            "--out", str(tmp_path), "--workers", "1", "--no-progress"]
+    rows = run_sweep_from_args(parser.parse_args(base + ["--seeds", "3,"]))
+    assert [r["seed"] for r in rows] == [3]
+    with pytest.raises(ValueError, match="--seeds 0,"):
+        run_sweep_from_args(parser.parse_args(base + ["--seeds", "0"]))
+
+
 # ---------------------------------------------------------------------------- damaged results, two sweeps
 @pytest.mark.parametrize("damage", ["truncated", "empty", "not json", "foreign run", "other experiment", "list"])
 def test_a_damaged_result_file_is_quarantined_named_and_redone(tmp_path, damage):

@@ -508,7 +508,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
                         help="a swept argument and its values (repeat for a product grid), e.g. desired_speed=2,4,6")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="fixed",
                         help="an argument fixed for every run, e.g. t_max=200")
-    parser.add_argument("--seeds", default="1", help="a count n (seeds 0..n-1) or a comma list, e.g. 0,5,7")
+    parser.add_argument("--seeds", default="1", help="a count n (seeds 0..n-1) or a comma list, e.g. 0,5,7 (one seed: 4,)")
     parser.add_argument("--out", required=True, help="output directory (per-run files and results.csv)")
     parser.add_argument("--backend", choices=BACKENDS, default="process")
     parser.add_argument("--scheduler", default=None, help="dask scheduler address tcp://host:port (backend dask)")
@@ -523,9 +523,12 @@ def run_sweep_from_args(args: argparse.Namespace) -> list[dict]:
     grid = dict(_parse_assignment(g, many=True) for g in args.grid)
     fixed = dict(_parse_assignment(f, many=False) for f in args.fixed)
     try:
-        seeds = [int(s) for s in args.seeds.split(",")] if "," in args.seeds else int(args.seeds)
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()] if "," in args.seeds else int(args.seeds)
     except ValueError:
         raise InvalidParameter(f"--seeds takes a count n or a comma list of seeds, got {args.seeds!r}") from None
+    if seeds == 0:
+        raise InvalidParameter("--seeds 0 is a count of no seeds; for the single seed 0 write --seeds 0, "
+                               "(a comma list of one)")
     rows = sweep(experiment=args.experiment, grid=grid, seeds=seeds, out_dir=args.out, fixed=fixed,
                  backend=args.backend, workers=args.workers, scheduler=args.scheduler,
                  trajectories=args.trajectories, progress=not args.no_progress)
