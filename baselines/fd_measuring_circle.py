@@ -27,18 +27,20 @@ from _common import ensure_importable
 ensure_importable()
 
 import sfm_env  # noqa: E402
-from sfm_env.geometry import minimum_image_x  # noqa: E402
+from sfm_env.analysis.flow import LOCAL_DENSITY, local_density_and_flow  # noqa: E402
 from sfm_env.scenarios.corridor import LENGTH, WIDTH  # noqa: E402
 
 
 def circle_scan_density(positions: np.ndarray, *, length: float, centre_y: float, radius: float = 1.0,
                         samples: int = 560) -> float:
-    """rho_scan [p/m^2]: the mean count within ``radius`` [m] of (x0, centre_y), x0 over ``samples``
-    points of the period ``length`` [m], over the circle's area."""
-    x0 = np.arange(samples) * (length / samples)
-    dx = minimum_image_x(positions[None, :, 0] - x0[:, None], period=length)
-    inside = dx * dx + (positions[None, :, 1] - centre_y) ** 2 <= radius * radius
-    return float(inside.sum(axis=1).mean() / (np.pi * radius * radius))
+    """rho_scan [p/m^2]: the measurement's own circle (:func:`sfm_env.analysis.flow.local_density_and_flow`)
+    over ``samples`` copies of ``positions`` shifted along the period ``length`` [m], i.e. the mean count
+    within ``radius`` [m] of (x0, centre_y) over x0, over the circle's area."""
+    shifts = np.arange(samples) * (length / samples)
+    snapshots = [positions - np.array([x0, 0.0]) for x0 in shifts]
+    local = local_density_and_flow(positions=snapshots, velocities=[np.zeros_like(positions)] * samples,
+                                   centre=(0.0, centre_y), radius=radius, periodic_x=length)
+    return float(local[LOCAL_DENSITY])
 
 
 def main(argv=None) -> list[dict]:

@@ -85,7 +85,8 @@ DOCSTRING_TEMPLATE = """
     spirit): ``(1 - tau)`` x one's own ``"time"`` reward plus ``tau`` x the ``"shared"`` reward divided by
     the pedestrian count, ``tau = team_spirit`` (default 0.5). ``"local"`` (the local shared reward):
     every agent gets minus the total time inside of the agents within its sensing circle
-    (``sensing_radius``) at the step start, itself included. ``"progress"``: the displacement [m] along the direction to the target during the step.
+    (``sensing_radius``) at the step start, itself included. ``"progress"``: the displacement [m]
+    along the direction to the target during the step.
 
     ## Episode
     ``exit_mode="remove"`` (default): an agent whose centre crosses an exit is ``terminated`` in that
@@ -113,7 +114,8 @@ DOCSTRING_TEMPLATE = """
     default the policy's ``action_mode`` attribute if it has one, else the env's ``action_mode``),
     ``render_mode`` (``"rgb_array"``, ``"human"``), ``action_mode``, ``exit_mode``, ``reward``
     (default ``"{reward}"``), ``n_neighbors`` (at most ``sfm_env.envs.task.MAX_NEIGHBORS`` = 256),
-    ``sensing_radius``, ``team_spirit`` (the ``"team"`` reward's weight in [0, 1]), ``max_desired_speed`` (v_max, default 2 x the largest v_d), ``on_unstable``,
+    ``sensing_radius``, ``team_spirit`` (the ``"team"`` reward's weight in [0, 1]),
+    ``max_desired_speed`` (v_max, default 2 x the largest v_d), ``on_unstable``,
     ``color_by`` (``"speed"`` or ``"contacts"``), ``seed`` (first reset).
 """
 
@@ -141,7 +143,8 @@ class SFMParallelEnv(ParallelEnv):
                  integrator: str = "velocity_verlet", max_cycles: int | None = None, render_mode: str | None = None,
                  action_mode: str = "relative", reward: str | None = None, exit_mode: str = "remove",
                  n_neighbors: int = 6, sensing_radius: float = 3.0, max_desired_speed: float | None = None,
-                 team_spirit: float = 0.5, color_by: str = "speed", seed: int = 0, parallel: bool | str = False, on_unstable: str = "raise",
+                 team_spirit: float = 0.5, color_by: str = "speed", seed: int = 0, parallel: bool | str = False,
+                 on_unstable: str = "raise",
                  skin: float | str | None = None, controlled: int | float | list | None = None,
                  background: Policy | None = None, background_action_mode: str | None = None, **scene_options):
         self.control_interval = require_at_most(

@@ -35,7 +35,6 @@ import numpy as np
 
 from ..errors import SimulationUnstable
 from .crowd import background_actions, merged_desire
-from .task import POSITION_REWARDS
 
 
 class OneScene:
@@ -184,14 +183,14 @@ class ControlStep:
         i)`` naming a pedestrian in error messages."""
         task, world = self.task, self.world
         self.set_desire(values, given & self.alive, name_of)
-        progress = task.reward == "progress"
         start = task.step_start(time=world.times, alive=self.alive,
-                                positions=world.positions if task.reward in POSITION_REWARDS else None,
-                                directions=world.target_directions() if progress else None)
+                                positions=world.positions if task.needs_start_positions else None,
+                                directions=world.target_directions() if task.needs_start_directions else None)
         unstable = world.advance(substeps=self.substeps, interval=self.interval, raise_unstable=self.raise_unstable)
         a = world.arrays
         rewards, exited = task.outcome(start, time=world.times, exit_time=a["exits.exit_time"],
-                                       evacuated=a["exits.evacuated"], positions=world.positions if progress else None,
+                                       evacuated=a["exits.evacuated"],
+                                       positions=world.positions if task.reward == "progress" else None,
                                        period=world.boundary.period)
         observations = self.observe()
         observations[~self.alive] = self.last[~self.alive]  # frozen once out

@@ -34,6 +34,7 @@ from numba import njit, prange
 from ..errors import InvalidParameter, require_at_most, require_choice, require_integer, require_non_negative, \
     require_positive
 from ..geometry import dot2, minimum_image_x
+from ..kernels.geometry import minimum_image
 from ..kernels.ieee_math import norm_of
 from ..params import MAX_DESIRED_SPEED
 from . import observations as layout
@@ -144,9 +145,7 @@ def neighbourhood_sums(values, positions, alive, radius, period):
             for j in range(n):
                 if not alive[b, j]:
                     continue
-                dx = positions[b, j, 0] - positions[b, i, 0]
-                if period > 0.0:
-                    dx -= period * np.rint(dx / period)
+                dx = minimum_image(positions[b, j, 0] - positions[b, i, 0], period)
                 dy = positions[b, j, 1] - positions[b, i, 1]
                 if dx * dx + dy * dy <= r2:
                     total += values[b, j]
@@ -267,10 +266,20 @@ class Task:
         return out
 
     # ------------------------------------------------------------------ rewards and exits
+    @property
+    def needs_start_positions(self) -> bool:
+        """Whether the reward reads the positions at the step start (the local and progress rewards)."""
+        return self.reward in POSITION_REWARDS
+
+    @property
+    def needs_start_directions(self) -> bool:
+        """Whether the reward reads the target directions at the step start (the progress reward)."""
+        return self.reward == "progress"
+
     def step_start(self, *, time, alive, positions, directions) -> StepStart:
-        return StepStart(time=np.asarray(time, float), alive=alive.copy(),
-                         positions=positions if self.reward in POSITION_REWARDS else None,
-                         directions=directions if self.reward == "progress" else None)
+        """The :class:`StepStart` of a control step; ``positions`` and ``directions`` are given (else
+        None) as :attr:`needs_start_positions` / :attr:`needs_start_directions` say."""
+        return StepStart(time=np.asarray(time, float), alive=alive.copy(), positions=positions, directions=directions)
 
     def outcome(self, start: StepStart, *, time, exit_time, evacuated, positions=None, period=None):
         """Rewards (B, N) and the agents that exited in the step (B, N), from the state after it.
@@ -281,25 +290,26 @@ class Task:
         time inside (so its return counts the crowd only until its own exit: leaving early pays);
         ``"crowd"`` (with ``exit_mode="absorb"``): every agent, in or out, gets minus the scene's total
         time inside, so every agent's return is minus the crowd's total time inside (minus the sum of
-        the exit times), the evacuation objective itself; ``"team"`` (team spirit, Durugkar, Liebman & Stone 2020):
-        ``(1 - tau) r_time + tau r_shared / N`` with ``tau = team_spirit`` and N the scene's
-        pedestrians (tau = 0: "time"; tau = 1: "shared" / N); ``"local"`` (the local shared reward, a credit assignment between the two):
-        every alive agent gets minus the time inside of the alive agents within its sensing circle
-        (``sensing_radius``) at the step start, itself included; ``"progress"``: the displacement [m]
-        along the target direction."""
+        the exit times), the evacuation objective itself; ``"team"`` (team spirit, Durugkar, Liebman
+        & Stone 2020): ``(1 - tau) r_time + tau r_shared / N`` with ``tau = team_spirit`` and N the
+        scene's pedestrians (tau = 0: "time"; tau = 1: "shared" / N); ``"local"`` (the local shared
+        reward): every alive agent gets minus the time inside of the alive agents within its sensing
+        circle (``sensing_radius``) at the step start, itself included; ``"progress"``: the
+        displacement [m] along the target direction."""
         alive = start.alive
         exited = alive & evacuated & (exit_time > start.time[:, None])
         end = np.asarray(time, float)[:, None]
         inside = np.where(alive, np.minimum(np.where(exited, exit_time, end), end) - start.time[:, None], 0.0)
+        crowd = inside.sum(axis=1, keepdims=True)  # the scene's total time inside during the step (B, 1)
         if self.reward == "time":
             rewards = -inside
         elif self.reward == "shared":
-            rewards = np.where(alive, -inside.sum(axis=1, keepdims=True), 0.0)
+            rewards = np.where(alive, -crowd, 0.0)
         elif self.reward == "crowd":
-            rewards = np.broadcast_to(-inside.sum(axis=1, keepdims=True), inside.shape).copy()
+            rewards = np.broadcast_to(-crowd, inside.shape).copy()
         elif self.reward == "team":
-            crowd = inside.sum(axis=1, keepdims=True) / inside.shape[1]
-            rewards = np.where(alive, -((1.0 - self.team_spirit) * inside + self.team_spirit * crowd), 0.0)
+            tau = self.team_spirit
+            rewards = np.where(alive, -((1.0 - tau) * inside + tau * crowd / inside.shape[1]), 0.0)
         elif self.reward == "local":
             rewards = -neighbourhood_sums(inside, start.positions, alive, self.sensing_radius,
                                           float(period) if period and np.isfinite(period) else 0.0)
