@@ -1,12 +1,13 @@
-"""What each term of the validated set buys on the test runs (docs/validation.md, "Ablation").
+"""What each term of the validated set buys, on the test runs and the bottleneck (docs/validation.md, "Ablation").
 
     python baselines/ablation_validated.py [--seeds 0 1] [--out docs/validation/ablation.json]
 
 Each variant is ``SFMParams.validated()`` with one term switched back to the paper's model:
 ``lambda = 1`` (isotropic social force), ``desired_speed_sd = 0`` (identical desired speeds),
 ``radius = 0.23 m`` (the paper's body), and the paper's interaction numbers (A, B, tau, k_n, k_t of
-the paper at the validated v_d) with the new terms kept. Simulated at the validated step on the
-test runs only (never fitted); errors against the measured values as ``sfm-env validate``.
+the paper at the validated v_d) with the new terms kept. Simulated at the validated step on
+:data:`RUNS`: the corridor test runs (never fitted) and the Wuppertal bottleneck (a fit run of the
+validated set: its row says so); errors against the measured values as ``sfm-env validate``.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from sfm_env.validation import validate
 from sfm_env.validation.cli import json_safe
 from sfm_env.validation.parameters import VALIDATED_DT, fit_runs
 
-TEST_RUNS = ("uo-100-180-180", "uo-180-180-120", "040_c_56_h-")
+RUNS = ("uo-100-180-180", "uo-180-180-120", "040_c_56_h-")
 
 
 def variants() -> dict:
@@ -35,24 +36,25 @@ def main(argv=None) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
     parser.add_argument("--out", type=Path, default=Path("docs/validation/ablation.json"))
     args = parser.parse_args(argv)
-    assert not set(TEST_RUNS) & set(fit_runs("validated"))
     rows = []
     for label, params in variants().items():
-        for name in TEST_RUNS:
+        for name in RUNS:
             r = validate(name, params, seeds=args.seeds, dt=VALIDATED_DT)
-            row = {"variant": label, "name": name, "error": r.get("error"), "clogged": r["clogged"],
+            row = {"variant": label, "name": name, "role": "fit" if name in fit_runs("validated") else "test",
+                   "error": r.get("error"), "clogged": r["clogged"],
                    "flow_rate": r["flow_rate"], "measured_flow_rate": r["measured"]["flow_rate"],
                    **{k: r[k] for k in ("density", "speed", "flow")}}
             rows.append(json_safe(row))
             print(json.dumps(rows[-1]), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"seeds": args.seeds, "dt": VALIDATED_DT, "rows": rows}, indent=1))
-    lines = ["| variant | run | density err | speed err | flow err | door flow [1/s] | clogged |", "|---|---|---|---|---|---|---|"]
+    lines = ["| variant | run | role | density err | speed err | flow err | door flow [1/s] | clogged |",
+             "|---|---|---|---|---|---|---|---|"]
     for row in rows:
         e = row["error"] or {}
         pct = lambda x: "-" if x is None else f"{100 * x:+.0f} %"
         door = f"{row['flow_rate']:.2f} / {row['measured_flow_rate']:.2f}" if row["name"] == "040_c_56_h-" else ""
-        lines.append(f"| {row['variant']} | {row['name']} | {pct(e.get('density'))} | {pct(e.get('speed'))} | "
+        lines.append(f"| {row['variant']} | {row['name']} | {row['role']} | {pct(e.get('density'))} | {pct(e.get('speed'))} | "
                      f"{pct(e.get('flow'))} | {door} | {row['clogged']} of {len(args.seeds)} |")
     args.out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -3,6 +3,7 @@
     python baselines/calibrate_validated.py [--generations 10] [--population 8] [--seeds 0 1]
         [--workers 1] [--backend process|dask] [--scheduler tcp://host:port] [--out docs/validation/cma]
     python baselines/calibrate_validated.py --confirm 3 [--confirm-seeds 0 1 2]   # re-rank the best on more seeds
+    python baselines/calibrate_validated.py --publish      # the confirmed best -> src/sfm_env/validation/validated.json
 
 Space, objective, step and fit runs: :mod:`sfm_env.validation.calibration`. Resumable: a rerun with
 the same options replays the evaluations already in ``--out`` (one file per run) and goes on.
@@ -14,7 +15,31 @@ import argparse
 import json
 from pathlib import Path
 
-from sfm_env.validation.calibration import FIT_RUNS, calibrate, confirm
+from sfm_env.validation.calibration import DT, FIT_RUNS, calibrate, confirm
+
+PACKAGE_RECORD = Path(__file__).resolve().parents[1] / "src" / "sfm_env" / "validation" / "validated.json"
+
+
+def publish(out: Path, target: Path) -> dict:
+    """Write the search's best candidate (``out/best.json``, confirmed on more seeds by ``--confirm``)
+    with its fit runs, cost, errors, targets and the search's budget to ``target`` (the record
+    ``SFMParams.validated()`` reads); returns the record."""
+    import cma
+
+    best = json.loads((out / "best.json").read_text())
+    records = [json.loads(line) for line in (out / "evaluations.jsonl").read_text().splitlines() if line.strip()]
+    runs = [json.loads(path.read_text()) for path in sorted((out / "runs").glob("*.json"))]
+    record = {"candidate": best["candidate"], "fit_runs": best["fit_runs"],
+              "search": {"optimizer": f"CMA-ES (cma {cma.__version__}), popsize {sum(r['generation'] == 0 for r in records)}, "
+                                      "sigma0 0.25 in the unit cube, seed 1",
+                         "generations_completed": 1 + max(r["generation"] for r in records),
+                         "evaluations": len(records), "seeds_per_evaluation": best.get("seeds", [0, 1]),
+                         "confirmed_seeds": best.get("confirmed_seeds"), "dt": DT,
+                         "runs": len(runs), "run_wall_s_total": round(sum(r["wall_time_s"] for r in runs), 1),
+                         "folder": str(out)},
+              "fit_cost": best["cost"], "fit_errors": best["errors"], "targets": best["targets"]}
+    target.write_text(json.dumps(record, indent=1) + "\n")
+    return record
 
 
 def main(argv=None) -> int:
@@ -30,7 +55,13 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/validation/cma"))
     parser.add_argument("--confirm", type=int, default=0, help="only re-evaluate the N best candidates on more seeds")
     parser.add_argument("--confirm-seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--publish", action="store_true",
+                        help="write OUT/best.json (after --confirm) as the package's validated set")
     args = parser.parse_args(argv)
+    if args.publish:
+        record = publish(args.out, PACKAGE_RECORD)
+        print(json.dumps(record["candidate"]))
+        return 0
     if args.confirm:
         best = confirm(args.out, top=args.confirm, seeds=args.confirm_seeds, workers=args.workers,
                        backend=args.backend, scheduler=args.scheduler, fit_runs=tuple(args.fit_runs),

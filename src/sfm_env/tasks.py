@@ -30,12 +30,13 @@ Tasks (:data:`TASKS`; ``sfm-env evaluate --task NAME``):
 * ``wuppertal``: the Wuppertal bottleneck experiment 040_c_56_h- (``sfm_env/WuppertalBottleneck-v0``:
   a 5.6 m wide room, a 0.5 m wide, 1 m long bottleneck, 75 pedestrians; docs/validation.md) with the
   validation's ``"paper"`` parameter set: the paper's parameters at the experiment's measured
-  free-flow speed v_d = 1.09 m/s (``sfm_env.validation.parameters.FREE_FLOW_SPEED``; the
+  free-flow speed v_d = 1.34 m/s (``sfm_env.validation.parameters.FREE_FLOW_SPEED``; the
   ``"calibrated"`` set clogs the 0.5 m passage after 2-4 pedestrians, docs/validation.md); seeded
   random starts in the experiment's start area; the paper's 1e-4 s (no larger step validated for
-  this scene); at most 150 s. The plain SFM forms a social arch at the passage after 63-70 of the 75
-  (docs/validation.md, "Narrow openings clog for good"): the 80 % (60) are usually out before, and a
-  seed whose crowd clogs earlier scores ``inf``; un-clogging is the learners' opportunity.
+  this scene); at most 150 s. The plain SFM forms a social arch at the passage after 72-73 of the 75
+  (the validation's seeds 0-2 at v_d = 1.34 m/s; 63-70 at the earlier 1.09 m/s; docs/validation.md,
+  "Narrow openings clog for good"): the 80 % (60) are usually out before, and a seed whose crowd
+  clogs earlier scores ``inf``; un-clogging is the learners' opportunity.
 """
 from __future__ import annotations
 
@@ -183,4 +184,4 @@ register_task(BenchmarkTask(
     name="wuppertal", env_id="sfm_env/WuppertalBottleneck-v0",
     env_kwargs={"n_pedestrians": 75, "desired_speed": FREE_FLOW_SPEED}, max_time=150.0,
     description="the Wuppertal bottleneck 040_c_56_h- (0.5 m wide), 75 pedestrians, the paper's parameters at the "
-                "measured free-flow speed 1.09 m/s, dt 1e-4 s"))
+                "measured free-flow speed 1.34 m/s, dt 1e-4 s"))

@@ -62,8 +62,8 @@ def test_the_named_sets():
     assert validated == parameter_set("validated")
     assert validated.anisotropy < 1.0 and validated.desired_speed_sd > 0.0  # the opt-in terms are used
     assert physics_step("validated") == 1e-3 and physics_step("paper") == "auto"
-    assert SFMParams(desired_speed=1.09) == parameter_set("paper")  # the default model, unchanged
-    assert not set(fit_runs("validated")) & {"uo-100-180-180", "uo-180-180-120", "040_c_56_h-"}  # the test runs
+    assert SFMParams(desired_speed=1.34) == parameter_set("paper")  # the default model, unchanged
+    assert not set(fit_runs("validated")) & {"uo-100-180-180", "uo-180-180-120"}  # the corridor test runs
     assert set(fit_runs("validated")) == set(cal.FIT_RUNS)
 
 
@@ -75,3 +75,30 @@ def test_validate_lists_every_set_by_default():
     parser = argparse.ArgumentParser()
     add_validate_arguments(parser)
     assert parser.parse_args(["uo-050-180-180"]).parameters == list(PARAMETER_SETS)
+
+
+def test_publish_writes_the_confirmed_best_as_the_package_record(tmp_path):
+    """``calibrate_validated.py --publish``: best.json + the search's log -> the record SFMParams.validated() reads."""
+    import json
+    from pathlib import Path
+
+    pytest.importorskip("cma", reason="cma ([calibration] extra) not installed")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "baselines"))
+    from calibrate_validated import publish
+
+    out = tmp_path / "cma"
+    (out / "runs").mkdir(parents=True)
+    best = {"candidate": dict(cal.START), "cost": 0.1, "errors": {"uo-050-180-180": {"density": 0.1}},
+            "fit_runs": list(cal.FIT_RUNS), "confirmed_seeds": [0, 1, 2], "targets": {"uo-050-180-180": {"speed": 1.34}}}
+    (out / "best.json").write_text(json.dumps(best))
+    (out / "evaluations.jsonl").write_text("".join(json.dumps({"generation": g, "cost": 1.0 / (g + 1), "cpu_s": 0.0})
+                                                   + "\n" for g in (0, 0, 1, 1, 2, 2)))
+    for k, wall in enumerate((2.0, 3.5)):
+        (out / "runs" / f"{k}.json").write_text(json.dumps({"wall_time_s": wall}))
+    record = publish(out, tmp_path / "validated.json")
+    assert json.loads((tmp_path / "validated.json").read_text()) == record
+    assert record["candidate"] == cal.START and record["fit_runs"] == list(cal.FIT_RUNS)
+    assert record["search"]["generations_completed"] == 3 and record["search"]["evaluations"] == 6
+    assert "popsize 2" in record["search"]["optimizer"] and record["search"]["confirmed_seeds"] == [0, 1, 2]
+    assert record["search"]["runs"] == 2 and record["search"]["run_wall_s_total"] == 5.5
+    assert cal.candidate_params(record["candidate"]) == cal.candidate_params(cal.START)

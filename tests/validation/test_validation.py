@@ -103,6 +103,19 @@ def test_analysis_of_a_single_file_with_a_known_answer():
     assert result["classic_density"] == pytest.approx(2.0 / 3.6, rel=0.05)  # 2 in the 1.8 m x 2 m area
     slow = analysis.analyse(_single_file(pedpy, speed=0.5, spacing=1.0), exp)
     assert slow["speed"] == pytest.approx(0.5, abs=1e-6) and slow["flow_rate"] == pytest.approx(0.5, rel=0.05)
+    assert result["occupied_fraction"] == 1.0 and result["speed_all_frames"] == result["speed"]
+
+
+def test_the_speed_is_a_mean_over_occupied_frames():
+    """A thin single file (4 m apart) leaves the 2 m long area empty half of the time: the speed is
+    still the walking speed, PedPy's plain frame mean (empty frames as 0) about half of it."""
+    pedpy = pytest.importorskip("pedpy", reason="PedPy ([analysis] extra) not installed")
+    from sfm_env.validation import analysis
+
+    result = analysis.analyse(_single_file(pedpy, speed=1.0, spacing=4.0), experiment("uo-180-180-180"))
+    assert result["speed"] == pytest.approx(1.0, abs=1e-6)
+    assert result["occupied_fraction"] == pytest.approx(0.5, abs=0.03)
+    assert result["speed_all_frames"] == pytest.approx(result["occupied_fraction"] * 1.0, abs=1e-6)
 
 
 def test_steady_state_rule():

@@ -12,11 +12,15 @@ For a run (a :class:`pedpy.TrajectoryData`, in metres) and its :class:`~.experim
    * ``density`` [1/m^2]: mean Voronoi density in the measurement area
      (``compute_individual_voronoi_polygons`` with ``Cutoff(radius=0.8, quad_segments=3)``,
      ``compute_voronoi_density``); ``classic_density``: mean of N(t)/|area| (``compute_classic_density``);
-   * ``speed`` [m/s]: mean over frames of the mean speed of the pedestrians in the area
-     (``compute_individual_speed`` with ``frame_step=5``, ``SpeedCalculation.BORDER_SINGLE_SIDED``;
-     ``compute_mean_speed_per_frame``); ``voronoi_speed``: PedPy's Voronoi speed with the same cells
+   * ``speed`` [m/s]: mean over the **occupied** frames (someone inside the area) of the mean speed
+     of the pedestrians in the area (``compute_individual_speed`` with ``frame_step=5``,
+     ``SpeedCalculation.BORDER_SINGLE_SIDED``; ``compute_mean_speed_per_frame``). PedPy fills every
+     frame with nobody inside with a speed of 0, so its plain frame mean, ``speed_all_frames``,
+     mixes speed with occupancy: 1.09 against 1.34 m/s in the thin stream of uo-050-180-180 (19 % of
+     its frames empty; the same value in every run from 1 p/m^2 up, where no frame is empty);
+     ``occupied_fraction``: the fraction of frames with someone inside; ``voronoi_speed``: PedPy's Voronoi speed with the same cells
      (it divides by the whole area, so it reads low where the cut-off cells do not cover it: 0.83
-     against 1.09 m/s in uo-050-180-180);
+     against a frame mean of 1.09 m/s in uo-050-180-180);
    * ``flow`` [1/(m s)]: the specific flow, J / width, J the mean of ``compute_flow`` over 10 s
      windows at the measurement line (individual speeds with ``frame_step=10``; where no whole window
      follows the first crossing, :func:`crossing_rate`); also ``flow_rate``
@@ -118,7 +122,8 @@ def analyse(traj, exp: Experiment, *, steady: tuple | None = None, last_window: 
     frames = tuple(int(f) for f in steady) if steady is not None else steady_frames(crossings)
     window = _between(traj, frames)
     if window.data.empty:  # no one in view (a run clogged upstream of it)
-        return {"density": 0.0, "classic_density": 0.0, "speed": float("nan"), "voronoi_speed": float("nan"),
+        return {"density": 0.0, "classic_density": 0.0, "speed": float("nan"), "speed_all_frames": float("nan"),
+                "occupied_fraction": 0.0, "voronoi_speed": float("nan"),
                 "flow": 0.0, "flow_rate": 0.0, "crossings": 0, "steady_frames": list(frames),
                 "steady_duration": (frames[1] - frames[0]) / traj.frame_rate,
                 **({"time_gaps": time_gap_summary([]), "gaps": []} if exp.kind == "bottleneck" else {})}
@@ -150,8 +155,11 @@ def analyse(traj, exp: Experiment, *, steady: tuple | None = None, last_window: 
         frames_kept = sampled.data["frame"].unique()
         density, classic, speed, voronoi_speed = (table[table["frame"].isin(frames_kept)]
                                                   for table in (density, classic, speed, voronoi_speed))
+    occupied = classic["frame"][classic["density"].to_numpy() > 0.0]
     result = {"density": _finite_mean(density["density"]), "classic_density": _finite_mean(classic["density"]),
-              "speed": _finite_mean(speed["speed"]), "voronoi_speed": _finite_mean(voronoi_speed["speed"]), "flow": flow_rate / exp.width, "flow_rate": flow_rate,
+              "speed": occupied_speed(speed, occupied), "speed_all_frames": _finite_mean(speed["speed"]),
+              "occupied_fraction": len(occupied) / max(len(classic), 1),
+              "voronoi_speed": _finite_mean(voronoi_speed["speed"]), "flow": flow_rate / exp.width, "flow_rate": flow_rate,
               "crossings": int(len(window_crossings)), "steady_frames": list(frames),
               "steady_duration": (frames[1] - frames[0]) / traj.frame_rate}
     if exp.kind == "bottleneck":
@@ -159,6 +167,13 @@ def analyse(traj, exp: Experiment, *, steady: tuple | None = None, last_window: 
         result["time_gaps"] = time_gap_summary(gaps)
         result["gaps"] = [round(float(g), 4) for g in gaps]
     return result
+
+
+def occupied_speed(speed, occupied) -> float:
+    """Mean [m/s] of PedPy's per-frame mean speed (``compute_mean_speed_per_frame``: a table with
+    ``frame`` and ``speed``) over the frames in ``occupied`` only (those with someone inside the
+    measurement area; PedPy writes 0 for the others); NaN when no frame is occupied."""
+    return _finite_mean(speed["speed"][speed["frame"].isin(np.asarray(occupied))])
 
 
 def _every(traj, stride: int):

@@ -50,14 +50,15 @@ from ..params import SFMParams
 SPACE = (("anisotropy", 0.0, 1.0, False), ("A_reduced", 2.0, 40.0, True), ("B", 0.03, 0.3, True),
          ("tau", 0.25, 1.0, False), ("K", 10.0, 400.0, True), ("K_c", 10.0, 300.0, True),
          ("desired_speed", 0.9, 1.5, False), ("radius", 0.17, 0.24, False))
-#: where the search starts (in the space's units): the paper's numbers at v_d = 1.09 m/s, lambda 0.5, R 0.21 m
-START = {"anisotropy": 0.5, "A_reduced": 13.1, "B": 0.08, "tau": 0.5, "K": 137.0, "K_c": 63.0,
-         "desired_speed": 1.09, "radius": 0.21}
+#: where the search starts (in the space's units): the paper's numbers (A 2000 N, B 0.08 m, tau 0.5 s,
+#: k_t 2.4e5, k_n 1.2e5) at the measured free-flow speed v_d = 1.34 m/s, lambda 0.5, R 0.21 m
+START = {"anisotropy": 0.5, "A_reduced": 10.66, "B": 0.08, "tau": 0.5, "K": 137.0, "K_c": 51.2,
+         "desired_speed": 1.34, "radius": 0.21}
 SPEED_CV = 0.13
 MASS = 70.0  # [kg]
 DT = 1e-3  # [s]
 FRAME_STRIDE = 4
-FIT_RUNS = ("uo-050-180-180", "uo-180-180-070", "uo-180-180-180")
+FIT_RUNS = ("uo-050-180-180", "uo-180-180-070", "uo-180-180-180", "040_c_56_h-")
 KEYS = ("density", "speed", "flow")
 EVALUATIONS_FILE = "evaluations.jsonl"
 
