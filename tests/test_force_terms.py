@@ -33,7 +33,7 @@ def test_every_declared_parameter_is_a_parameter_and_the_lists_derive_from_the_d
 
 #: a value of each declared term's first parameter at which it acts
 ON_VALUES = {"desire": {}, "social": dict(A=2000.0), "body": dict(k_n=1.2e5), "friction": dict(k_t=2.4e5),
-             "anisotropy": dict(anisotropy=0.5)}
+             "anisotropy": dict(anisotropy=0.5), "wall_social": dict(wall_B_factor=0.5)}
 
 
 def test_the_split_integrators_have_a_flow_for_every_velocity_dependent_term_or_refuse_it():
@@ -96,6 +96,41 @@ def test_the_comfort_read_out_takes_the_whole_parameter_set():
     assert by_args[0] == pytest.approx((1e5 + 2e4 * 0.01) * 0.01)
 
 
+def test_the_wall_social_force_has_its_own_strength_and_range_and_is_counted_in_the_walls_stiffness():
+    """A_w exp((R - d)/B_w) with A_w = wall_A_factor A, B_w = wall_B_factor B; factors 1: the pedestrians'
+    law bit for bit; the stability estimate and the wall's push read the wall's own law."""
+    paper, own = model_record(SFMParams()), model_record(SFMParams(wall_A_factor=0.25, wall_B_factor=0.5))
+    for overlap in (-0.4, -0.05, 0.0, 0.03):
+        assert force_law.wall_social_magnitude(overlap, paper) == force_law.social_magnitude(overlap, paper)
+        assert force_law.wall_social_magnitude(overlap, own) == pytest.approx(500.0 * np.exp(overlap / 0.04), rel=1e-14)
+        assert force_law.wall_normal_magnitude(overlap, own) == pytest.approx(
+            500.0 * np.exp(overlap / 0.04) + (1.2e5 * overlap if overlap > 0 else 0.0), rel=1e-14)
+    # the pair law is untouched by the wall's numbers
+    assert force_law.normal_magnitude(-0.05, own) == force_law.normal_magnitude(-0.05, paper)
+    # stiffness at d = 0.3 m from a wall (R = 0.23): A_w/B_w e^((R - d)/B_w)
+    expected = 500.0 / 0.04 * np.exp(-0.07 / 0.04)
+    assert stiffness.wall_normal_stiffness(0.3, 0.23, own) == pytest.approx(expected, rel=1e-5)
+    assert stiffness.wall_normal_stiffness(0.3, 0.23, paper) == stiffness.normal_stiffness(0.3, 0.23, paper)
+    for bad in (dict(wall_A_factor=-1.0), dict(wall_B_factor=0.0)):
+        with pytest.raises(InvalidParameter, match=next(iter(bad))):
+            SFMParams(**bad)
+
+
+def test_a_pedestrian_at_rest_before_a_wall_feels_the_walls_own_social_force():
+    """The engine's force on a pedestrian 0.4 m from a wall (no desire: at its target) is A_w e^((R - d)/B_w)
+    along the wall's normal, with the wall's numbers, and the pair law's with factors 1."""
+    def force(params):
+        scene = sfm_env.Scene(walls=[((-5.0, 0.0), (5.0, 0.0))], positions=[(0.0, 0.4)], velocities=[(0.0, 0.0)],
+                              targets=[None], params=params)
+        sim = sfm_env.Simulator(scene, dt=1e-3)
+        return sim.forces[0]
+
+    R, d = 0.23, 0.4
+    np.testing.assert_allclose(force(SFMParams(k_t=0.0)), [0.0, 2000.0 * np.exp((R - d) / 0.08)], rtol=1e-12)
+    np.testing.assert_allclose(force(SFMParams(k_t=0.0, wall_A_factor=0.5, wall_B_factor=2.0)),
+                               [0.0, 1000.0 * np.exp((R - d) / 0.16)], rtol=1e-12)
+
+
 # ---------------------------------------------------------------------------- a term added here alone
 @dataclasses.dataclass(frozen=True)
 class ParamsWithDrag(SFMParams):
@@ -138,5 +173,5 @@ def test_changed_paper_values_fall_back_to_the_papers_step():
     from sfm_env.stability import PAPER_DT, validated_dt
 
     assert validated_dt(scene_name="bottleneck", params=SFMParams(desired_speed=4.0))[0] == 1e-3
-    for changed in (dict(tau=0.3), dict(A=3000.0), dict(anisotropy=0.5)):
+    for changed in (dict(tau=0.3), dict(A=3000.0), dict(anisotropy=0.5), dict(wall_A_factor=0.5)):
         assert validated_dt(scene_name="bottleneck", params=SFMParams(desired_speed=4.0, **changed))[0] == PAPER_DT

@@ -17,6 +17,9 @@ Opt-in terms (defaults: off, the paper's model bit for bit; docs/model.md, "Opt-
   pedestrian's v_d and R (where not given per pedestrian) from normal distributions of mean
   ``desired_speed`` / ``radius`` and these standard deviations, truncated at
   :data:`TRUNCATION` standard deviations (:func:`draw_heterogeneous`); 0 = identical pedestrians.
+* ``wall_A_factor``, ``wall_B_factor`` [-]: a wall's own social force, ``A_w exp((R_i - d_iW)/B_w)``
+  with ``A_w = wall_A_factor A`` and ``B_w = wall_B_factor B`` (many calibrated SFMs give walls
+  their own strength and range); 1, 1 = the pedestrians' A, B (the paper).
 
 Reduced numbers (paper appendix): ``𝒜 = A tau/(m v_d)``, ``𝒦 = k_t B tau/m``,
 ``𝒦c = k_n B tau/(m v_d)``. Exact dynamical similarity between two parameter sets needs
@@ -31,8 +34,9 @@ import functools
 
 from .errors import InvalidParameter, UnknownOption, require_at_most, require_non_negative, require_positive
 
-_POSITIVE = ("mass", "radius", "tau", "B", "cutoff")
-_NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t", "k_n2", "desired_speed_sd", "radius_sd", "anisotropy")
+_POSITIVE = ("mass", "radius", "tau", "B", "cutoff", "wall_B_factor")
+_NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t", "k_n2", "desired_speed_sd", "radius_sd", "anisotropy",
+                 "wall_A_factor")
 #: the per-pedestrian draws of ``desired_speed_sd`` / ``radius_sd`` are cut at this many standard deviations
 TRUNCATION = 2.0
 #: largest desired speed accepted [m/s] (10x the paper's largest v_d): beyond it nothing the model
@@ -57,6 +61,8 @@ class SFMParams:
     anisotropy: float = 1.0  # social-force anisotropy lambda [-] in [0, 1]: weight lambda + (1 - lambda)(1 + cos phi)/2 (1: isotropic)
     desired_speed_sd: float = 0.0  # standard deviation of the per-pedestrian desired speeds [m/s] (0: all v_d)
     radius_sd: float = 0.0  # standard deviation of the per-pedestrian radii [m] (0: all R)
+    wall_A_factor: float = 1.0  # a wall's social strength A_w = wall_A_factor A [-] (1: the pedestrians' A)
+    wall_B_factor: float = 1.0  # a wall's social range B_w = wall_B_factor B [-] (1: the pedestrians' B)
 
     def __post_init__(self) -> None:
         for name in _POSITIVE:

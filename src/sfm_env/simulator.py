@@ -15,7 +15,7 @@ from .stability import LocalSteps
 from .kernels.bookkeeping import rebuild
 from .kernels.force_pass import compute_forces
 from .kernels import force_law, friction_split
-from .kernels.force_law import normal_magnitude
+from .kernels.force_law import wall_normal_magnitude
 from .kernels.forces import (HEADING_ABSOLUTE, HEADING_RELATIVE, HEADING_TARGET, UNSTABLE_OVERLAP, UNSTABLE_STIFF,
                              WALL_CROSSING, desire_forces)
 from .kernels.geometry import ON_LINE
@@ -703,7 +703,7 @@ class Simulator:
         hint = None
         # a wall's force on it when its centre reaches the line (d = 0, overlap R): every
         # position-dependent term, from the kernels' own law [N]
-        wall_push = float(normal_magnitude(float(self.bodies.radius[culprit]), self.model))
+        wall_push = float(wall_normal_magnitude(float(self.bodies.radius[culprit]), self.model))
         if code == WALL_CROSSING:
             reason = (f"its centre crossed {self.scene.describe_wall(wall)} in this step and is now "
                       f"{where}, beyond it (the projection rule would push it further out: the escape would be "

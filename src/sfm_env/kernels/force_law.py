@@ -100,6 +100,10 @@ TERMS = (
     # stiffness bounds it); velocity-dependent through the direction of motion, with no exact flow
     ForceTerm("anisotropy", ("anisotropy",), velocity_dependent=True, contact_only=False, stability="stiffness",
               off=(1.0,)),
+    # the opt-in wall social force of its own strength and range (A_w = wall_A_factor A,
+    # B_w = wall_B_factor B); counted in the walls' stiffness (:func:`wall_normal_magnitude`)
+    ForceTerm("wall_social", ("wall_A_factor", "wall_B_factor"), velocity_dependent=False, contact_only=False,
+              stability="stiffness", off=(1.0, 1.0)),
 )
 #: the terms that depend on the velocity (the split integrators treat them by exact flows)
 DISSIPATIVE_TERMS = tuple(t.name for t in TERMS if t.velocity_dependent)
@@ -130,6 +134,14 @@ def social_magnitude(overlap, model):
     A [N], B [m] (``model``: the :class:`~.state.Model` record). ``overlap/B`` is taken as
     ``overlap (1/B)``: one division per pass (hoisted out of the pair loop) instead of one per pair."""
     return model.A * exp(overlap * (1.0 / model.B))
+
+
+@njit(cache=True, inline="always")
+def wall_social_magnitude(overlap, model):
+    """A wall's social force along its normal [N]: ``A_w exp(overlap/B_w)`` with ``overlap = R_i - d_iW``
+    [m], ``A_w = wall_A_factor A`` [N] and ``B_w = wall_B_factor B`` [m] (both factors 1: exactly
+    :func:`social_magnitude`, bit for bit - a product with 1.0 is exact)."""
+    return (model.A * model.wall_A_factor) * exp(overlap * (1.0 / (model.B * model.wall_B_factor)))
 
 
 @njit(cache=True, inline="always")
@@ -173,6 +185,16 @@ def normal_magnitude(overlap, model):
 
 
 @njit(cache=True, inline="always")
+def wall_normal_magnitude(overlap, model):
+    """The whole position-dependent force of a wall along its normal [N] at ``overlap`` = R_i - d [m]:
+    the wall's social force (:func:`wall_social_magnitude`), plus the body force in contact."""
+    fn = wall_social_magnitude(overlap, model)
+    if overlap > 0.0:
+        fn += body_magnitude(overlap, model)
+    return fn
+
+
+@njit(cache=True, inline="always")
 def contact_normal_magnitude(overlap, model):
     """The contact-only part of the force along n [N] at ``overlap`` > 0 [m]: the terms declared
     ``contact_only`` and position-dependent (today the body force) - what a pedestrian feels as
@@ -197,10 +219,29 @@ def interaction_force(rx, ry, dist, contact_distance, dvx, dvy, model, has_conta
     ``has_contact`` (:func:`has_contact_terms`) False skips the contact branch.
     """
     inverse = 1.0 / dist  # one division for both components
-    nx = rx * inverse
-    ny = ry * inverse
     overlap = contact_distance - dist
-    fn = social_magnitude(overlap, model)
+    return compose_interaction(rx * inverse, ry * inverse, overlap, social_magnitude(overlap, model), dvx, dvy,
+                               model, has_contact, friction)
+
+
+@njit(cache=True, inline="always")
+def wall_interaction_force(rx, ry, dist, contact_distance, dvx, dvy, model, has_contact, friction):
+    """Force (fx, fy) [N] on body i from a wall: :func:`interaction_force` with the wall's own social
+    force (:func:`wall_social_magnitude`); ``contact_distance`` = R_i (plus the wall's thickness),
+    ``(dvx, dvy) = -v_i`` (a wall is at rest)."""
+    inverse = 1.0 / dist
+    overlap = contact_distance - dist
+    return compose_interaction(rx * inverse, ry * inverse, overlap, wall_social_magnitude(overlap, model), dvx, dvy,
+                               model, has_contact, friction)
+
+
+@njit(cache=True, inline="always")
+def compose_interaction(nx, ny, overlap, social, dvx, dvy, model, has_contact, friction):
+    """``(fx, fy)`` [N] along the unit normal ``(nx, ny)`` and its tangent ``t = (-ny, nx)``: the
+    social force ``social`` [N], plus in contact (``overlap`` > 0 [m], ``has_contact``) the body force
+    and, when ``friction``, ``k_t overlap (dv . t) t`` with ``(dvx, dvy)`` [m/s] the other body's
+    velocity relative to i's."""
+    fn = social
     if has_contact and overlap > 0.0:
         fn += body_magnitude(overlap, model)
         if friction:  # the products written as fused multiply-adds (kernels.ieee_math.fma)

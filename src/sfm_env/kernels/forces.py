@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from .force_law import (anisotropic_interaction_force, desire_direction, desire_force, has_contact_terms,
-                        interaction_force, motion_direction)
+                        interaction_force, motion_direction, wall_interaction_force)
 from .geometry import BORROWING, ON_LINE, crossing_point, rounds_free_end, wall_offset, wrap
 from .indexing import row
 
@@ -463,7 +463,7 @@ def wall_force_of(px, py, vx, vy, radius, w, boundary, model, has_contact, dissi
         return 0.0, 0.0, False
     if abs(d) < ON_LINE or d < thickness - radius:  # on the line (no normal), or a radius deep
         return 0.0, 0.0, True
-    gx, gy = interaction_force(rx, ry, d, radius + thickness, -vx, -vy, model, has_contact, dissipative)
+    gx, gy = wall_interaction_force(rx, ry, d, radius + thickness, -vx, -vy, model, has_contact, dissipative)
     return gx, gy, False
 
 

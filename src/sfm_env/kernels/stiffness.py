@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .force_law import friction_coefficient, normal_magnitude
+from .force_law import friction_coefficient, normal_magnitude, wall_normal_magnitude
 from .geometry import wall_offset, wrap
 
 _FD = 1e-7  # finite-difference step of the normal stiffness [m]
@@ -37,6 +37,15 @@ def normal_stiffness(d, contact_distance, model):
     that any term added there is counted here."""
     f_near = normal_magnitude(contact_distance - (d - _FD), model)
     f_far = normal_magnitude(contact_distance - d, model)
+    return (f_near - f_far) / _FD
+
+
+@njit(cache=True, inline="always")
+def wall_normal_stiffness(d, contact_distance, model):
+    """:func:`normal_stiffness` of a wall [N/m] at distance d [m]: the finite difference of
+    :func:`~.force_law.wall_normal_magnitude` (the wall's own social force, plus the body force)."""
+    f_near = wall_normal_magnitude(contact_distance - (d - _FD), model)
+    f_far = wall_normal_magnitude(contact_distance - d, model)
     return (f_near - f_far) / _FD
 
 
@@ -102,7 +111,7 @@ def contact_rates(bodies, lists, boundary, model, lookahead, horizon=0.0):
                 de = max(d - ahead, 1e-6)
             else:  # beyond a one-sided wall's line (signed distance): deeper, and stiffer
                 de = d - ahead
-            omega2[i] += normal_stiffness(de, radius[i] + thickness, model) / mass[i]
+            omega2[i] += wall_normal_stiffness(de, radius[i] + thickness, model) / mass[i]
             gamma = friction_coefficient(max(radius[i] + thickness - de, 0.0), model)
             rate[i] += gamma / mass[i]
     return omega2, rate
