@@ -1,6 +1,6 @@
 """The ``validated`` set's fit: CMA-ES over the reduced numbers and the opt-in terms (docs/validation.md).
 
-    python baselines/calibrate_validated.py [--generations 10] [--population 8] [--seeds 0 1]
+    python baselines/calibrate_validated.py [--generations 10] [--population 8] [--seeds 0 1] [--space base|walls]
         [--workers 1] [--backend process|dask] [--scheduler tcp://host:port] [--out docs/validation/cma]
     python baselines/calibrate_validated.py --confirm 3 [--confirm-seeds 0 1 2]   # re-rank the best on more seeds
     python baselines/calibrate_validated.py --publish      # the confirmed best -> src/sfm_env/validation/validated.json
@@ -53,6 +53,8 @@ def main(argv=None) -> int:
     parser.add_argument("--scheduler", default=None, help="dask scheduler address (backend dask)")
     parser.add_argument("--fit-runs", nargs="+", default=list(FIT_RUNS))
     parser.add_argument("--out", type=Path, default=Path("docs/validation/cma"))
+    parser.add_argument("--space", choices=("base", "walls"), default="base",
+                        help="'walls' adds the wall's own social strength and range (a new --out folder)")
     parser.add_argument("--confirm", type=int, default=0, help="only re-evaluate the N best candidates on more seeds")
     parser.add_argument("--confirm-seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--publish", action="store_true",
@@ -70,7 +72,7 @@ def main(argv=None) -> int:
         return 0
     best = calibrate(args.out, generations=args.generations, population=args.population, seeds=args.seeds,
                      sigma=args.sigma, workers=args.workers, backend=args.backend, scheduler=args.scheduler,
-                     fit_runs=tuple(args.fit_runs), log=lambda text: print(text, flush=True))
+                     fit_runs=tuple(args.fit_runs), space=args.space, log=lambda text: print(text, flush=True))
     print(json.dumps(best))
     return 0
 

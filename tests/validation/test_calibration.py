@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+import sfm_env
 from sfm_env import SFMParams
 from sfm_env.validation import calibration as cal
 from sfm_env.validation.parameters import PARAMETER_SETS, fit_runs, parameter_set, physics_step
@@ -18,6 +19,17 @@ def test_unit_cube_round_trip_and_bounds():
     low, high = cal.from_unit(np.zeros(len(cal.SPACE))), cal.from_unit(np.full(len(cal.SPACE), 2.0))  # clipped
     for name, lo, hi, _ in cal.SPACE:
         assert low[name] == pytest.approx(lo) and high[name] == pytest.approx(hi)
+
+
+def test_the_walls_space_adds_the_wall_factors_and_the_base_space_leaves_them_at_one():
+    walls = cal.SPACES["walls"]
+    assert walls[:len(cal.SPACE)] == cal.SPACE and {c[0] for c in walls[len(cal.SPACE):]} == {"wall_A_factor", "wall_B_factor"}
+    start = cal.STARTS["walls"]
+    assert cal.from_unit(cal.to_unit(start, walls), walls) == pytest.approx(start, rel=1e-5)
+    assert cal.candidate_params(start) == cal.candidate_params(cal.START)  # factors 1: the base candidate
+    params = cal.candidate_params({**cal.START, "wall_A_factor": 0.5, "wall_B_factor": 0.4})
+    assert (params.wall_A_factor, params.wall_B_factor) == (0.5, 0.4)
+    assert (cal.candidate_params(cal.START).wall_A_factor, cal.candidate_params(cal.START).wall_B_factor) == (1.0, 1.0)
 
 
 def test_candidate_params_have_the_reduced_numbers_asked_for():
@@ -54,6 +66,8 @@ def test_calibrate_refuses_bad_budgets(tmp_path):
         cal.calibrate(tmp_path, generations=0)
     with pytest.raises(InvalidParameter):
         cal.calibrate(tmp_path, sigma=2.0)
+    with pytest.raises(sfm_env.UnknownOption, match="space"):
+        cal.calibrate(tmp_path, space="doors")
 
 
 def test_the_named_sets():

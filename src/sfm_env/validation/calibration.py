@@ -15,6 +15,11 @@ desired_speed  [0.9, 1.5] m/s                   mean desired speed
 radius         [0.17, 0.24] m                   mean body radius
 =============  ===============================  ==========================================
 
+``space="walls"`` (:data:`SPACES`) adds a wall's own social strength and range (the opt-in
+``wall_A_factor`` in [0.1, 2] and ``wall_B_factor`` in [0.2, 2], log scales, from 1: docs/model.md);
+the default ``"base"`` space leaves them at 1 (the candidates and their runs are those of the
+searches before the term existed).
+
 Not searched: m = 70 kg, the cut-off 0.88 m, and the spread of the desired speeds,
 ``desired_speed_sd = SPEED_CV * desired_speed`` with :data:`SPEED_CV` = 0.13, the coefficient of
 variation of the individual mean speeds measured in the lowest-density run uo-050-180-180 (47
@@ -43,7 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InvalidParameter, require_integer
+from ..errors import InvalidParameter, UnknownOption, require_integer
 from ..params import SFMParams
 
 #: (name, low, high, log scale)
@@ -54,6 +59,10 @@ SPACE = (("anisotropy", 0.0, 1.0, False), ("A_reduced", 2.0, 40.0, True), ("B", 
 #: k_t 2.4e5, k_n 1.2e5) at the measured free-flow speed v_d = 1.34 m/s, lambda 0.5, R 0.21 m
 START = {"anisotropy": 0.5, "A_reduced": 10.66, "B": 0.08, "tau": 0.5, "K": 137.0, "K_c": 51.2,
          "desired_speed": 1.34, "radius": 0.21}
+#: the opt-in wall coordinates of the ``"walls"`` space (multiples of A and B)
+WALL_COORDINATES = (("wall_A_factor", 0.1, 2.0, True), ("wall_B_factor", 0.2, 2.0, True))
+SPACES = {"base": SPACE, "walls": SPACE + WALL_COORDINATES}
+STARTS = {"base": START, "walls": {**START, "wall_A_factor": 1.0, "wall_B_factor": 1.0}}
 SPEED_CV = 0.13
 MASS = 70.0  # [kg]
 DT = 1e-3  # [s]
@@ -63,19 +72,19 @@ KEYS = ("density", "speed", "flow")
 EVALUATIONS_FILE = "evaluations.jsonl"
 
 
-def to_unit(values: dict) -> np.ndarray:
-    """The point ``values`` ({name: value}) in the unit cube of :data:`SPACE`."""
+def to_unit(values: dict, space=SPACE) -> np.ndarray:
+    """The point ``values`` ({name: value}) in the unit cube of ``space`` (default :data:`SPACE`)."""
     out = []
-    for name, low, high, log in SPACE:
+    for name, low, high, log in space:
         v = float(values[name])
         out.append((math.log(v / low) / math.log(high / low)) if log else (v - low) / (high - low))
     return np.array(out)
 
 
-def from_unit(u) -> dict:
-    """{name: value} of a point ``u`` of the unit cube (clipped into it)."""
+def from_unit(u, space=SPACE) -> dict:
+    """{name: value} of a point ``u`` of the unit cube of ``space`` (clipped into it)."""
     values = {}
-    for (name, low, high, log), x in zip(SPACE, np.clip(np.asarray(u, dtype=float), 0.0, 1.0)):
+    for (name, low, high, log), x in zip(space, np.clip(np.asarray(u, dtype=float), 0.0, 1.0)):
         values[name] = float(low * (high / low) ** x) if log else float(low + x * (high - low))
     return {k: round(v, 6) for k, v in values.items()}
 
@@ -86,7 +95,8 @@ def candidate_params(candidate: dict) -> SFMParams:
     return SFMParams(mass=MASS, radius=candidate["radius"], tau=tau, desired_speed=v_d,
                      A=candidate["A_reduced"] * MASS * v_d / tau, B=B,
                      k_t=candidate["K"] * MASS / (B * tau), k_n=candidate["K_c"] * MASS * v_d / (B * tau),
-                     anisotropy=candidate["anisotropy"], desired_speed_sd=round(SPEED_CV * v_d, 6))
+                     anisotropy=candidate["anisotropy"], desired_speed_sd=round(SPEED_CV * v_d, 6),
+                     wall_A_factor=candidate.get("wall_A_factor", 1.0), wall_B_factor=candidate.get("wall_B_factor", 1.0))
 
 
 def calibration_run(*, candidate: dict, name: str, seed: int) -> dict:
@@ -137,9 +147,10 @@ def cma_module():
 
 def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 1), sigma: float = 0.25,
               workers: int = 1, backend: str = "process", scheduler: str | None = None, fit_runs=FIT_RUNS,
-              random_seed: int = 1, log=print) -> dict:
-    """Run the CMA-ES search (module docstring); returns the best candidate found, its cost and errors,
-    and writes it to ``out_dir/best.json``. Resumable: evaluations already on disk are reused."""
+              random_seed: int = 1, space: str = "base", log=print) -> dict:
+    """Run the CMA-ES search (module docstring) over ``SPACES[space]``; returns the best candidate
+    found, its cost and errors, and writes it to ``out_dir/best.json``. Resumable: evaluations
+    already on disk are reused."""
     from ..sweep import sweep
     from .predict import measured
 
@@ -147,18 +158,21 @@ def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 
     population = require_integer("population", population, minimum=2)
     if not 0.0 < sigma <= 1.0:
         raise InvalidParameter(f"sigma must be in (0, 1] (a step in the unit cube), got {sigma!r}")
+    if space not in SPACES:
+        raise UnknownOption(f"unknown calibration space {space!r}; choose one of {sorted(SPACES)}")
+    coordinates = SPACES[space]
     cma = cma_module()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     targets = {name: {k: measured(name)[k] for k in KEYS} for name in fit_runs}
-    strategy = cma.CMAEvolutionStrategy(to_unit(START), sigma, {
+    strategy = cma.CMAEvolutionStrategy(to_unit(STARTS[space], coordinates), sigma, {
         "popsize": population, "bounds": [0.0, 1.0], "seed": random_seed, "verbose": -9})
     logged = _logged(out_dir / EVALUATIONS_FILE)
     best = None
     started = time.process_time()
     for generation in range(generations):
         points = strategy.ask()
-        candidates = [from_unit(u) for u in points]
+        candidates = [from_unit(u, coordinates) for u in points]
         rows = sweep(experiment=calibration_run, grid={"candidate": candidates, "name": list(fit_runs)},
                      seeds=list(seeds), out_dir=out_dir, backend=backend, workers=workers, scheduler=scheduler,
                      progress=False)
@@ -178,7 +192,7 @@ def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 
                 best = record
         strategy.tell(points, costs)
         log(f"generation {generation}: best {min(costs):.4f}, best so far {best['cost']:.4f} {best['candidate']}")
-        (out_dir / "best.json").write_text(json.dumps({**best, "fit_runs": list(fit_runs), "seeds": list(seeds),
+        (out_dir / "best.json").write_text(json.dumps({**best, "fit_runs": list(fit_runs), "seeds": list(seeds), "space": space,
                                                        "targets": targets}, indent=1))
     return best
 
