@@ -120,6 +120,36 @@ def test_killed_sweep_resumes_without_losing_or_duplicating_runs(tmp_path):
     assert len(resumed) == 8
 
 
+def test_a_sweep_whose_run_files_are_gone_restores_them_from_its_table(tmp_path):
+    """The per-run files are not committed, the table is: a re-run from a fresh checkout computes only
+    the runs the table lacks, and the table comes back byte for byte."""
+    import shutil
+
+    log = tmp_path / "calls.log"
+    grid = {"a": [1.0, 2.0, 3]}
+    sweep(experiment=toy_experiment, grid=grid, seeds=2, fixed={"log": str(log)}, out_dir=tmp_path / "s",
+          workers=1, progress=False)
+    table_text = (tmp_path / "s" / RESULTS_FILE).read_text()
+    assert len(log.read_text().splitlines()) == 6
+    shutil.rmtree(tmp_path / "s" / RUNS_DIR)
+    again = sweep(experiment=toy_experiment, grid=grid, seeds=2, fixed={"log": str(log)}, out_dir=tmp_path / "s",
+                  workers=1, progress=False)
+    assert len(log.read_text().splitlines()) == 6  # nothing computed again
+    assert (tmp_path / "s" / RESULTS_FILE).read_text() == table_text  # wall times and versions included
+    assert [type(r["a"]) for r in again] == [float, float, float, float, int, int]
+    assert len(list((tmp_path / "s" / RUNS_DIR).glob("*.json"))) == 6
+
+    # a table row lost as well: that run alone is computed; a larger grid computes only its new runs
+    lines = table_text.splitlines(keepends=True)
+    (tmp_path / "s" / RESULTS_FILE).write_text("".join(lines[:2] + lines[3:]))
+    shutil.rmtree(tmp_path / "s" / RUNS_DIR)
+    sweep(experiment=toy_experiment, grid={"a": [1.0, 2.0, 3, 4.0]}, seeds=2, fixed={"log": str(log)},
+          out_dir=tmp_path / "s", workers=1, progress=False)
+    assert log.read_text().splitlines()[6:] == ["1.0 0.0 1", "4.0 0.0 0", "4.0 0.0 1"]
+    new_lines, old_lines = (tmp_path / "s" / RESULTS_FILE).read_text().splitlines(), table_text.splitlines()
+    assert new_lines[:2] + new_lines[3:7] == old_lines[:2] + old_lines[3:]  # restored rows as they were
+
+
 def test_interrupted_write_leaves_no_half_result(tmp_path):
     """A temporary file from an interrupted write is not a finished run: the run is redone."""
     rows = sweep(experiment=toy_experiment, grid={"a": [1.0]}, seeds=1, out_dir=tmp_path, workers=1, progress=False)

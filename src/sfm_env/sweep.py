@@ -12,6 +12,13 @@ Properties:
   so a killed sweep loses at most the runs in flight and never duplicates one. A damaged file
   (truncated, empty, not JSON, another run's or another experiment's record) is moved to
   ``out_dir/runs/quarantine/`` with a warning naming it, and its run is done again.
+- **Restorable from the table.** The per-run files may be left out of version control and the
+  table kept: a run whose file is missing but whose ``run_id`` has a row in ``out_dir/results.csv``
+  is restored from that row (its file written again, metrics, error, wall time and version as the
+  row holds them) instead of being computed. The id is a hash of the experiment, the arguments and
+  the seed, so a row is only ever taken for exactly its own run; numbers round-trip exactly
+  (integers stay integers, floats are written at repr precision), a metric the row leaves empty is
+  absent from the restored record.
 - **One folder, several sweeps.** Before running a job a sweep claims it
   (``runs/<run_id>.claim``, created exclusively and whole - written to a draft, then hard-linked -
   holding its host and process id); a second
@@ -354,6 +361,7 @@ def sweep(*, experiment: str | Callable, grid: Mapping[str, Sequence], seeds: in
         check_arguments(function, arguments)
     runs_dir = _run_files(out_dir)
     planned = [(run_id(experiment_name=name, arguments=a, seed=s), a, s) for a, s in combinations]
+    restore_from_table(out_dir, name, planned)
     missing = []
     for rid, arguments, seed in planned:
         path = runs_dir / f"{rid}.json"
@@ -398,6 +406,40 @@ def sweep(*, experiment: str | Callable, grid: Mapping[str, Sequence], seeds: in
     rows = [load_row(runs_dir / f"{rid}.json") for rid, _, _ in planned]
     write_table(out_dir / RESULTS_FILE, rows)
     return rows
+
+
+def _cell(text: str):
+    """A table cell back as the value it was written from: int, then float (repr round-trips), else str."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def restore_from_table(out_dir: Path, experiment_name: str, planned: Sequence) -> int:
+    """Write the run file of every planned run that has none but has a row in ``out_dir/results.csv``
+    (module docstring, "Restorable from the table"); returns how many were restored."""
+    table, runs_dir = out_dir / RESULTS_FILE, out_dir / RUNS_DIR
+    absent = [(rid, a, s) for rid, a, s in planned if not (runs_dir / f"{rid}.json").exists()]
+    if not absent or not table.exists():
+        return 0
+    with open(table, newline="") as handle:
+        rows = {row["run_id"]: row for row in csv.DictReader(handle) if row.get("run_id")}
+    restored = 0
+    for rid, arguments, seed in absent:
+        row = rows.get(rid)
+        if row is None or row.get("experiment") != experiment_name:
+            continue
+        bookkeeping = {"experiment", "run_id", "seed", ERROR, WALL_TIME, VERSION, *arguments}
+        metrics = {k: _cell(v) for k, v in row.items() if k not in bookkeeping and v not in ("", None)}
+        result = {"metrics": metrics, ERROR: row.get(ERROR) or "", WALL_TIME: _cell(row.get(WALL_TIME) or "nan"),
+                  VERSION: row.get(VERSION) or ""}
+        write_json_atomically(runs_dir / f"{rid}.json", _record(experiment_name=experiment_name, rid=rid,
+                                                                arguments=arguments, seed=seed, result=result))
+        restored += 1
+    return restored
 
 
 def _wait_for_others(runs_dir: Path, elsewhere: list, name: str, bar: ProgressBar, done: int):
@@ -483,12 +525,7 @@ def _parse_value(text: str):
         return lowered == "true"
     if lowered == "none":
         return None
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
+    return _cell(text)
 
 
 def _parse_assignment(text: str, *, many: bool):

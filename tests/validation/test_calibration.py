@@ -2,7 +2,9 @@
 the search space's mapping, the objective, the lazy optimiser import, and the fit/test split."""
 from __future__ import annotations
 
+import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +13,8 @@ import sfm_env
 from sfm_env import SFMParams
 from sfm_env.validation import calibration as cal
 from sfm_env.validation.parameters import PARAMETER_SETS, fit_runs, parameter_set, physics_step
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_unit_cube_round_trip_and_bounds():
@@ -25,8 +29,11 @@ def test_the_walls_space_adds_the_wall_factors_and_the_base_space_leaves_them_at
     walls = cal.SPACES["walls"]
     assert walls[:len(cal.SPACE)] == cal.SPACE and {c[0] for c in walls[len(cal.SPACE):]} == {"wall_A_factor", "wall_B_factor"}
     start = cal.STARTS["walls"]
+    best = json.loads((REPO / "docs/validation/cma/best.json").read_text())["candidate"]
+    assert {k: start[k] for k in best} == best  # the walls search refines where the base search ended
+    assert start["wall_A_factor"] == start["wall_B_factor"] == 1.0
     assert cal.from_unit(cal.to_unit(start, walls), walls) == pytest.approx(start, rel=1e-5)
-    assert cal.candidate_params(start) == cal.candidate_params(cal.START)  # factors 1: the base candidate
+    assert cal.candidate_params(start) == cal.candidate_params(cal.BASE_BEST)  # factors 1: the base candidate
     params = cal.candidate_params({**cal.START, "wall_A_factor": 0.5, "wall_B_factor": 0.4})
     assert (params.wall_A_factor, params.wall_B_factor) == (0.5, 0.4)
     assert (cal.candidate_params(cal.START).wall_A_factor, cal.candidate_params(cal.START).wall_B_factor) == (1.0, 1.0)

@@ -16,9 +16,11 @@ radius         [0.17, 0.24] m                   mean body radius
 =============  ===============================  ==========================================
 
 ``space="walls"`` (:data:`SPACES`) adds a wall's own social strength and range (the opt-in
-``wall_A_factor`` in [0.1, 2] and ``wall_B_factor`` in [0.2, 2], log scales, from 1: docs/model.md);
-the default ``"base"`` space leaves them at 1 (the candidates and their runs are those of the
-searches before the term existed).
+``wall_A_factor`` in [0.1, 2] and ``wall_B_factor`` in [0.2, 2], log scales: docs/model.md); it
+starts where the base search ended (:data:`BASE_BEST`, its confirmed best, with both factors at 1),
+a refinement meant for a smaller ``sigma`` (0.15 in docs/validation.md). The default ``"base"``
+space leaves the factors at 1 (the candidates and their runs are those of the searches before the
+term existed).
 
 Not searched: m = 70 kg, the cut-off 0.88 m, and the spread of the desired speeds,
 ``desired_speed_sd = SPEED_CV * desired_speed`` with :data:`SPEED_CV` = 0.13, the coefficient of
@@ -62,7 +64,10 @@ START = {"anisotropy": 0.5, "A_reduced": 10.66, "B": 0.08, "tau": 0.5, "K": 137.
 #: the opt-in wall coordinates of the ``"walls"`` space (multiples of A and B)
 WALL_COORDINATES = (("wall_A_factor", 0.1, 2.0, True), ("wall_B_factor", 0.2, 2.0, True))
 SPACES = {"base": SPACE, "walls": SPACE + WALL_COORDINATES}
-STARTS = {"base": START, "walls": {**START, "wall_A_factor": 1.0, "wall_B_factor": 1.0}}
+#: the base search's confirmed best (docs/validation/cma/best.json, generation 8 of 16)
+BASE_BEST = {"anisotropy": 0.566963, "A_reduced": 3.406304, "B": 0.153468, "tau": 0.900446, "K": 20.665038,
+             "K_c": 27.519294, "desired_speed": 1.127401, "radius": 0.204769}
+STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_factor": 1.0}}
 SPEED_CV = 0.13
 MASS = 70.0  # [kg]
 DT = 1e-3  # [s]
