@@ -79,6 +79,32 @@ def _advance_scenes_parallel(n_steps, dt, integrator, scenes, lists, outcomes):
         _advance_scene(np.int64(b), n_steps, dt, integrator, scenes[b], lists, outcomes)
 
 
+@njit(cache=True)
+def _typed_list_of(first):
+    """A typed list holding ``first``. The batch's list of the scenes' neighbour lists is built,
+    read and written through these compiled (disk-cached) helpers: a typed list's own methods,
+    called from Python, compile on first use in every process (~0.5 s each, not cacheable), and
+    that would land in whichever control step first needs them."""
+    items = List()
+    items.append(first)
+    return items
+
+
+@njit(cache=True)
+def _list_append(items, item):
+    items.append(item)
+
+
+@njit(cache=True)
+def _list_item(items, b):
+    return items[b]
+
+
+@njit(cache=True)
+def _list_set(items, b, item):
+    items[b] = item
+
+
 def _refuse_capped(integrator: str) -> None:
     """The batch runs no displacement cap (its guards carry none): refuse the capped integrator."""
     if integrator == "velocity_verlet_limited":
@@ -145,7 +171,9 @@ class BatchedSimulator:
         self._check_same_geometry([sim.scene for sim in sims])
         self.arrays = {name: np.stack([sim.per_pedestrian_arrays()[name] for sim in self.sims])
                        for name in first.per_pedestrian_arrays()}
-        self._lists = List([sim.neighbor_lists for sim in self.sims])
+        self._lists = _typed_list_of(self.sims[0].neighbor_lists)
+        for sim in self.sims[1:]:
+            _list_append(self._lists, sim.neighbor_lists)
         for b, sim in enumerate(self.sims):
             sim.attach_arrays({name: stacked[b] for name, stacked in self.arrays.items()})
 
@@ -232,7 +260,7 @@ class BatchedSimulator:
             self._check_same_geometry([scene])
             sim = Simulator(scene, dt=self.dt, integrator=first.integrator, skin=first.skin, parallel=False)
         sim.attach_arrays({name: stacked[b] for name, stacked in self.arrays.items()})
-        self._lists[b] = sim.neighbor_lists
+        _list_set(self._lists, b, sim.neighbor_lists)
         self.sims[b] = sim
 
     def set_desire(self, *, speed: np.ndarray, heading: np.ndarray, mode: str = "relative") -> None:
@@ -273,7 +301,7 @@ class BatchedSimulator:
         exited = (self.arrays["exits.evacuated"] & (self.arrays["exits.exit_time"] > start[:, None])).any(axis=1)
         for b, sim in enumerate(self.sims):
             sim.note_time_loop(time=times[b], steps=steps_done[b], rebuilds=rebuilds[b],
-                               lists=self._lists[b] if rebuilds[b] else None, forces_valid=verlet,
+                               lists=_list_item(self._lists, b) if rebuilds[b] else None, forces_valid=verlet,
                                exits_since=start[b] if exited[b] else None)
         self._culprits = {int(b): (int(culprits[b]), int(codes[b]), int(culprit_walls[b]))
                           for b in np.flatnonzero(unstable)}
