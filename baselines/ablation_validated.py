@@ -5,7 +5,8 @@
 Each variant is ``SFMParams.validated()`` with one term switched back to the paper's model:
 ``lambda = 1`` (isotropic social force), ``desired_speed_sd = 0`` (identical desired speeds),
 ``radius = 0.23 m`` (the paper's body), and the paper's interaction numbers (A, B, tau, k_n, k_t of
-the paper at the validated v_d) with the new terms kept. Simulated at the validated step on
+the paper at the validated v_d) with the new terms kept, and, where the set has a wall interaction
+of its own, the walls acting as the pedestrians do (``wall_A_factor = wall_B_factor = 1``). Simulated at the validated step on
 :data:`RUNS`: the corridor test runs (never fitted) and the Wuppertal bottleneck (a fit run of the
 validated set: its row says so); errors against the measured values as ``sfm-env validate``.
 """
@@ -28,7 +29,9 @@ def variants() -> dict:
     paper = SFMParams()
     return {"validated": v, "lambda = 1": v.replace(anisotropy=1.0), "v_d spread 0": v.replace(desired_speed_sd=0.0),
             "R = 0.23 m": v.replace(radius=0.23),
-            "paper A, B, tau, k_n, k_t": v.replace(A=paper.A, B=paper.B, tau=paper.tau, k_n=paper.k_n, k_t=paper.k_t)}
+            "paper A, B, tau, k_n, k_t": v.replace(A=paper.A, B=paper.B, tau=paper.tau, k_n=paper.k_n, k_t=paper.k_t),
+            **({"walls as people (factors 1)": v.replace(wall_A_factor=1.0, wall_B_factor=1.0)}
+               if (v.wall_A_factor, v.wall_B_factor) != (1.0, 1.0) else {})}
 
 
 def main(argv=None) -> int:

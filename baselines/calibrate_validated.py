@@ -31,7 +31,11 @@ def publish(out: Path, target: Path) -> dict:
     runs = [json.loads(path.read_text()) for path in sorted((out / "runs").glob("*.json"))]
     record = {"candidate": best["candidate"], "fit_runs": best["fit_runs"],
               "search": {"optimizer": f"CMA-ES (cma {cma.__version__}), popsize {sum(r['generation'] == 0 for r in records)}, "
-                                      "sigma0 0.25 in the unit cube, seed 1",
+                                      f"sigma0 {best.get('sigma', 0.25)} in the unit cube"
+                                      + ("" if set(best.get("step_scales", [1.0])) == {1.0}
+                                         else f" x {best['step_scales']} per coordinate")
+                                      + f", seed {best.get('random_seed', 1)}",
+                         "space": best.get("space", "base"),
                          "generations_completed": 1 + max(r["generation"] for r in records),
                          "evaluations": len(records), "seeds_per_evaluation": best.get("seeds", [0, 1]),
                          "confirmed_seeds": best.get("confirmed_seeds"), "dt": DT,

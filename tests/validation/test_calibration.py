@@ -32,6 +32,7 @@ def test_the_walls_space_adds_the_wall_factors_and_the_base_space_leaves_them_at
     best = json.loads((REPO / "docs/validation/cma/best.json").read_text())["candidate"]
     assert {k: start[k] for k in best} == best  # the walls search refines where the base search ended
     assert start["wall_A_factor"] == start["wall_B_factor"] == 1.0
+    assert all(len(cal.STEP_SCALES[name]) == len(cal.SPACES[name]) for name in cal.SPACES)
     assert cal.from_unit(cal.to_unit(start, walls), walls) == pytest.approx(start, rel=1e-5)
     assert cal.candidate_params(start) == cal.candidate_params(cal.BASE_BEST)  # factors 1: the base candidate
     params = cal.candidate_params({**cal.START, "wall_A_factor": 0.5, "wall_B_factor": 0.4})

@@ -18,7 +18,8 @@ radius         [0.17, 0.24] m                   mean body radius
 ``space="walls"`` (:data:`SPACES`) adds a wall's own social strength and range (the opt-in
 ``wall_A_factor`` in [0.1, 2] and ``wall_B_factor`` in [0.2, 2], log scales: docs/model.md); it
 starts where the base search ended (:data:`BASE_BEST`, its confirmed best, with both factors at 1),
-a refinement meant for a smaller ``sigma`` (0.15 in docs/validation.md). The default ``"base"``
+a refinement: the base coordinates' first steps are 0.4 ``sigma`` (:data:`STEP_SCALES`), the wall
+factors' ``sigma`` (0.15 in docs/validation.md). The default ``"base"``
 space leaves the factors at 1 (the candidates and their runs are those of the searches before the
 term existed).
 
@@ -68,6 +69,11 @@ SPACES = {"base": SPACE, "walls": SPACE + WALL_COORDINATES}
 BASE_BEST = {"anisotropy": 0.566963, "A_reduced": 3.406304, "B": 0.153468, "tau": 0.900446, "K": 20.665038,
              "K_c": 27.519294, "desired_speed": 1.127401, "radius": 0.204769}
 STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_factor": 1.0}}
+#: each coordinate's initial CMA step as a multiple of ``sigma`` (cma's ``CMA_stds``): the walls search
+#: refines the base coordinates near their optimum (0.4 sigma) and explores the two new ones (sigma)
+STEP_SCALES = {"base": (1.0,) * len(SPACE), "walls": (0.4,) * len(SPACE) + (1.0,) * len(WALL_COORDINATES)}
+#: the search's settings recorded in ``best.json`` (and kept there by :func:`confirm`)
+SEARCH_SETTINGS = ("space", "seeds", "sigma", "step_scales", "random_seed")
 SPEED_CV = 0.13
 MASS = 70.0  # [kg]
 DT = 1e-3  # [s]
@@ -171,7 +177,8 @@ def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 
     out_dir.mkdir(parents=True, exist_ok=True)
     targets = {name: {k: measured(name)[k] for k in KEYS} for name in fit_runs}
     strategy = cma.CMAEvolutionStrategy(to_unit(STARTS[space], coordinates), sigma, {
-        "popsize": population, "bounds": [0.0, 1.0], "seed": random_seed, "verbose": -9})
+        "popsize": population, "bounds": [0.0, 1.0], "seed": random_seed, "verbose": -9,
+        **({} if space == "base" else {"CMA_stds": list(STEP_SCALES[space])})})
     logged = _logged(out_dir / EVALUATIONS_FILE)
     best = None
     started = time.process_time()
@@ -198,7 +205,8 @@ def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 
         strategy.tell(points, costs)
         log(f"generation {generation}: best {min(costs):.4f}, best so far {best['cost']:.4f} {best['candidate']}")
         (out_dir / "best.json").write_text(json.dumps({**best, "fit_runs": list(fit_runs), "seeds": list(seeds), "space": space,
-                                                       "targets": targets}, indent=1))
+                                                       "sigma": sigma, "step_scales": list(STEP_SCALES[space]),
+                                                       "random_seed": random_seed, "targets": targets}, indent=1))
     return best
 
 
@@ -235,7 +243,10 @@ def confirm(out_dir, *, top: int = 3, seeds=(0, 1, 2), workers: int = 1, backend
             best = {"candidate": candidate, "cost": value, "errors": errors, "search_cost": record["cost"],
                     "generation": record["generation"]}
     best.update(fit_runs=list(fit_runs), confirmed_seeds=list(seeds), evaluations=len(records), targets=targets)
-    (Path(out_dir) / "best.json").write_text(json.dumps(best, indent=1))
+    path = Path(out_dir) / "best.json"
+    search = json.loads(path.read_text()) if path.exists() else {}
+    best.update({k: search[k] for k in SEARCH_SETTINGS if k in search})  # how the search ran, kept
+    path.write_text(json.dumps(best, indent=1))
     return best
 
 
