@@ -12,7 +12,8 @@ plateau (rho > 5) before vanishing at very high densities. Compare with the Jama
     python baselines/fig_fundamental_diagram.py --from-tables --seeds 1 --k 685 1371  # full size, from the
                                                           # committed results.csv tables (TABLE_FOLDERS): runs nothing
     python baselines/fig_fundamental_diagram.py --table   # the one FD table (FD_TABLE, start FD_TABLE_START),
-                                                          # seeds pooled: runs nothing
+                                                          # seeds pooled, a point's accurate runs where it has
+                                                          # them (capped ones then grey crosses): runs nothing
 
 --from-tables (full mode) merges the corridor runs of TABLE_FOLDERS: per point the authors' capped method
 (velocity_verlet_limited at 1e-4), and the accurate run (uncapped Verlet, 1e-4 or 2.5e-5) where the cap
@@ -136,24 +137,41 @@ def fd_table_rows(args) -> list[dict]:
 
 def plot_fd_table(ax, rows, *, K: float, K_c: float, densities, reference: bool) -> list[dict]:
     """One curve of the FD table on ``ax``: per density the mean flow over its seeds, error bar std/sqrt(n);
-    prints each point (mean, sd, n, method) and the densities with fewer than 3 seeds. Returns the runs."""
+    where a high-friction point also has accurate runs (uncapped Verlet, the fourth command of
+    docs/reproduction.md §9: run only where the cap collapses the flow) the point is theirs (open square)
+    and its capped runs are drawn as grey crosses, not used. Prints each point (mean, sd, n, method), the
+    capped runs not used, and the densities with fewer than 3 seeds. Returns the runs."""
     import numpy as np
 
     k_n, k_t = raw_parameters(K, K_c)
     here = [r for r in rows if r["k_n"] == k_n and (r["k_t"] or SFMParams().k_t) == k_t and r["density"] in densities]
-    points = []
+    capped_curve = any(r.get("integrator") == CAPPED for r in here)
+    points, unused = [], []
     for density in sorted({r["density"] for r in here}):
-        flows = np.array([r["flow"] for r in here if r["density"] == density])
-        methods = sorted({f"{r['integrator'] or 'velocity_verlet'} {r['dt']:g}"
-                          for r in here if r["density"] == density})
-        points.append((density, flows.mean(), flows.std() / np.sqrt(flows.size), flows.size, methods))
+        at = [r for r in here if r["density"] == density]
+        accurate = [r for r in at if r.get("integrator") != CAPPED]
+        if capped_curve and accurate:
+            unused += [r for r in at if r.get("integrator") == CAPPED]
+            at = accurate
+        flows = np.array([r["flow"] for r in at])
+        methods = sorted({f"{r['integrator'] or 'velocity_verlet'} {r['dt']:g}" for r in at})
+        points.append((density, flows.mean(), flows.std() / np.sqrt(flows.size), flows.size, methods,
+                       capped_curve and bool(accurate)))
     short = [d for d in densities if sum(1 for p in points if p[0] == d and p[3] >= 3) == 0]
     print(f"  K={K:g} K_c={K_c:g}: " + ", ".join(f"{d:g}: {m:.3g} ± {e:.2g} (n={n}; {', '.join(how)})"
-                                               for d, m, e, n, how in points)
+                                               for d, m, e, n, how, _ in points)
           + (f"; fewer than 3 seeds at rho = {short}" if short else ""))
+    for r in unused:
+        print(f"    not used: capped rho = {r['density']:g} seed {r['seed']}: {r['flow']:.3g} "
+              f"({r['limited_velocities_stationary']:.3g} velocities rescaled after t_stationary)")
     if points:
-        density, flow, error, _, _ = map(list, zip(*points))
-        ax.errorbar(density, flow, yerr=error, marker="o", capsize=2, label=f"$\\mathcal{{K}}$ = {K:g}")
+        density, flow, error, _, _, replaced = map(np.array, zip(*[(*p[:4], 0, p[5]) for p in points]))
+        bar = ax.errorbar(density, flow, yerr=error, marker="o", capsize=2, label=f"$\\mathcal{{K}}$ = {K:g}")
+        if replaced.any():
+            ax.plot(density[replaced], flow[replaced], "s", markerfacecolor="white", linestyle="none",
+                    color=bar.lines[0].get_color())
+    if unused:
+        ax.plot([r["density"] for r in unused], [r["flow"] for r in unused], "x", color="0.5", linestyle="none")
     if reference:
         ax.plot(*jamarat_reference(), color="k", linestyle="--", label="Jamarat bridge (Helbing et al. 2007, approx.)")
         ax.set_ylabel("flow J (p/(m s))")

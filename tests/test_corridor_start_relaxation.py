@@ -51,3 +51,22 @@ def test_fd_table_figure_pools_seeds(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "K=137 K_c=0: 5: 5 ± 0.47 (n=3; velocity_verlet 0.001)" in printed
     assert (tmp_path / "figures" / "fundamental_diagram-full-table-random-K137.png").exists()
+
+
+def test_fd_table_figure_takes_the_accurate_runs_where_a_capped_point_has_them(tmp_path, capsys):
+    from sfm_env.sweep import write_table
+
+    folder = tmp_path / "sweeps" / "fundamental-diagram"
+    folder.mkdir(parents=True)
+    common = {"experiment": "corridor", "error": "", "k_n": 0, "k_t": 2.4e6, "start": "random"}
+    capped = {**common, "integrator": "velocity_verlet_limited", "dt": 0.0001}
+    rows = [{**capped, "density": 8.0, "seed": s, "flow": 1.3, "limited_velocities_stationary": 10} for s in range(3)]
+    rows += [{**capped, "density": 9.0, "seed": s, "flow": 0.9, "limited_velocities_stationary": 1e7} for s in range(3)]
+    rows += [{**common, "integrator": None, "dt": 2.5e-5, "density": 9.0, "seed": s, "flow": 1.2 + 0.1 * s,
+              "limited_velocities_stationary": None} for s in range(3)]
+    write_table(folder / "results.csv", rows)
+    load("fig_fundamental_diagram").main(["--table", "--out", str(tmp_path), "--k", "1371"])
+    printed = capsys.readouterr().out
+    assert "8: 1.3 ± 0 (n=3; velocity_verlet_limited 0.0001)" in printed  # no accurate run: the capped point
+    assert "9: 1.3 ± 0.047 (n=3; velocity_verlet 2.5e-05)" in printed  # the accurate runs, not the capped
+    assert printed.count("not used: capped rho = 9") == 3
