@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -117,17 +118,18 @@ if case == "stiff env":
     vec.step(actions)
     for _ in range(n_steps):
         vec.step(actions)
+    print(len(obs))  # agent slots: the counts are per agent decision
     sys.exit(0)
 sim = case_simulator(case, False)
 force_passes(sim, n_passes)
 if n_steps:
     sim.step(n_steps)
+print(sim.n_pedestrians)  # the counts are per pedestrian
 """
-#: pedestrians of each case (the counts are per pedestrian; the env case per agent decision)
-PEDESTRIANS = {"corridor rho 1": 616, "corridor rho 7": 4312, "bottleneck jam": 225, "stiff env": 16 * 225}
-#: pedestrian-steps (agent decisions for the env) measured per case
+#: pedestrian-steps measured per case
 MEASURED = 5e7
-ENV_DECISIONS = 16 * 225 * 40
+#: control steps measured in the env case
+ENV_STEPS = 40
 
 
 def measure(src: Path, case: str, parallel: bool, cache: Path) -> dict:
@@ -181,8 +183,9 @@ def kernel_py(args, builds) -> dict:
     return best
 
 
-def instructions_of(src: Path, case: str, passes: int, steps: int, cache: Path) -> int:
-    """Instructions valgrind counts for one run of :data:`COUNTED` on the build ``src``."""
+def instructions_of(src: Path, case: str, passes: int, steps: int, cache: Path) -> tuple[int, int]:
+    """``(instructions, pedestrians)`` of one run of :data:`COUNTED` on the build ``src``: what valgrind
+    counts, and the case's pedestrians (agent slots for the env) as the run prints them."""
     env = dict(os.environ, PYTHONPATH=str(src), NUMBA_CACHE_DIR=str(cache), PYTHONHASHSEED="0")
     done = subprocess.run(["valgrind", "--tool=cachegrind", "--cache-sim=no", "--smc-check=all-non-file",
                            "--cachegrind-out-file=/dev/null", sys.executable, "-c",
@@ -190,8 +193,8 @@ def instructions_of(src: Path, case: str, passes: int, steps: int, cache: Path) 
                           capture_output=True, text=True, env=env)
     if done.returncode != 0:
         raise RuntimeError(f"valgrind run of {case!r} on {src} failed:\n{done.stderr[-3000:]}")
-    refs = [line for line in done.stderr.splitlines() if "I   refs:" in line or "I refs:" in line]
-    return int(refs[-1].split(":")[-1].replace(",", ""))
+    refs = re.findall(r"I\s+refs:\s+([\d,]+)", done.stderr)
+    return int(refs[-1].replace(",", "")), int(done.stdout.split()[-1])
 
 
 def counted(args, builds) -> dict:
@@ -201,20 +204,19 @@ def counted(args, builds) -> dict:
     results = {}
     print(f"{'instructions per pedestrian-step':40s} {'baseline':>12s} {'current':>12s}  ratio", flush=True)
     for case in cases:
-        n = PEDESTRIANS[case]
-        plans = {"env step": (0, int(ENV_DECISIONS / n))} if case == "stiff env" else {
-            "force pass": (int(MEASURED / n), 0), "step": (0, int(MEASURED / n))}
 
         def per_build(name):
             src, cache = builds[name], args.cache / f"{name}-valgrind"
-            instructions_of(src, case, 1, 1, cache)  # compiles what the case needs, if not cached yet
-            base = instructions_of(src, case, 0, 0, cache)
-            return {what: (instructions_of(src, case, passes, steps, cache) - base) / ((passes + steps) * n)
+            _, n = instructions_of(src, case, 1, 1, cache)  # compiles what the case needs, if not cached yet
+            plans = {"env step": (0, ENV_STEPS)} if case == "stiff env" else {
+                "force pass": (int(MEASURED / n), 0), "step": (0, int(MEASURED / n))}
+            base, _ = instructions_of(src, case, 0, 0, cache)
+            return {what: (instructions_of(src, case, passes, steps, cache)[0] - base) / ((passes + steps) * n)
                     for what, (passes, steps) in plans.items()}
 
         with ThreadPoolExecutor(max_workers=len(builds)) as pool:  # the builds side by side, one core each
             per = dict(zip(builds, pool.map(per_build, builds)))
-        for what in plans:
+        for what in per["current"]:
             old, new = per["baseline"][what], per["current"][what]
             key = f"{case}: {what}"
             results[key] = {"baseline": old, "current": new, "ratio": new / old}
