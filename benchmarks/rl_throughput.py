@@ -10,9 +10,10 @@ Names (never mixed): an **agent decision** is one agent's action in one control 
 0.1 s and dt = 1 ms one decision costs 100 physics steps.
 
 Tasks (``sfm_env.tasks``): ``stiff`` (the paper's bottleneck, 225 pedestrians, k_n = 1.2e5,
-v_d = 4) and ``soft`` (k_n = 0), each at :data:`PREVIOUS_DT` (the step the task ran at before
-this round: 1 ms and the paper's 1e-4 s) and at the task's own step now (the validated step of
-its parameter region, ``dt=None``: ``sfm_env.stability.validated_dt``); the default policy's
+v_d = 4) and ``soft`` (k_n = 0), each at :data:`PREVIOUS` (the step and integrator the task ran at
+before issue #26: velocity Verlet at 1 ms and at the paper's 1e-4 s) and as the task runs now (its
+integrator, ``soft``'s split_implicit, at the validated step of its parameter region, ``dt=None``:
+``sfm_env.stability.validated_dt``); the default policy's
 actions (the plain SFM), full observations (9 + 5 K = 39 floats) and the task's reward. The
 batched env (``sfm_env.make_vec``) is timed serially (``parallel=False``) and with its scenes
 spread over the cores (``parallel=True``), alternately, fastest of ``--repeats``; within a step
@@ -32,8 +33,10 @@ import sfm_env
 from sfm_env.policies import DesireForcePolicy, act_on_dict
 
 ENV_ID = "sfm_env/Bottleneck-v0"
-#: the physics step [s] each task ran at before the steps validated in docs/accuracy.md were adopted
-PREVIOUS_DT = {"stiff": 1e-3, "soft": 1e-4}
+#: the physics step [s] and integrator each task ran at before the steps validated in docs/accuracy.md
+#: were adopted
+PREVIOUS = {"stiff": {"dt": 1e-3, "integrator": "velocity_verlet"},
+            "soft": {"dt": 1e-4, "integrator": "velocity_verlet"}}
 
 
 def batched_run(*, scenes: int, steps: int, parallel: bool, env_kwargs: dict, task: str | None = None) -> dict:
@@ -71,7 +74,8 @@ def batched_run(*, scenes: int, steps: int, parallel: bool, env_kwargs: dict, ta
     return {"parallel": parallel, "scenes": scenes, "agents": vec.n_agents, "steps": steps, "wall_s": wall,
             "decisions_per_s": decisions / wall, "physics_steps_per_s": physics_steps / wall,
             "share_physics": physics / wall, "share_observations": observe / wall,
-            "share_rest": 1.0 - (physics + observe) / wall, "dt": vec.template.dt, "task": task}
+            "share_rest": 1.0 - (physics + observe) / wall, "dt": vec.template.dt, "integrator": vec.template.integrator,
+            "task": task}
 
 
 def parallel_env_overhead(*, steps: int, env_kwargs: dict) -> dict:
@@ -117,7 +121,7 @@ def parallel_env_overhead(*, steps: int, env_kwargs: dict) -> dict:
 
 
 def describe(key: str, r: dict) -> str:
-    return (f"{key:24s} {r['scenes']} x {r['agents']} agents, dt {r['dt']:g} s: "
+    return (f"{key:24s} {r['scenes']} x {r['agents']} agents, {r['integrator']} dt {r['dt']:g} s: "
             f"{r['decisions_per_s']:,.0f} agent decisions/s, {r['physics_steps_per_s'] / 1e6:,.1f} M physics steps/s "
             f"(physics {100 * r['share_physics']:.0f} %, observations {100 * r['share_observations']:.0f} %, "
             f"rest {100 * r['share_rest']:.0f} %)")
@@ -128,17 +132,17 @@ def main(argv=None) -> dict:
     ap.add_argument("--scenes", type=int, default=64)
     ap.add_argument("--steps", type=int, default=20, help="control steps timed per run")
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--tasks", nargs="+", default=list(PREVIOUS_DT), choices=sorted(PREVIOUS_DT))
+    ap.add_argument("--tasks", nargs="+", default=list(PREVIOUS), choices=sorted(PREVIOUS))
     ap.add_argument("--no-parallel", action="store_true", help="time the serial batch only")
     args = ap.parse_args(argv)
     best: dict = {}
     modes = (False,) if args.no_parallel else (False, True)
     for _ in range(args.repeats):
         for task in args.tasks:
-            for which, dt in (("previous", PREVIOUS_DT[task]), ("now", None)):
+            for which, physics in (("previous", PREVIOUS[task]), ("now", {"dt": None})):
                 for parallel in modes:
                     run = batched_run(scenes=args.scenes, steps=args.steps, parallel=parallel,
-                                      env_kwargs={"dt": dt}, task=task)
+                                      env_kwargs=physics, task=task)
                     key = f"{task} {which} {'parallel' if parallel else 'serial'}"
                     if key not in best or run["wall_s"] < best[key]["wall_s"]:
                         best[key] = run

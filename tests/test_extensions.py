@@ -253,6 +253,23 @@ def test_a_validated_step_bounds_k_n_and_the_top_desired_speed(params, top_speed
         ValidatedStep(1e-3, "bad", desired_speed_max=0.0)
 
 
+def test_a_validated_step_covers_only_its_own_integrator():
+    """A step validated with one integrator says nothing of another's: velocity Verlet's runs never
+    take the split_implicit step, and an integrator without a step of its own gets the paper's."""
+    from sfm_env.stability import PAPER_DT, ValidatedStep, validated_dt
+
+    step = ValidatedStep(2e-3, "test", k_n_max=0.0, integrator="split_implicit")
+    soft = SFMParams(k_n=0.0)
+    assert step.covers(soft, integrator="split_implicit") and not step.covers(soft)
+    assert step.region == "integrator split_implicit, k_n = 0, k_n2 = 0"
+    assert validated_dt(scene_name="bottleneck", params=soft, integrator="split_implicit")[0] == 2e-3
+    assert validated_dt(scene_name="bottleneck", params=soft)[0] == 5e-4
+    assert validated_dt(scene_name="bottleneck", params=soft, integrator="split")[0] == PAPER_DT
+    assert validated_dt(scene_name="bottleneck", params=SFMParams(), integrator="split_implicit")[0] == PAPER_DT
+    with pytest.raises(sfm_env.InvalidParameter, match="ValidatedStep.integrator"):
+        ValidatedStep(1e-3, "bad", integrator="rk4")
+
+
 def test_a_validated_step_must_be_declared_as_one():
     with pytest.raises(sfm_env.InvalidParameter, match="ValidatedStep"):
         registry.register_scene(name="bad", description="", validated_steps=[(1e-3, "k_n >= 1.2e5")])

@@ -21,7 +21,8 @@ def test_the_registry_holds_the_benchmark_tasks_with_their_numbers():
     assert {"stiff", "soft", "column", "guides", "wuppertal"} <= set(TASKS)
     stiff, soft = get_task("stiff"), get_task("soft")
     assert stiff.kwargs() == dict(n_pedestrians=225, desired_speed=4.0, k_n=1.2e5, start="jittered", max_cycles=1500)
-    assert soft.kwargs() == dict(n_pedestrians=225, desired_speed=4.0, k_n=0.0, start="jittered", max_cycles=3000)
+    assert soft.kwargs() == dict(n_pedestrians=225, desired_speed=4.0, k_n=0.0, start="jittered",
+                                 integrator="split_implicit", max_cycles=3000)
     assert get_task("column").env_id == "sfm_env/BottleneckColumn-v0"
     assert get_task("guides").kwargs()["controlled"] == 10
     assert get_task("wuppertal").env_id == "sfm_env/WuppertalBottleneck-v0"
@@ -52,7 +53,10 @@ def test_the_constructors_take_a_task_and_its_overrides():
     assert env.params.k_n == 1.2e5 and env.params.desired_speed == 4.0 and env.max_cycles == 1500
     assert len(env.possible_agents) == 20 and env.dt == 1e-3
     soft = sfm_env.envs.make(task="soft", n_pedestrians=20)  # the step validated for k_n = 0, v_max = 8 m/s
-    assert soft.params.k_n == 0.0 and soft.max_desired_speed == 8.0 and soft.dt == 5e-4
+    assert soft.params.k_n == 0.0 and soft.max_desired_speed == 8.0
+    assert soft.integrator == "split_implicit" and soft.dt == 2e-3 and "split_implicit 2 ms" in soft.dt_source
+    verlet = sfm_env.envs.make(task="soft", n_pedestrians=20, integrator="velocity_verlet")  # its own validated step
+    assert verlet.dt == 5e-4 and "velocity Verlet 0.5 ms" in verlet.dt_source
     guides = sfm_env.envs.make(task="guides", n_pedestrians=40)
     assert len(guides.possible_agents) == 10 and guides.reward_kind == "shared"
     vec = sfm_env.make_vec(task="guides", num_envs=3, n_pedestrians=40)

@@ -32,8 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import (InvalidParameter, reject_unknown_options, require_at_least, require_integer, require_non_negative,
-                     require_positive)
+from .errors import (InvalidParameter, reject_unknown_options, require_at_least, require_choice, require_integer,
+                     require_non_negative, require_positive)
 from .kernels import force_law
 from .kernels.force_law import friction_coefficient
 from .kernels.local_steps import MAX_LEVEL
@@ -216,9 +216,10 @@ PAPER_DT = 1e-4
 
 @dataclass(frozen=True)
 class ValidatedStep:
-    """A velocity-Verlet step ``dt`` [s] validated inside the accuracy noise against the paper's
-    1e-4 s for a region of a scene's parameters; a scene declares its own
-    (``register_scene(..., validated_steps=...)``) with the evidence's location.
+    """A step ``dt`` [s] of one ``integrator`` (velocity Verlet unless stated) validated inside the
+    accuracy noise against the paper's 1e-4 s for a region of a scene's parameters; a scene declares
+    its own (``register_scene(..., validated_steps=...)``) with the evidence's location. A step
+    covers only runs of its own integrator: another integrator's step was not what the evidence ran.
 
     The region: ``k_n_min <= k_n <= k_n_max`` [kg/s^2], ``k_t <= k_t_max`` [kg/(m s)],
     ``k_n2 <= k_n2_max`` [kg/(m s^2)] (no step above the paper's was validated with the
@@ -242,6 +243,8 @@ class ValidatedStep:
     #: other force-term parameters the evidence covers: ``(name, low, high)`` triples (any term
     #: parameter not bounded here or by the fields above must be at its default)
     bounds: tuple = ()
+    #: the integrator the evidence ran (a name of :data:`sfm_env.simulator.INTEGRATORS`)
+    integrator: str = "velocity_verlet"
 
     def __post_init__(self):
         require_positive("ValidatedStep.dt", self.dt, "s")
@@ -250,10 +253,18 @@ class ValidatedStep:
         if not self.desired_speed_max > 0.0:
             raise InvalidParameter(f"ValidatedStep.desired_speed_max must be > 0 m/s (inf: no bound), got "
                                    f"{self.desired_speed_max!r}")
+        from .simulator import INTEGRATORS
+
+        require_choice("ValidatedStep.integrator", self.integrator, INTEGRATORS)
 
     @property
     def region(self) -> str:
-        """The region in words, e.g. ``"k_n >= 1.2e5, k_t <= 2.4e5"``."""
+        """The region in words, e.g. ``"k_n >= 1.2e5, k_t <= 2.4e5"`` (led by the integrator when it is
+        not velocity Verlet)."""
+        lead = [] if self.integrator == "velocity_verlet" else [f"integrator {self.integrator}"]
+        return ", ".join(lead + self._parameter_region())
+
+    def _parameter_region(self) -> list[str]:
         if self.k_n_max == self.k_n_min:
             parts = [f"k_n = {self.k_n_min:g}"]
         else:
@@ -270,13 +281,16 @@ class ValidatedStep:
             parts.append(f"density >= {self.density_min:g}")
         if self.density_max < math.inf:
             parts.append(f"density < {self.density_max:g}")
-        return ", ".join(parts)
+        return parts
 
-    def covers(self, params, scene=None, *, desired_speed: float | None = None) -> bool:
-        """Whether ``params`` (and the built ``scene``'s density, where the region bounds it) lie in
-        the region. ``desired_speed`` [m/s]: the top desired speed of the run (an env's
-        ``max_desired_speed``); the scene's own desired speeds (``params.desired_speed`` without a
-        scene) count as well."""
+    def covers(self, params, scene=None, *, desired_speed: float | None = None,
+               integrator: str = "velocity_verlet") -> bool:
+        """Whether a run of ``integrator`` with ``params`` (and the built ``scene``'s density, where the
+        region bounds it) lies in the region. ``desired_speed`` [m/s]: the top desired speed of the
+        run (an env's ``max_desired_speed``); the scene's own desired speeds (``params.desired_speed``
+        without a scene) count as well."""
+        if integrator != self.integrator:
+            return False
         if (params.k_n < self.k_n_min or params.k_n > self.k_n_max or params.k_t > self.k_t_max
                 or params.k_n2 > self.k_n2_max):
             return False
@@ -340,10 +354,12 @@ def periodic_density(scene) -> float | None:
     return scene.n_pedestrians / (scene.periodic_x * (y1 - y0))
 
 
-def validated_dt(*, scene_name: str, params, scene=None, desired_speed: float | None = None) -> tuple[float, str]:
-    """``(dt [s], why)``: the first of the registered scene's declared :class:`ValidatedStep` whose
-    region covers ``params`` (and the built ``scene``; ``desired_speed`` [m/s]: the run's top desired
-    speed where it can exceed the scene's, an env's ``max_desired_speed``), else the paper's 1e-4 s
+def validated_dt(*, scene_name: str, params, scene=None, desired_speed: float | None = None,
+                 integrator: str = "velocity_verlet") -> tuple[float, str]:
+    """``(dt [s], why)``: the first of the registered scene's declared :class:`ValidatedStep` of
+    ``integrator`` whose region covers ``params`` (and the built ``scene``; ``desired_speed`` [m/s]:
+    the run's top desired speed where it can exceed the scene's, an env's ``max_desired_speed``),
+    else the paper's 1e-4 s
     (soft crowds at high v_d, stiff friction, the overlap-dependent stiffness and scenes not studied:
     none was validated at a larger step). A name that is not a registered scene (a scene file's)
     gets 1e-4 s. A scene lists its steps largest first."""
@@ -351,6 +367,6 @@ def validated_dt(*, scene_name: str, params, scene=None, desired_speed: float | 
 
     spec = registered_scene(scene_name)
     for step in spec.validated_steps if spec is not None else ():
-        if step.covers(params, scene, desired_speed=desired_speed):
+        if step.covers(params, scene, desired_speed=desired_speed, integrator=integrator):
             return step.dt, f"validated for {scene_name} with {step.region}: {step.evidence}"
     return PAPER_DT, "the paper's step (no larger step validated for this scene and parameters)"

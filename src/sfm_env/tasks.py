@@ -20,8 +20,10 @@ Tasks (:data:`TASKS`; ``sfm-env evaluate --task NAME``):
   regime - at the validated physics step of that region (1 ms; 2 ms blows up there once the agents
   ask for 5 m/s or more, docs/accuracy.md "Larger steps for the RL tasks"); jittered starts (the
   positions change with the seed); at most 150 s.
-* ``soft``: the same with k_n = 0 (the strongest faster-is-slower of the paper), at the step validated
-  for k_n = 0 and desired speeds up to 10 m/s (0.5 ms; the agents' top speed is 8 m/s); at most 300 s.
+* ``soft``: the same with k_n = 0 (the strongest faster-is-slower of the paper), with the
+  ``split_implicit`` integrator (exact desire, backward-Euler friction) at its step validated for
+  k_n = 0 and desired speeds up to 10 m/s (2 ms; the agents' top speed is 8 m/s; velocity Verlet
+  needs 0.5 ms there, docs/accuracy.md "Larger steps for the RL tasks"); at most 300 s.
 * ``column``: ``stiff`` with a round column (0.8 m diameter, centred 1.5 m before the door:
   ``sfm_env/BottleneckColumn-v0``), the obstacle the paper puts in front of the exit; 1 ms; at most 150 s.
 * ``guides``: ``stiff`` with ``controlled=10``: 10 learners (chosen from each episode's seed) in a
@@ -171,8 +173,10 @@ register_task(BenchmarkTask(
     name="stiff", env_id="sfm_env/Bottleneck-v0", env_kwargs=_STIFF, max_time=150.0,
     description="the paper's bottleneck, 225 pedestrians, k_n = 1.2e5 N/m, v_d = 4 m/s, jittered start, dt 1 ms"))
 register_task(BenchmarkTask(
-    name="soft", env_id="sfm_env/Bottleneck-v0", env_kwargs={**_STIFF, "k_n": 0.0}, max_time=300.0,
-    description="the paper's bottleneck without body force (k_n = 0), 225 pedestrians, v_d = 4 m/s, dt 0.5 ms"))
+    name="soft", env_id="sfm_env/Bottleneck-v0", env_kwargs={**_STIFF, "k_n": 0.0, "integrator": "split_implicit"},
+    max_time=300.0,
+    description="the paper's bottleneck without body force (k_n = 0), 225 pedestrians, v_d = 4 m/s, "
+                "split_implicit at dt 2 ms"))
 register_task(BenchmarkTask(
     name="column", env_id="sfm_env/BottleneckColumn-v0", env_kwargs=_STIFF, max_time=150.0,
     description="stiff with a 0.8 m column centred 1.5 m before the door, dt 1 ms"))

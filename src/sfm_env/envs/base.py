@@ -102,7 +102,7 @@ DOCSTRING_TEMPLATE = """
     options ({scene_options}), and ``control_interval`` (s of physics per step, default 0.1, at most
     ``MAX_CONTROL_INTERVAL`` = 60 s),
     ``dt`` (physics step; default None: the largest step validated inside the accuracy noise for the
-    scene and its parameters, :func:`sfm_env.stability.validated_dt`; ``"paper"``: 1e-4; ``"local"``:
+    scene, its parameters and the integrator, :func:`sfm_env.stability.validated_dt`; ``"paper"``: 1e-4; ``"local"``:
     local time stepping, each pedestrian in a step class of its own, every control interval run
     exactly - :class:`~sfm_env.Simulator`'s ``dt="local"``),
     ``integrator``, ``skin`` (neighbour-list skin; default: ``"auto"`` above dt = 1e-4 s, as the
@@ -253,10 +253,11 @@ class SFMParallelEnv(ParallelEnv):
 
     def _physics_step(self, dt, scene, *, desired_speed: float | None = None) -> tuple[float, str]:
         """``(dt [s] or "local", why)`` of the ``dt`` argument; None: the validated step of the scene,
-        its parameters and the top desired speed ``desired_speed`` [m/s] the agents can ask for."""
+        its parameters, the env's integrator and the top desired speed ``desired_speed`` [m/s] the
+        agents can ask for."""
         if dt is None:
             return validated_dt(scene_name=self.scene_name, params=self.params, scene=scene,
-                                desired_speed=desired_speed)
+                                desired_speed=desired_speed, integrator=self.integrator)
         if isinstance(dt, str):
             if dt == "local":
                 return "local", "local time stepping (each pedestrian in a step class of its own)"

@@ -167,18 +167,26 @@ def anisotropic_pair_forces_of_block(m, gathered, directions, forces, model, has
 @njit(cache=True)
 def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative):
     """:func:`add_pair_forces` for the list rows ``start <= i < stop`` only (their partners j > i
-    anywhere): :func:`pair_force_rows` as the serial pass runs it."""
-    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, False)
+    anywhere): :func:`pair_force_rows` as the serial pass runs it. The anisotropy is chosen here, once
+    per call: each branch inlines its own copy with ``anisotropic`` a constant, so the isotropic
+    default (lambda = 1) runs the isotropic loops alone (a run-time switch inside the rows cost ~8
+    instructions per pedestrian per pass at rho = 1, counted with ``benchmarks/builds.py --instructions``)."""
+    if model.anisotropy < 1.0:
+        return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, False, True)
+    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, False, False)
 
 
 @njit(cache=True)
 def store_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative):
-    """:func:`pair_force_rows` as a block of the parallel pass runs it (``store``)."""
-    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, True)
+    """:func:`pair_force_rows` as a block of the parallel pass runs it (``store``); the anisotropy
+    chosen once per call as in :func:`add_pair_force_rows`."""
+    if model.anisotropy < 1.0:
+        return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, True, True)
+    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, True, False)
 
 
 @njit(cache=True, inline="always")
-def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store):
+def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, anisotropic):
     """The pair forces of the list rows ``start <= i < stop`` (their partners j > i anywhere); the
     culprit is the lowest such i. Returns ``(code, culprit)``. Inlined into the serial and the
     parallel entry point with ``store`` a constant: compiled once with ``store`` a run-time value it
@@ -192,8 +200,8 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
     one (a row that also takes shares from rows before the block: :func:`is_boundary_row`), goes to
     its slot ``lists.pair_force[k]``, and a boundary row's own sum to ``lists.row_sum`` - for
     :func:`finish_boundary_rows` after every block is done. With the anisotropic social force
-    (``model.anisotropy`` < 1) j's share is its own force (:func:`anisotropic_pair_forces_of_block`),
-    not minus i's; lambda = 1 runs the isotropic code."""
+    (``anisotropic``: ``model.anisotropy`` < 1, a constant of each inlined copy) j's share is its own
+    force (:func:`anisotropic_pair_forces_of_block`), not minus i's; lambda = 1 runs the isotropic code."""
     x = bodies.x
     v = bodies.v
     f = out
@@ -215,7 +223,6 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
         in_pair = lists.in_pair
         for i in range(start, stop):
             boundary[row(i)] = is_boundary_row(i, before, in_ptr, in_pair)
-    anisotropic = model.anisotropy < 1.0
     rows = 13 if anisotropic else 7
     buffers = np.empty((rows, PAIR_BLOCK))
     first = start

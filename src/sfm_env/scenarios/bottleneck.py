@@ -53,7 +53,8 @@ STIFF_CROWD_STEPS = (
 )
 #: the plain bottleneck's own steps, largest first (validated on this scene only, not the column's):
 #: 2 ms for the stiffest crowds (at k_n = 1.2e5 it blows up from v_d = 5, so that region keeps 1 ms),
-#: 0.5 ms without body force (k_n = 0; 1 ms is biased there at high v_d)
+#: 0.5 ms without body force (k_n = 0; 1 ms is biased there at high v_d), and for k_n = 0 the
+#: split_implicit integrator's 2 ms (its friction backward Euler, its desire exact)
 BOTTLENECK_STEPS = (
     ValidatedStep(2e-3, "docs/accuracy.md, 'Larger steps for the RL tasks': velocity Verlet 2 ms over v_d = 0.5-10, "
                         "10 seeds, 0 of 240 runs unstable; vs 1 ms chi-square 11.0/12 (k_n = 6e5) and 18.2/12 "
@@ -64,6 +65,11 @@ BOTTLENECK_STEPS = (
                         "10 seeds, 0 of 120 runs unstable; vs 1e-4 chi-square 17.7/12 (fast-math tables) and 5.6/7 "
                         "(deterministic kernels); the worst points with 30 seeds z = -0.1 (v_d = 3), +1.0 (8)",
                   k_n_max=0.0, k_t_max=2.4e5, desired_speed_max=10.0),
+    ValidatedStep(2e-3, "docs/accuracy.md, 'Larger steps for the RL tasks': split_implicit 2 ms over v_d = 0.5-10, "
+                        "10 seeds, 0 of 200 runs unstable; vs 1e-4 chi-square 5.5/7 (deterministic kernels) and "
+                        "18.4/12 (fast-math tables); 30 seeds at v_d = 8, 9: -2.7 % (z = -2.2), -3.0 % (z = -1.5); "
+                        "jittered start v_d = 7, 10: z = -0.1, -1.1",
+                  k_n_max=0.0, k_t_max=2.4e5, desired_speed_max=10.0, integrator="split_implicit"),
 )
 
 
