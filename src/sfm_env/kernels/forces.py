@@ -167,22 +167,25 @@ def anisotropic_pair_forces_of_block(m, gathered, directions, forces, model, has
 @njit(cache=True)
 def add_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative):
     """:func:`add_pair_forces` for the list rows ``start <= i < stop`` only (their partners j > i
-    anywhere): :func:`pair_force_rows` as the serial pass runs it. The anisotropy is chosen here, once
-    per call: each branch inlines its own copy with ``anisotropic`` a constant, so the isotropic
-    default (lambda = 1) runs the isotropic loops alone (a run-time switch inside the rows cost ~8
-    instructions per pedestrian per pass at rho = 1, counted with ``benchmarks/builds.py --instructions``)."""
-    if model.anisotropy < 1.0:
-        return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, False, True)
-    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, False, False)
+    anywhere): :func:`pair_force_rows` as the serial pass runs it."""
+    return pair_force_rows_of_model(start, stop, bodies, out, lists, model, guards, dissipative, False)
 
 
 @njit(cache=True)
 def store_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative):
-    """:func:`pair_force_rows` as a block of the parallel pass runs it (``store``); the anisotropy
-    chosen once per call as in :func:`add_pair_force_rows`."""
+    """:func:`pair_force_rows` as a block of the parallel pass runs it (``store``)."""
+    return pair_force_rows_of_model(start, stop, bodies, out, lists, model, guards, dissipative, True)
+
+
+@njit(cache=True, inline="always")
+def pair_force_rows_of_model(start, stop, bodies, out, lists, model, guards, dissipative, store):
+    """:func:`pair_force_rows` with the anisotropy chosen once per call: each branch inlines its own
+    copy with ``anisotropic`` a constant, so the isotropic default (lambda = 1) runs the isotropic
+    loops alone (a run-time switch inside the rows cost ~8 instructions per pedestrian per pass at
+    rho = 1, counted with ``benchmarks/builds.py --instructions``)."""
     if model.anisotropy < 1.0:
-        return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, True, True)
-    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, True, False)
+        return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, True)
+    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, False)
 
 
 @njit(cache=True, inline="always")

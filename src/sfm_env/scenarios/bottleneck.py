@@ -51,7 +51,8 @@ STIFF_CROWD_STEPS = (
     ValidatedStep(1e-3, "docs/accuracy.md, 'Speed vs accuracy': 1 ms vs 1e-4 over the full evacuation grid, "
                         "chi-square 12.2/7 (k_n = 1.2e5) and 8.3/7 (1.2e6)", k_n_min=1.2e5, k_t_max=2.4e5),
 )
-#: the plain bottleneck's own steps, largest first (validated on this scene only, not the column's):
+#: the plain bottleneck's own steps, largest first for each integrator (validated on this scene only,
+#: not the column's):
 #: 2 ms for the stiffest crowds (at k_n = 1.2e5 it blows up from v_d = 5, so that region keeps 1 ms),
 #: 0.5 ms without body force (k_n = 0; 1 ms is biased there at high v_d), and for k_n = 0 the
 #: split_implicit integrator's 2 ms (its friction backward Euler, its desire exact)
