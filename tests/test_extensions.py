@@ -265,7 +265,10 @@ def test_a_validated_step_covers_only_its_own_integrator():
     assert validated_dt(scene_name="bottleneck", params=soft, integrator="split_implicit")[0] == 2e-3
     assert validated_dt(scene_name="bottleneck", params=soft)[0] == 5e-4
     assert validated_dt(scene_name="bottleneck", params=soft, integrator="split")[0] == PAPER_DT
-    assert validated_dt(scene_name="bottleneck", params=SFMParams(), integrator="split_implicit")[0] == PAPER_DT
+    assert validated_dt(scene_name="bottleneck", params=SFMParams(), integrator="split_implicit")[0] == 1e-2
+    assert validated_dt(scene_name="bottleneck", params=SFMParams(), integrator="split_implicit",
+                        desired_speed=10.0)[0] == 6.25e-3
+    assert validated_dt(scene_name="bottleneck", params=SFMParams(k_n=6e5), integrator="split_implicit")[0] == PAPER_DT
     with pytest.raises(sfm_env.InvalidParameter, match="ValidatedStep.integrator"):
         ValidatedStep(1e-3, "bad", integrator="rk4")
 

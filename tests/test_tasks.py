@@ -20,7 +20,8 @@ HAS_SB3 = importlib.util.find_spec("stable_baselines3") is not None
 def test_the_registry_holds_the_benchmark_tasks_with_their_numbers():
     assert {"stiff", "soft", "column", "guides", "wuppertal"} <= set(TASKS)
     stiff, soft = get_task("stiff"), get_task("soft")
-    assert stiff.kwargs() == dict(n_pedestrians=225, desired_speed=4.0, k_n=1.2e5, start="jittered", max_cycles=1500)
+    assert stiff.kwargs() == dict(n_pedestrians=225, desired_speed=4.0, k_n=1.2e5, start="jittered",
+                                  integrator="split_implicit", max_cycles=1500)
     assert soft.kwargs() == dict(n_pedestrians=225, desired_speed=4.0, k_n=0.0, start="jittered",
                                  integrator="split_implicit", max_cycles=3000)
     assert get_task("column").env_id == "sfm_env/BottleneckColumn-v0"
@@ -39,6 +40,23 @@ def test_seed_sets_are_disjoint_and_the_test_seeds_are_the_benchmarks(name):
     assert task.test_seeds == tuple(range(1_000_000, 1_000_010))  # docs/benchmark.md's held-out seeds
 
 
+def test_the_stiff_task_step_survives_the_rush_that_breaks_verlet_at_2_ms():
+    """Everyone at the agents' top speed (8 m/s) straight for the door, 10 s in 4 scenes: the task's
+    split_implicit 10 ms holds (0 of 400 evacuations unstable, docs/accuracy.md), velocity Verlet at 2 ms
+    pushes a pedestrian through a door jamb when the crowd first hits the door wall."""
+    def rush(**overrides):
+        vec = sfm_env.make_vec(task="stiff", num_envs=4, on_unstable="raise", **overrides)
+        vec.reset(seed=0)
+        actions = np.tile(np.float32([vec.template.max_desired_speed, 0.0]), (vec.num_envs, 1))
+        for _ in range(100):
+            vec.step(actions)
+        return vec
+
+    assert rush().template.dt == 1e-2
+    with pytest.raises(sfm_env.SimulationUnstable, match="crossed wall"):
+        rush(integrator="velocity_verlet", dt=2e-3)
+
+
 def test_register_task_refuses_overlapping_seeds_and_names_taken():
     with pytest.raises(InvalidParameter, match="must be disjoint; \\[5\\]"):
         register_task(BenchmarkTask(name="overlap", env_id="sfm_env/Bottleneck-v0", env_kwargs={}, max_time=1.0,
@@ -51,7 +69,12 @@ def test_register_task_refuses_overlapping_seeds_and_names_taken():
 def test_the_constructors_take_a_task_and_its_overrides():
     env = sfm_env.envs.make(task="stiff", n_pedestrians=20)
     assert env.params.k_n == 1.2e5 and env.params.desired_speed == 4.0 and env.max_cycles == 1500
-    assert len(env.possible_agents) == 20 and env.dt == 1e-3
+    assert len(env.possible_agents) == 20 and env.integrator == "split_implicit" and env.dt == 1e-2
+    assert "split_implicit 10 ms" in env.dt_source  # validated up to 9 m/s; the agents' top is 8 m/s
+    faster = sfm_env.envs.make(task="stiff", n_pedestrians=20, max_desired_speed=10.0)  # 10 ms is 5 % fast at 10 m/s
+    assert faster.dt == 6.25e-3 and "split_implicit 6.25 ms" in faster.dt_source
+    assert sfm_env.envs.make(task="stiff", n_pedestrians=20, integrator="velocity_verlet").dt == 1e-3
+    assert sfm_env.envs.make(task="column", n_pedestrians=20).dt == 1e-3  # no split_implicit step on its scene
     soft = sfm_env.envs.make(task="soft", n_pedestrians=20)  # the step validated for k_n = 0, v_max = 8 m/s
     assert soft.params.k_n == 0.0 and soft.max_desired_speed == 8.0
     assert soft.integrator == "split_implicit" and soft.dt == 2e-3 and "split_implicit 2 ms" in soft.dt_source
@@ -94,7 +117,7 @@ def test_sfm_env_evaluate_task_prints_the_mean_the_sample_std_and_the_settings(c
     times = [float(t) for t in out.split("[")[-1].split("]")[0].split(", ")]
     mean, std = np.mean(times), np.std(times, ddof=1)
     assert f"= {mean:.2f} +- {std:.2f} s (mean +- sample std) over 2 seeds [2000000, 2000001]" in out
-    assert "settings: n_pedestrians=40, desired_speed=4.0, k_n=120000.0, start='jittered', max_cycles=1500" in out
+    assert "settings: n_pedestrians=40, desired_speed=4.0, k_n=120000.0, start='jittered', integrator='split_implicit', max_cycles=1500" in out
     assert main(["evaluate", "--task", "stiff", "--seeds", "2000000", "--set", "n_pedestrians=40", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["task"] == "stiff" and summary["settings"]["k_n"] == 1.2e5 and summary["sample_std"] == 0.0

@@ -17,15 +17,17 @@ Tasks (:data:`TASKS`; ``sfm-env evaluate --task NAME``):
 
 * ``stiff``: the paper's bottleneck (``sfm_env/Bottleneck-v0``: 20 m x 20 m room, 0.92 m door),
   225 pedestrians, k_n = 1.2e5 N/m (the paper's default), v_d = 4 m/s - inside its faster-is-slower
-  regime - at the validated physics step of that region (1 ms; 2 ms blows up there once the agents
-  ask for 5 m/s or more, docs/accuracy.md "Larger steps for the RL tasks"); jittered starts (the
-  positions change with the seed); at most 150 s.
+  regime - with the ``split_implicit`` integrator at its step validated for that region and desired
+  speeds up to 9 m/s (10 ms; the agents' top speed is 8 m/s; velocity Verlet needs 1 ms there - 2 ms
+  blows up once the agents ask for 5 m/s or more -, docs/accuracy.md "Larger steps for the RL tasks");
+  jittered starts (the positions change with the seed); at most 150 s.
 * ``soft``: the same with k_n = 0 (the strongest faster-is-slower of the paper), with the
   ``split_implicit`` integrator (exact desire, backward-Euler friction) at its step validated for
   k_n = 0 and desired speeds up to 10 m/s (2 ms; the agents' top speed is 8 m/s; velocity Verlet
   needs 0.5 ms there, docs/accuracy.md "Larger steps for the RL tasks"); at most 300 s.
 * ``column``: ``stiff`` with a round column (0.8 m diameter, centred 1.5 m before the door:
-  ``sfm_env/BottleneckColumn-v0``), the obstacle the paper puts in front of the exit; 1 ms; at most 150 s.
+  ``sfm_env/BottleneckColumn-v0``), the obstacle the paper puts in front of the exit; velocity Verlet at
+  1 ms (no split_implicit step validated for this scene); at most 150 s.
 * ``guides``: ``stiff`` with ``controlled=10``: 10 learners (chosen from each episode's seed) in a
   crowd of 225 driven by the plain SFM, rewarded with the crowd's time inside (``reward="shared"``):
   the learners' job is to get everyone out sooner; at most 150 s.
@@ -136,6 +138,9 @@ class BenchmarkTask:
 
 
 _STIFF = dict(n_pedestrians=225, desired_speed=4.0, k_n=1.2e5, start="jittered")
+#: the plain bottleneck's stiff crowd runs split_implicit (its 10 ms is validated there; the column's
+#: scene has only velocity Verlet's 1 ms)
+_STIFF_SPLIT_IMPLICIT = {**_STIFF, "integrator": "split_implicit"}
 
 #: the registry: name -> :class:`BenchmarkTask`
 TASKS: dict[str, BenchmarkTask] = {}
@@ -170,8 +175,9 @@ def task_names() -> list[str]:
 
 
 register_task(BenchmarkTask(
-    name="stiff", env_id="sfm_env/Bottleneck-v0", env_kwargs=_STIFF, max_time=150.0,
-    description="the paper's bottleneck, 225 pedestrians, k_n = 1.2e5 N/m, v_d = 4 m/s, jittered start, dt 1 ms"))
+    name="stiff", env_id="sfm_env/Bottleneck-v0", env_kwargs=_STIFF_SPLIT_IMPLICIT, max_time=150.0,
+    description="the paper's bottleneck, 225 pedestrians, k_n = 1.2e5 N/m, v_d = 4 m/s, jittered start, "
+                "split_implicit at dt 10 ms"))
 register_task(BenchmarkTask(
     name="soft", env_id="sfm_env/Bottleneck-v0", env_kwargs={**_STIFF, "k_n": 0.0, "integrator": "split_implicit"},
     max_time=300.0,
@@ -181,7 +187,7 @@ register_task(BenchmarkTask(
     name="column", env_id="sfm_env/BottleneckColumn-v0", env_kwargs=_STIFF, max_time=150.0,
     description="stiff with a 0.8 m column centred 1.5 m before the door, dt 1 ms"))
 register_task(BenchmarkTask(
-    name="guides", env_id="sfm_env/Bottleneck-v0", env_kwargs={**_STIFF, "controlled": 10, "reward": "shared"},
+    name="guides", env_id="sfm_env/Bottleneck-v0", env_kwargs={**_STIFF_SPLIT_IMPLICIT, "controlled": 10, "reward": "shared"},
     max_time=150.0,
     description="stiff with 10 learners (seeded choice) in the 225 crowd, the rest the plain SFM; shared reward"))
 register_task(BenchmarkTask(

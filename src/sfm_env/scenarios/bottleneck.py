@@ -54,8 +54,9 @@ STIFF_CROWD_STEPS = (
 #: the plain bottleneck's own steps, largest first for each integrator (validated on this scene only,
 #: not the column's):
 #: 2 ms for the stiffest crowds (at k_n = 1.2e5 it blows up from v_d = 5, so that region keeps 1 ms),
-#: 0.5 ms without body force (k_n = 0; 1 ms is biased there at high v_d), and for k_n = 0 the
-#: split_implicit integrator's 2 ms (its friction backward Euler, its desire exact)
+#: 0.5 ms without body force (k_n = 0; 1 ms is biased there at high v_d), and the split_implicit
+#: integrator's (its friction backward Euler, its desire exact) 10 ms at k_n = 1.2e5 up to 9 m/s
+#: (6.25 ms up to 10 m/s, where 10 ms runs 5 % fast) and 2 ms for k_n = 0
 BOTTLENECK_STEPS = (
     ValidatedStep(2e-3, "docs/accuracy.md, 'Larger steps for the RL tasks': velocity Verlet 2 ms over v_d = 0.5-10, "
                         "10 seeds, 0 of 240 runs unstable; vs 1 ms chi-square 11.0/12 (k_n = 6e5) and 18.2/12 "
@@ -66,6 +67,15 @@ BOTTLENECK_STEPS = (
                         "10 seeds, 0 of 120 runs unstable; vs 1e-4 chi-square 17.7/12 (fast-math tables) and 5.6/7 "
                         "(deterministic kernels); the worst points with 30 seeds z = -0.1 (v_d = 3), +1.0 (8)",
                   k_n_max=0.0, k_t_max=2.4e5, desired_speed_max=10.0),
+    ValidatedStep(1e-2, "docs/accuracy.md, 'Larger steps for the RL tasks': split_implicit 10 ms at k_n = 1.2e5, "
+                        "0 of 400 runs unstable; vs velocity Verlet 1 ms chi-square 7.0/12 (lattice start, v_d = "
+                        "0.5-10, 30 seeds at v_d = 0.5, 1.5, 3, 7) and 3.3/7 (jittered start, v_d = 1-9, 30 seeds "
+                        "from v_d = 4); at v_d = 10 (jittered) -5.4 % (z = -3.4), so validated up to 9 m/s",
+                  k_n_min=1.2e5, k_n_max=1.2e5, k_t_max=2.4e5, desired_speed_max=9.0, integrator="split_implicit"),
+    ValidatedStep(6.25e-3, "docs/accuracy.md, 'Larger steps for the RL tasks': split_implicit 6.25 ms at k_n = 1.2e5 "
+                           "over v_d = 0.5-10, 10 seeds, 0 of 180 runs unstable; vs velocity Verlet 1 ms chi-square "
+                           "13.8/12 (lattice start) and 4.2/6 (jittered start; v_d = 10: -2.9 %, z = -1.2)",
+                  k_n_min=1.2e5, k_n_max=1.2e5, k_t_max=2.4e5, desired_speed_max=10.0, integrator="split_implicit"),
     ValidatedStep(2e-3, "docs/accuracy.md, 'Larger steps for the RL tasks': split_implicit 2 ms over v_d = 0.5-10, "
                         "10 seeds, 0 of 200 runs unstable; vs 1e-4 chi-square 5.5/7 (deterministic kernels) and "
                         "18.4/12 (fast-math tables); 30 seeds at v_d = 8, 9: -2.7 % (z = -2.2), -3.0 % (z = -1.5); "
