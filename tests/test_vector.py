@@ -42,6 +42,20 @@ def test_batched_scenes_equal_the_same_scenes_one_by_one(make_scenes, parallel):
     assert not np.array_equal(batch.positions[0], batch.positions[1])  # the scenes are independent
 
 
+def test_the_parallel_region_takes_the_state_records_in_engine_state_order():
+    """``advance_batch_parallel`` hands the state over as ``*stacked``: the parallel region's parameters
+    after the call record must be :class:`EngineState`'s fields, in its order (a new record there needs
+    its parameter here), then the lists."""
+    import inspect
+
+    from sfm_env.kernels.state import EngineState, Outcome
+    from sfm_env.vector import BATCH_SETTINGS, BatchCall, _advance_scenes_parallel
+
+    names = list(inspect.signature(_advance_scenes_parallel.py_func).parameters)
+    assert names == ["call", *EngineState._fields, "lists"]
+    assert BatchCall._fields == BATCH_SETTINGS + Outcome._fields
+
+
 def test_batched_exits_are_booked_like_one_by_one():
     scenes = bottlenecks(4.0, 4.0)
     batch = BatchedSimulator(scenes)

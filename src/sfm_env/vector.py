@@ -12,6 +12,7 @@ env's task (:mod:`sfm_env.envs.task`) over B scenes x N agents flattened into a
 """
 from __future__ import annotations
 
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -24,7 +25,7 @@ from .envs.task import describe_value, real_array
 from .errors import (InvalidParameter, InvalidType, SimulationUnstable, require_integer, require_positive,
                      require_seed)
 from .kernels.integrators import VELOCITY_VERLET
-from .kernels.state import Outcome, scene_of, stacked_state
+from .kernels.state import EngineState, Outcome, scene_of, stacked_state
 from .kernels.time_loop import EVENT_UNSTABLE, advance
 from .geometry import wrap_x
 from .scene import Scene
@@ -60,23 +61,32 @@ def advance_batch(n_steps, dt, integrator, stacked, lists, outcomes):
         _advance_scene(b, n_steps, dt, integrator, scene_of(stacked, b), lists, outcomes)
 
 
-@njit(cache=True)
+#: a batched call's settings, then the scenes' :class:`~sfm_env.kernels.state.Outcome` arrays, as one flat
+#: record: what the parallel region takes besides the state (numba's parallel regions take records of
+#: arrays and scalars, not records of records)
+BATCH_SETTINGS = ("n_steps", "dt", "integrator")
+BatchCall = namedtuple("BatchCall", BATCH_SETTINGS + Outcome._fields)
+_N_SETTINGS = len(BATCH_SETTINGS)
+
+
 def advance_batch_parallel(n_steps, dt, integrator, stacked, lists, outcomes):
-    """:func:`advance_batch` with the scenes spread over the cores: scenes are independent, so each
-    evolves bit-for-bit as in the serial batch, whatever the thread count. (The scenes' records go
-    to the parallel region in a typed list: numba's parallel regions cannot take a record of
-    records.)"""
-    scenes = List()
-    for b in range(stacked.bodies.x.shape[0]):
-        scenes.append(scene_of(stacked, b))
-    _advance_scenes_parallel(n_steps, dt, integrator, scenes, lists, outcomes)
+    """:func:`advance_batch` (same arguments) with the scenes spread over the cores: scenes are
+    independent, so each evolves bit-for-bit as in the serial batch, whatever the thread count. The
+    state goes to the parallel region as its eight records (:data:`~sfm_env.kernels.state.EngineState`'s
+    fields) and the rest as one :class:`BatchCall` (built here, in Python: one record of arrays and
+    scalars); a typed list of per-scene records, the earlier hand-off, cost 5 % of the two-core
+    throughput (docs/performance.md)."""
+    _advance_scenes_parallel(BatchCall(n_steps, dt, integrator, *outcomes), *stacked, lists)
 
 
 @njit(cache=True, parallel=True)
-def _advance_scenes_parallel(n_steps, dt, integrator, scenes, lists, outcomes):
-    """:func:`_advance_scene` of every scene of the typed list ``scenes``, over the cores (``prange``)."""
-    for b in prange(len(scenes)):
-        _advance_scene(np.int64(b), n_steps, dt, integrator, scenes[b], lists, outcomes)
+def _advance_scenes_parallel(call, bodies, desire, routes, boundary, exits, model, guards, upkeep, lists):
+    """:func:`_advance_scene` of every scene over the cores (``prange``); the records after ``call`` are
+    :class:`~sfm_env.kernels.state.EngineState`'s, in its order (a test checks the names)."""
+    for b in prange(bodies.x.shape[0]):
+        stacked = EngineState(bodies, desire, routes, boundary, exits, model, guards, upkeep)
+        _advance_scene(np.int64(b), call.n_steps, call.dt, call.integrator, scene_of(stacked, b), lists,
+                       Outcome(*call[_N_SETTINGS:]))
 
 
 @njit(cache=True)
