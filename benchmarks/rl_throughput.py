@@ -12,8 +12,8 @@ Names (never mixed): an **agent decision** is one agent's action in one control 
 Tasks (``sfm_env.tasks``): ``stiff`` (the paper's bottleneck, 225 pedestrians, k_n = 1.2e5,
 v_d = 4) and ``soft`` (k_n = 0), each at :data:`PREVIOUS` (the step and integrator the task ran at
 before issue #26: velocity Verlet at 1 ms and at the paper's 1e-4 s) and as the task runs now (its
-integrator, ``soft``'s split_implicit, at the validated step of its parameter region, ``dt=None``:
-``sfm_env.stability.validated_dt``); the default policy's
+integrator, split_implicit for both since 2026-12-25 (10 ms for ``stiff``, 2 ms for ``soft``), at the
+validated step of its parameter region, ``dt=None``: ``sfm_env.stability.validated_dt``); the default policy's
 actions (the plain SFM), full observations (9 + 5 K = 39 floats) and the task's reward. The
 batched env (``sfm_env.make_vec``) is timed serially (``parallel=False``) and with its scenes
 spread over the cores (``parallel=True``), alternately, fastest of ``--repeats``; within a step
