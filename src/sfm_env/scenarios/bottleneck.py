@@ -60,7 +60,8 @@ STIFF_CROWD_STEPS = (
 BOTTLENECK_STEPS = (
     ValidatedStep(2e-3, "docs/accuracy.md, 'Larger steps for the RL tasks': velocity Verlet 2 ms over v_d = 0.5-10, "
                         "10 seeds, 0 of 240 runs unstable; vs 1 ms chi-square 11.0/12 (k_n = 6e5) and 18.2/12 "
-                        "(1.2e6), vs 1e-4 5.0/7 (1.2e6); k_n = 1.2e5: 33 of its 50 runs at v_d >= 6 unstable",
+                        "(1.2e6), vs 1e-4 9.0/7 (6e5) and 5.0/7 (1.2e6); k_n = 1.2e5: 33 of its 50 runs at v_d >= 6 "
+                        "unstable",
                   k_n_min=6e5, k_n_max=1.2e6, k_t_max=2.4e5, desired_speed_max=10.0),
     *STIFF_CROWD_STEPS,
     ValidatedStep(5e-4, "docs/accuracy.md, 'Larger steps for the RL tasks': velocity Verlet 0.5 ms over v_d = 0.5-10, "
