@@ -78,7 +78,7 @@ BOTTLENECK_STEPS = (
                            "13.8/12 (lattice start) and 4.2/6 (jittered start; v_d = 10: -2.9 %, z = -1.2)",
                   k_n_min=1.2e5, k_n_max=1.2e5, k_t_max=2.4e5, desired_speed_max=10.0, integrator="split_implicit"),
     ValidatedStep(2e-3, "docs/accuracy.md, 'Larger steps for the RL tasks': split_implicit 2 ms over v_d = 0.5-10, "
-                        "10 seeds, 0 of 200 runs unstable; vs 1e-4 chi-square 5.5/7 (deterministic kernels) and "
+                        "10 seeds, 0 of 200 runs unstable; vs 1e-4 chi-square 15.4/12 (deterministic kernels) and "
                         "18.4/12 (fast-math tables); 30 seeds at v_d = 8, 9: -2.7 % (z = -2.2), -3.0 % (z = -1.5); "
                         "jittered start v_d = 7, 10: z = -0.1, -1.1",
                   k_n_max=0.0, k_t_max=2.4e5, desired_speed_max=10.0, integrator="split_implicit"),
