@@ -117,7 +117,8 @@ def test_sfm_env_evaluate_task_prints_the_mean_the_sample_std_and_the_settings(c
     times = [float(t) for t in out.split("[")[-1].split("]")[0].split(", ")]
     mean, std = np.mean(times), np.std(times, ddof=1)
     assert f"= {mean:.2f} +- {std:.2f} s (mean +- sample std) over 2 seeds [2000000, 2000001]" in out
-    assert "settings: n_pedestrians=40, desired_speed=4.0, k_n=120000.0, start='jittered', integrator='split_implicit', max_cycles=1500" in out
+    assert ("settings: n_pedestrians=40, desired_speed=4.0, k_n=120000.0, start='jittered', "
+            "integrator='split_implicit', max_cycles=1500") in out
     assert main(["evaluate", "--task", "stiff", "--seeds", "2000000", "--set", "n_pedestrians=40", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["task"] == "stiff" and summary["settings"]["k_n"] == 1.2e5 and summary["sample_std"] == 0.0

@@ -138,8 +138,8 @@ class BenchmarkTask:
 
 
 _STIFF = dict(n_pedestrians=225, desired_speed=4.0, k_n=1.2e5, start="jittered")
-#: the plain bottleneck's stiff crowd runs split_implicit (its 10 ms is validated there; the column's
-#: scene has only velocity Verlet's 1 ms)
+#: the plain bottleneck's crowds run split_implicit (its 10 ms is validated there at k_n = 1.2e5, its 2 ms
+#: at k_n = 0; the column's scene has only velocity Verlet's 1 ms)
 _STIFF_SPLIT_IMPLICIT = {**_STIFF, "integrator": "split_implicit"}
 
 #: the registry: name -> :class:`BenchmarkTask`
@@ -179,7 +179,7 @@ register_task(BenchmarkTask(
     description="the paper's bottleneck, 225 pedestrians, k_n = 1.2e5 N/m, v_d = 4 m/s, jittered start, "
                 "split_implicit at dt 10 ms"))
 register_task(BenchmarkTask(
-    name="soft", env_id="sfm_env/Bottleneck-v0", env_kwargs={**_STIFF, "k_n": 0.0, "integrator": "split_implicit"},
+    name="soft", env_id="sfm_env/Bottleneck-v0", env_kwargs={**_STIFF_SPLIT_IMPLICIT, "k_n": 0.0},
     max_time=300.0,
     description="the paper's bottleneck without body force (k_n = 0), 225 pedestrians, v_d = 4 m/s, "
                 "split_implicit at dt 2 ms"))
@@ -187,7 +187,8 @@ register_task(BenchmarkTask(
     name="column", env_id="sfm_env/BottleneckColumn-v0", env_kwargs=_STIFF, max_time=150.0,
     description="stiff with a 0.8 m column centred 1.5 m before the door, dt 1 ms"))
 register_task(BenchmarkTask(
-    name="guides", env_id="sfm_env/Bottleneck-v0", env_kwargs={**_STIFF_SPLIT_IMPLICIT, "controlled": 10, "reward": "shared"},
+    name="guides", env_id="sfm_env/Bottleneck-v0",
+    env_kwargs={**_STIFF_SPLIT_IMPLICIT, "controlled": 10, "reward": "shared"},
     max_time=150.0,
     description="stiff with 10 learners (seeded choice) in the 225 crowd, the rest the plain SFM; shared reward"))
 register_task(BenchmarkTask(
