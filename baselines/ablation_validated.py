@@ -6,7 +6,9 @@ Each variant is ``SFMParams.validated()`` with one term switched back to the pap
 ``lambda = 1`` (isotropic social force), ``desired_speed_sd = 0`` (identical desired speeds),
 ``radius = 0.23 m`` (the paper's body), and the paper's interaction numbers (A, B, tau, k_n, k_t of
 the paper at the validated v_d) with the new terms kept, and, where the set has a wall interaction
-of its own, the walls acting as the pedestrians do (``wall_A_factor = wall_B_factor = 1``). Simulated at the validated step on
+of its own, the walls acting as the pedestrians do (``wall_A_factor = wall_B_factor = 1``), and, where the
+set has jambs, the corridor's openings as gaps in thin walls (``opening_depth = 0``). Every variant keeps
+the set's scene options otherwise. Simulated at the validated step on
 :data:`RUNS`: the corridor test runs (never fitted) and the Wuppertal bottleneck (a fit run of the
 validated set: its row says so); errors against the measured values as ``sfm-env validate``.
 """
@@ -19,19 +21,22 @@ from pathlib import Path
 from sfm_env import SFMParams
 from sfm_env.validation import validate
 from sfm_env.validation.cli import json_safe
-from sfm_env.validation.parameters import VALIDATED_DT, fit_runs
+from sfm_env.validation.parameters import VALIDATED, VALIDATED_DT, fit_runs, scene_options
 
 RUNS = ("uo-100-180-180", "uo-180-180-120", "040_c_56_h-")
 
 
 def variants() -> dict:
+    """{label: (params, opening_depth or None)}: None keeps the validated set's own jambs (its scene options)."""
     v = SFMParams.validated()
     paper = SFMParams()
-    return {"validated": v, "lambda = 1": v.replace(anisotropy=1.0), "v_d spread 0": v.replace(desired_speed_sd=0.0),
-            "R = 0.23 m": v.replace(radius=0.23),
-            "paper A, B, tau, k_n, k_t": v.replace(A=paper.A, B=paper.B, tau=paper.tau, k_n=paper.k_n, k_t=paper.k_t),
-            **({"walls as people (factors 1)": v.replace(wall_A_factor=1.0, wall_B_factor=1.0)}
-               if (v.wall_A_factor, v.wall_B_factor) != (1.0, 1.0) else {})}
+    jambs = "opening_depth" in VALIDATED
+    return {"validated": (v, None), "lambda = 1": (v.replace(anisotropy=1.0), None),
+            "v_d spread 0": (v.replace(desired_speed_sd=0.0), None), "R = 0.23 m": (v.replace(radius=0.23), None),
+            "paper A, B, tau, k_n, k_t": (v.replace(A=paper.A, B=paper.B, tau=paper.tau, k_n=paper.k_n, k_t=paper.k_t), None),
+            **({"walls as people (factors 1)": (v.replace(wall_A_factor=1.0, wall_B_factor=1.0), None)}
+               if (v.wall_A_factor, v.wall_B_factor) != (1.0, 1.0) else {}),
+            **({"thin-walled openings (no jambs)": (v, 0.0)} if jambs else {})}
 
 
 def main(argv=None) -> int:
@@ -40,9 +45,12 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/validation/ablation.json"))
     args = parser.parse_args(argv)
     rows = []
-    for label, params in variants().items():
+    for label, (params, depth) in variants().items():
         for name in RUNS:
-            r = validate(name, params, seeds=args.seeds, dt=VALIDATED_DT)
+            options = scene_options("validated", name)
+            if depth is not None and options:
+                options = {**options, "opening_depth": depth}
+            r = validate(name, params, seeds=args.seeds, dt=VALIDATED_DT, scene_options=options)
             row = {"variant": label, "name": name, "role": "fit" if name in fit_runs("validated") else "test",
                    "error": r.get("error"), "clogged": r["clogged"],
                    "flow_rate": r["flow_rate"], "measured_flow_rate": r["measured"]["flow_rate"],

@@ -15,7 +15,7 @@ import argparse
 import json
 from pathlib import Path
 
-from sfm_env.validation.calibration import DT, FIT_RUNS, calibrate, confirm
+from sfm_env.validation.calibration import DT, FIT_RUNS, SPACES, calibrate, confirm
 
 PACKAGE_RECORD = Path(__file__).resolve().parents[1] / "src" / "sfm_env" / "validation" / "validated.json"
 
@@ -57,8 +57,8 @@ def main(argv=None) -> int:
     parser.add_argument("--scheduler", default=None, help="dask scheduler address (backend dask)")
     parser.add_argument("--fit-runs", nargs="+", default=list(FIT_RUNS))
     parser.add_argument("--out", type=Path, default=Path("docs/validation/cma"))
-    parser.add_argument("--space", choices=("base", "walls"), default="base",
-                        help="'walls' adds the wall's own social strength and range (a new --out folder)")
+    parser.add_argument("--space", choices=sorted(SPACES), default="base",
+                        help="'walls' adds the wall's own social strength and range, 'jambs' also the openings' depth (a new --out folder)")
     parser.add_argument("--confirm", type=int, default=0, help="only re-evaluate the N best candidates on more seeds")
     parser.add_argument("--confirm-seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--publish", action="store_true",

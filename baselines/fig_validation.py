@@ -18,10 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from sfm_env.validation import experiments_with_data, parameter_set, validate
+from sfm_env.validation import experiments_with_data, validate
 from sfm_env.validation.analysis import load_measured, analyse
 from sfm_env.validation.experiments import experiment
-from sfm_env.validation.parameters import (CALIBRATED, FREE_FLOW_SPEED, PARAMETER_SETS, fit_runs, physics_step)
+from sfm_env.validation.parameters import (CALIBRATED, FREE_FLOW_SPEED, PARAMETER_SETS, VALIDATED, fit_runs,
+                                           physics_step)
 from sfm_env.validation.cli import json_safe
 
 STYLE = {"paper": ("tab:red", "s"), "calibrated": ("tab:blue", "^"), "validated": ("tab:green", "D")}
@@ -34,7 +35,7 @@ def run_all(seeds, out: Path, sets=PARAMETER_SETS) -> list[dict]:
     for name in experiments_with_data():
         for set_name in sets:
             started = time.perf_counter()
-            result = validate(name, parameter_set(set_name), seeds=seeds, dt=physics_step(set_name))
+            result = validate(name, set_name, seeds=seeds)  # the set's own step and scene options
             result = {"name": name, "parameters": set_name, **{k: v for k, v in result.items() if k != "name"},
                       "role": "fit" if name in fit_runs(set_name) else "test",
                       "wall_time_total": round(time.perf_counter() - started, 1)}
@@ -59,7 +60,9 @@ def table(results: list[dict], seeds) -> str:
     lines = [f"Seeds {list(seeds)} per run (mean; sd in results.json). Paper set: SFMParams() with v_d = "
              f"{FREE_FLOW_SPEED} m/s; calibrated: {CALIBRATED} (fit on {', '.join(fit_runs('calibrated'))}); "
              f"validated: SFMParams.validated() (fit on {', '.join(fit_runs('validated'))}, dt = "
-             f"{physics_step('validated')} s).", "",
+             f"{physics_step('validated')} s"
+             + (f", corridor openings with jambs {VALIDATED['opening_depth']} m deep" if "opening_depth" in VALIDATED else "")
+             + ").", "",
              "| run | set | role | density model / measured [1/m²] | err | speed model / measured [m/s] | err | "
              "flow model / measured [1/(m s)] | err | clogged |",
              "|---|---|---|---|---|---|---|---|---|---|"]

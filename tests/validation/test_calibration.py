@@ -124,3 +124,50 @@ def test_publish_writes_the_confirmed_best_as_the_package_record(tmp_path):
     assert "popsize 2" in record["search"]["optimizer"] and record["search"]["confirmed_seeds"] == [0, 1, 2]
     assert record["search"]["runs"] == 2 and record["search"]["run_wall_s_total"] == 5.5
     assert cal.candidate_params(record["candidate"]) == cal.candidate_params(cal.START)
+
+
+def test_the_jambs_space_adds_the_opening_depth_as_a_scene_option_of_the_corridors_only():
+    from sfm_env.validation.experiments import experiment
+    from sfm_env.validation.parameters import scene_options
+
+    jambs = cal.SPACES["jambs"]
+    assert jambs[:len(cal.SPACES["walls"])] == cal.SPACES["walls"] and [c[0] for c in jambs[-1:]] == ["opening_depth"]
+    start = cal.STARTS["jambs"]
+    walls_best = json.loads((REPO / "docs/validation/cma-walls/best.json").read_text())["candidate"]
+    assert {k: start[k] for k in walls_best} == walls_best  # the jambs search starts where the walls search ended
+    assert cal.from_unit(cal.to_unit(start, jambs), jambs) == pytest.approx(start, rel=1e-5)
+    assert cal.candidate_params(start) == cal.candidate_params(walls_best)  # a scene option, not a force parameter
+    corridor, bottleneck = experiment("uo-180-180-120"), experiment("040_c_56_h-")
+    assert cal.candidate_scene_options(start, corridor) == {"opening_depth": start["opening_depth"]}
+    assert cal.candidate_scene_options(start, bottleneck) == {}  # its passage is the data's geometry
+    assert cal.candidate_scene_options(walls_best, corridor) == {}  # searches before the term: thin walls
+    for name in ("paper", "calibrated"):
+        assert scene_options(name, "uo-180-180-120") == {}
+    assert scene_options("validated", "040_c_56_h-") == {}
+    from sfm_env.validation.parameters import VALIDATED
+
+    assert scene_options("validated", "uo-180-180-120") == (
+        {"opening_depth": VALIDATED["opening_depth"]} if "opening_depth" in VALIDATED else {})
+
+
+def test_validate_runs_each_set_with_its_own_step_and_scene_options(monkeypatch):
+    import argparse
+
+    from sfm_env.validation import cli
+    from sfm_env.validation.parameters import scene_options
+    from sfm_env.validation.predict import resolve_set
+
+    calls = []
+    monkeypatch.setattr(cli, "validate", lambda name, params, **kw: calls.append((name, params)) or {
+        "name": name, "measured": None, "density": 1.0, "speed": 1.0, "flow": 1.0, "clogged": 0, "seeds": [0]})
+    parser = argparse.ArgumentParser()
+    cli.add_validate_arguments(parser)
+    cli.run_validate(parser.parse_args(["uo-180-180-120", "040_c_56_h-", "--seeds", "0"]))
+    names = ("uo-180-180-120", "040_c_56_h-")
+    assert calls == [(name, s) for name in names for s in PARAMETER_SETS]  # by name: the set brings the rest
+    for name in names:
+        for s in PARAMETER_SETS:
+            assert resolve_set(name, s, None, None) == (parameter_set(s), physics_step(s), scene_options(s, name))
+        assert resolve_set(name, "validated", 5e-4, {}) == (parameter_set("validated"), 5e-4, {})
+        params = SFMParams()
+        assert resolve_set(name, params, None, None) == (params, None, None)  # plain parameters: as given

@@ -163,3 +163,68 @@ def test_crossing_rate_when_no_whole_flow_window_fits():
 
     assert crossing_rate(np.array([10, 26, 42]), (0, 50), 16.0) == pytest.approx(1.0)  # 2 gaps of 1 s
     assert crossing_rate(np.array([10]), (0, 160), 16.0) == pytest.approx(0.1)  # 1 in a 10 s window
+
+
+@pytest.mark.parametrize("entrance, exit", [(0.5, 1.8), (1.8, 1.2), (1.0, 0.7)])
+def test_uo_corridor_opening_jambs(entrance, exit):
+    """``opening_depth``: each opening becomes a passage of that length centred on its wall line (two thin
+    walls along y at the opening's edges); 0 is the thin-walled scene, wall for wall."""
+    from sfm_env.scenarios.experiments import opening_jambs
+
+    thin = uo_corridor(entrance=entrance, exit=exit)
+    assert uo_corridor(entrance=entrance, exit=exit, opening_depth=0.0).walls.tolist() == thin.walls.tolist()
+    deep = uo_corridor(entrance=entrance, exit=exit, opening_depth=0.12)
+    assert deep.walls[:len(thin.walls)].tolist() == thin.walls.tolist()
+    jambs = deep.walls[len(thin.walls):]
+    openings = [(entrance, BUFFER_END)] + ([(exit, -CORRIDOR_HALF_LENGTH)] if exit < 1.8 else [])
+    # a full-width exit's jambs are the corridor's own walls
+    expected = [[[0.9 + side * width / 2, y - 0.06], [0.9 + side * width / 2, y + 0.06]]
+                for width, y in openings for side in (-1, 1)]
+    assert np.allclose(jambs, expected, rtol=0, atol=1e-12)
+    assert list(deep.wall_sides[len(thin.walls):]) == [0] * len(jambs)  # walkable on both sides
+    assert opening_jambs(0.9, 0.0, 1.0, 0.0) == []
+
+
+@pytest.mark.parametrize("depth", [-0.1, float("nan"), 1.5])
+def test_uo_corridor_refuses_a_bad_opening_depth(depth):
+    with pytest.raises(sfm_env.InvalidParameter, match="opening_depth"):
+        uo_corridor(opening_depth=depth)
+
+
+def test_a_jamb_pushes_a_body_out_of_the_door_frame_where_a_thin_wall_tip_exerts_nothing():
+    """A pedestrian at rest in a 1.2 m opening with its centre d = 0.1 m from the edge (R = 0.23 m: the body
+    overlaps the frame by 0.13 m): the thin wall's tip gives no force (the projection rule); the jamb of depth
+    0.1 m pushes it into the opening with the wall law A e^((R - d)/B) + k_n (R - d), exactly."""
+    from sfm_env import Scene, SFMParams, Simulator
+    from sfm_env.scenarios.experiments import opening_jambs
+
+    params = SFMParams()
+    walls = [((-2.0, 0.0), (0.0, 0.0)), ((1.2, 0.0), (3.0, 0.0))]
+    forces = {}
+    for depth in (0.0, 0.1):
+        scene = Scene(params=params, positions=[[0.1, 0.0]], walls=walls + opening_jambs(0.6, 0.0, 1.2, depth),
+                      max_initial_overlap=None)
+        forces[depth] = Simulator(scene, dt=1e-4).evaluate_forces()[0]
+    assert forces[0.0].tolist() == [0.0, 0.0]
+    overlap = params.radius - 0.1
+    assert forces[0.1][0] == pytest.approx(params.A * np.exp(overlap / params.B) + params.k_n * overlap, rel=1e-12)
+    assert forces[0.1][1] == 0.0
+
+
+def test_opening_clearances_of_walkers_crossing_the_line_on_known_slants():
+    """Walkers crossing y = -4 on straight lines x = x0 + 0.1 (y - y0): the clearance is where each line meets
+    y = -4, measured from the nearer edge of the opening (0.3, 1.5); one walks outside it (negative)."""
+    import pandas as pd
+
+    pedpy = pytest.importorskip("pedpy", reason="PedPy ([analysis] extra) not installed")
+    from sfm_env.validation.analysis import opening_clearances
+
+    frames = np.arange(200)
+    starts = [0.4, 0.9, 1.45, 1.6]
+    rows = []
+    for i, x0 in enumerate(starts):
+        y = -1.0 - 0.0625 * frames  # 1 m/s at 16 fps, crossing y = -4 between frames 48 and 49 (at frame 48 exactly)
+        rows.append(pd.DataFrame({"id": i, "frame": frames, "x": x0 + 0.1 * (y + 1.0), "y": y}))
+    traj = pedpy.TrajectoryData(data=pd.concat(rows, ignore_index=True), frame_rate=16.0)
+    at = np.array(starts) - 0.3  # x where each crosses y = -4
+    assert opening_clearances(traj, -4.0, (0.3, 1.5)) == pytest.approx(np.minimum(at - 0.3, 1.5 - at), abs=1e-12)

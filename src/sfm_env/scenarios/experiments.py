@@ -36,8 +36,8 @@ import math
 
 import numpy as np
 
-from ..errors import (InvalidParameter, reject_unknown_options, require_choice, require_integer, require_positive,
-                      require_seed)
+from ..errors import (InvalidParameter, reject_unknown_options, require_at_most, require_choice, require_integer,
+                      require_non_negative, require_positive, require_seed)
 from ..geometry import Direction, Route, side_of_line
 from ..params import SFMParams, require_params
 from ..scene import Door, Scene
@@ -59,6 +59,8 @@ WAITING_DENSITY = 2.0
 #: (the paper's 0.92 m door: 0.46 - 0.23 - 0.07 = 0.16 m half-length)
 TARGET_CLEARANCE = 0.07
 MIN_TARGET_HALF_LENGTH = 0.01  # [m]
+#: the largest ``opening_depth`` of :func:`uo_corridor` [m] (the buffer and the exit area are 4 and 2.5 m long)
+MAX_OPENING_DEPTH = 1.0
 
 #: pedestrian counts of the runs whose trajectories the package holds (ids seen by the camera)
 RUN_COUNTS = {(50, 180): 61, (100, 180): 121, (180, 70): 148, (180, 120): 170, (180, 180): 220}
@@ -91,6 +93,14 @@ def _opening_wall(y: float, x_from: float, x_to: float, centre: float, width: fl
         edges = [start, *sorted(x for x in cuts if start + 1e-9 < x < stop - 1e-9), stop]
         walls += [((a, y), (b, y)) for a, b in zip(edges, edges[1:]) if b > a + 1e-9]
     return walls
+
+
+def opening_jambs(centre: float, y: float, width: float, depth: float) -> list:
+    """The two jambs of an opening of ``width`` centred at x = ``centre`` in the wall y = ``y``: thin walls
+    x = centre -+ width/2 along y in [y - depth/2, y + depth/2] (none for ``depth`` 0) [m]."""
+    if depth <= 0.0:
+        return []
+    return [((x, y - 0.5 * depth), (x, y + 0.5 * depth)) for x in (centre - 0.5 * width, centre + 0.5 * width)]
 
 
 def oriented_walls(pieces) -> tuple[list, list]:
@@ -130,7 +140,7 @@ def uo_pedestrian_count(entrance: float, exit: float) -> int:
                 "exit of width ``exit``; pedestrians walk in -y (docs/validation.md).")
 @reject_unknown_options
 def uo_corridor(*, params: SFMParams | None = None, seed: int = 0, entrance: float = 1.8, exit: float = 1.8,
-                n_pedestrians: int | None = None) -> Scene:
+                n_pedestrians: int | None = None, opening_depth: float = 0.0) -> Scene:
     """The Jülich corridor ``uo-<100 entrance>-180-<100 exit>`` in the experiment's coordinates [m].
 
     Parameters
@@ -140,6 +150,13 @@ def uo_corridor(*, params: SFMParams | None = None, seed: int = 0, entrance: flo
     entrance : width of the opening from the waiting area into the buffer [m] (series: 0.5 to 1.8).
     exit : width of the opening at the corridor's end [m] (series: 0.7 to 1.8).
     n_pedestrians : number of pedestrians; None: the run's count (:func:`uo_pedestrian_count`).
+    opening_depth : depth [m] of each opening's jambs (0: thin walls, the paper's door with force-free
+        tips). With ``d > 0`` every opening in a wall is a passage of length d centred on the wall's
+        line: two thin walls x = const along y in [y_wall - d/2, y_wall + d/2] at the opening's edges,
+        acting by projection on whoever is inside it, so a body cannot overlap the door frame (the
+        corridor's own walls are the exit's jambs when ``exit`` is the corridor's width). Not given by
+        the data; a search fitted it (docs/validation.md, "The openings' jambs"), the published
+        ``validated`` set keeps thin walls.
     """
     params = require_params(params)
     seed = require_seed("seed", seed)
@@ -153,6 +170,8 @@ def uo_corridor(*, params: SFMParams | None = None, seed: int = 0, entrance: flo
                                    f"{2 * params.radius:g} m through")
     n = uo_pedestrian_count(entrance, exit) if n_pedestrians is None else require_integer(
         "n_pedestrians", n_pedestrians, minimum=1)
+    opening_depth = require_at_most("opening_depth", require_non_negative("opening_depth", opening_depth, "m"),
+                                    MAX_OPENING_DEPTH, "m", "sfm_env.scenarios.experiments.MAX_OPENING_DEPTH")
     c = 0.5 * CORRIDOR_WIDTH
     x0, x1 = c - 0.5 * WAITING_WIDTH, c + 0.5 * WAITING_WIDTH
     spacing = 1.0 / math.sqrt(WAITING_DENSITY)
@@ -180,7 +199,9 @@ def uo_corridor(*, params: SFMParams | None = None, seed: int = 0, entrance: flo
         *((seg, None) for seg in _opening_wall(-L, 0.0, w, c, exit)),
         (((ax0, -L), (0.0, -L)), exit_area), (((w, -L), (ax1, -L)), exit_area),
         (((ax0, EXIT_AREA_END), (ax0, -L)), exit_area), (((ax1, EXIT_AREA_END), (ax1, -L)), exit_area),
-        (((ax0, EXIT_AREA_END), (ax1, EXIT_AREA_END)), exit_area)])
+        (((ax0, EXIT_AREA_END), (ax1, EXIT_AREA_END)), exit_area),
+        *((jamb, None) for jamb in opening_jambs(c, BUFFER_END, entrance, opening_depth)),
+        *((jamb, None) for jamb in (opening_jambs(c, -L, exit, opening_depth) if exit < w - 1e-9 else ()))])
     route = Route(target_segment(c, BUFFER_END, entrance, params.radius),
                   ((params.radius + TARGET_CLEARANCE, L), (w - params.radius - TARGET_CLEARANCE, L)),
                   target_segment(c, -L, exit, params.radius),

@@ -221,3 +221,20 @@ def load_measured(exp: Experiment):
         unit = pp.TrajectoryUnit.CENTIMETER if exp.unit == "cm" else pp.TrajectoryUnit.METER
         return pp.load_trajectory(trajectory_file=Path(text),
                                   default_frame_rate=exp.frame_rate, default_unit=unit)
+
+
+def opening_clearances(traj, y: float, edges: tuple) -> np.ndarray:
+    """Each pedestrian's clearance [m] at an opening of the line ``y`` walked in -y (the corridor's):
+    the distance from its position where it first crosses the line (linear between the two frames
+    around the crossing) to the nearer edge of the opening ``edges = (x_left, x_right)``; negative for a
+    crossing outside the opening. For measured runs the position is the tracked head, for the model the
+    body's centre: a body of radius R overlaps the door frame where the clearance is below R."""
+    data = traj.data.sort_values(["id", "frame"])
+    ids, x, ys = data["id"].to_numpy(), data["x"].to_numpy(), data["y"].to_numpy()
+    step = (ids[1:] == ids[:-1]) & (ys[:-1] > y) & (ys[1:] <= y)
+    first = np.nonzero(step)[0]
+    first = first[np.r_[True, ids[first][1:] != ids[first][:-1]]] if first.size else first
+    w = (ys[first] - y) / (ys[first] - ys[first + 1])
+    at = x[first] + w * (x[first + 1] - x[first])
+    left, right = edges
+    return np.minimum(at - left, right - at)

@@ -21,7 +21,10 @@ starts where the base search ended (:data:`BASE_BEST`, its confirmed best, with 
 a refinement: the base coordinates' first steps are 0.4 ``sigma`` (:data:`STEP_SCALES`), the wall
 factors' ``sigma`` (0.15 in docs/validation.md). The default ``"base"``
 space leaves the factors at 1 (the candidates and their runs are those of the searches before the
-term existed).
+term existed). ``space="jambs"`` adds, to the walls space, the depth of the corridor openings' jambs
+``opening_depth`` in [0, 0.3] m (a scene option of :func:`sfm_env.scenarios.uo_corridor`, passed to the
+corridor runs by :func:`candidate_scene_options`), starting at the walls search's best
+(:data:`WALLS_BEST`) with 0.05 m (tried 2026-12-25, not published: docs/validation.md).
 
 Not searched: m = 70 kg, the cut-off 0.88 m, and the spread of the desired speeds,
 ``desired_speed_sd = SPEED_CV * desired_speed`` with :data:`SPEED_CV` = 0.13, the coefficient of
@@ -64,14 +67,22 @@ START = {"anisotropy": 0.5, "A_reduced": 10.66, "B": 0.08, "tau": 0.5, "K": 137.
          "desired_speed": 1.34, "radius": 0.21}
 #: the opt-in wall coordinates of the ``"walls"`` space (multiples of A and B)
 WALL_COORDINATES = (("wall_A_factor", 0.1, 2.0, True), ("wall_B_factor", 0.2, 2.0, True))
-SPACES = {"base": SPACE, "walls": SPACE + WALL_COORDINATES}
+#: the ``"jambs"`` space's extra coordinate: the depth [m] of the corridor openings' jambs (a scene option)
+JAMB_COORDINATES = (("opening_depth", 0.0, 0.3, False),)
+SPACES = {"base": SPACE, "walls": SPACE + WALL_COORDINATES, "jambs": SPACE + WALL_COORDINATES + JAMB_COORDINATES}
 #: the base search's confirmed best (docs/validation/cma/best.json, generation 8 of 16)
 BASE_BEST = {"anisotropy": 0.566963, "A_reduced": 3.406304, "B": 0.153468, "tau": 0.900446, "K": 20.665038,
              "K_c": 27.519294, "desired_speed": 1.127401, "radius": 0.204769}
-STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_factor": 1.0}}
+#: the walls search's confirmed best (docs/validation/cma-walls/best.json, generation 10 of 12)
+WALLS_BEST = {"anisotropy": 0.502867, "A_reduced": 2.081664, "B": 0.24224, "tau": 0.909183, "K": 10.987165,
+              "K_c": 30.264451, "desired_speed": 1.256625, "radius": 0.200871, "wall_A_factor": 0.578882,
+              "wall_B_factor": 0.925453}
+STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_factor": 1.0},
+          "jambs": {**WALLS_BEST, "opening_depth": 0.05}}
 #: each coordinate's initial CMA step as a multiple of ``sigma`` (cma's ``CMA_stds``): the walls search
 #: refines the base coordinates near their optimum (0.4 sigma) and explores the two new ones (sigma)
-STEP_SCALES = {"base": (1.0,) * len(SPACE), "walls": (0.4,) * len(SPACE) + (1.0,) * len(WALL_COORDINATES)}
+STEP_SCALES = {"base": (1.0,) * len(SPACE), "walls": (0.4,) * len(SPACE) + (1.0,) * len(WALL_COORDINATES),
+               "jambs": (0.4,) * (len(SPACE) + len(WALL_COORDINATES)) + (1.0,)}
 #: the search's settings recorded in ``best.json`` (and kept there by :func:`confirm`)
 SEARCH_SETTINGS = ("space", "seeds", "sigma", "step_scales", "random_seed")
 SPEED_CV = 0.13
@@ -110,6 +121,14 @@ def candidate_params(candidate: dict) -> SFMParams:
                      wall_A_factor=candidate.get("wall_A_factor", 1.0), wall_B_factor=candidate.get("wall_B_factor", 1.0))
 
 
+def candidate_scene_options(candidate: dict, exp) -> dict:
+    """The scene options of a candidate on experiment ``exp``: its ``opening_depth`` on the corridors
+    (none without one, and none for the bottleneck, whose passage the data's geometry gives)."""
+    if exp.kind == "corridor" and "opening_depth" in candidate:
+        return {"opening_depth": float(candidate["opening_depth"])}
+    return {}
+
+
 def calibration_run(*, candidate: dict, name: str, seed: int) -> dict:
     """One fit run (a :func:`sfm_env.sweep.sweep` experiment): density, speed, flow and the fraction
     ``left_behind`` of experiment ``name`` simulated with ``candidate`` (see the module docstring)."""
@@ -117,7 +136,7 @@ def calibration_run(*, candidate: dict, name: str, seed: int) -> dict:
     from .predict import measure, simulate
 
     exp = experiment(name)
-    run = simulate(exp, candidate_params(candidate), seed=seed, dt=DT)
+    run = simulate(exp, candidate_params(candidate), seed=seed, dt=DT, scene_options=candidate_scene_options(candidate, exp))
     result = measure(run, exp, frame_stride=FRAME_STRIDE)
     n = run.trajectory.data["id"].nunique()
     return {**{k: result[k] for k in KEYS}, "left_behind": run.remaining / max(n, 1), "clogged": run.clogged}

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import math
 
-from .parameters import PARAMETER_SETS, parameter_set, physics_step
+from .parameters import PARAMETER_SETS
 from .predict import validate
 from .experiments import experiment
 
@@ -49,7 +49,7 @@ def run_validate(args) -> list[dict]:
     results = []
     for name in args.names:
         for set_name in args.parameters:
-            result = validate(name, parameter_set(set_name), seeds=args.seeds, dt=physics_step(set_name))
+            result = validate(name, set_name, seeds=args.seeds)  # the set's own step and scene options
             result = {"name": name, "parameters": set_name, **{k: v for k, v in result.items() if k != "name"}}
             results.append(result)
             if args.json:

@@ -53,6 +53,18 @@ def physics_step(name: str) -> float | str:
     return VALIDATED_DT if name == "validated" else "auto"
 
 
+def scene_options(name: str, experiment_name: str) -> dict:
+    """The scene options set ``name`` is validated with on experiment ``experiment_name``: a fitted
+    ``opening_depth`` (the jambs of the corridor's openings) where the set's record has one, on the
+    Jülich corridors only (the bottleneck's passage is the data's geometry). The published sets have
+    none (thin walls: docs/validation.md, "The openings' jambs"), so this is ``{}`` for them today."""
+    parameter_set(name)
+    from .calibration import candidate_scene_options
+    from .experiments import experiment
+
+    return candidate_scene_options(VALIDATED, experiment(experiment_name)) if name == "validated" else {}
+
+
 def fit_runs(name: str) -> tuple:
     """The runs a set was fitted on (never report them as a test): none for the paper's."""
     parameter_set(name)

@@ -46,11 +46,12 @@ class SimulatedRun:
 
 
 def simulate(exp: Experiment, params: SFMParams, *, seed: int = 0, max_duration: float = MAX_DURATION,
-             dt: float | str | None = None) -> SimulatedRun:
+             dt: float | str | None = None, scene_options: dict | None = None) -> SimulatedRun:
     """Run ``exp``'s scene with ``params`` until everyone is out, it clogs, or ``max_duration`` [s];
-    ``dt``: the physics step [s] (None: :data:`DT`)."""
+    ``dt``: the physics step [s] (None: :data:`DT`); ``scene_options``: options of the scene's builder
+    added to the experiment's own (e.g. a set's ``opening_depth``, :func:`.parameters.scene_options`)."""
     max_duration = require_positive("max_duration", max_duration, "s")
-    scene = build_scene(exp.scene, params=params, seed=seed, **exp.scene_options)
+    scene = build_scene(exp.scene, params=params, seed=seed, **{**exp.scene_options, **(scene_options or {})})
     sim = Simulator(scene, dt=DT if dt is None else dt)
     recorder = TrajectoryRecorder(frame_interval=1.0 / exp.frame_rate)
     recorder.record(sim)
@@ -85,15 +86,21 @@ def measure(run: SimulatedRun, exp: Experiment, *, frame_stride: int = 1) -> dic
     return result
 
 
-def predict(name: str, params: SFMParams, *, seeds=(0, 1, 2), dt: float | str | None = None) -> dict:
+def predict(name: str, params: SFMParams | str, *, seeds=(0, 1, 2), dt: float | str | None = None,
+            scene_options: dict | None = None) -> dict:
     """The model's measurements of experiment ``name``: the mean over ``seeds`` of each key, the
     seed-to-seed standard deviation under ``sd``, and every seed's result under ``runs``
-    (``dt``: the physics step, see :func:`simulate`)."""
+    (``dt``, ``scene_options``: see :func:`simulate`).
+
+    ``params``: an :class:`SFMParams`, or the name of a set (:data:`.parameters.PARAMETER_SETS`),
+    which also brings the set's physics step and scene options (the ``validated`` set's jambs) where
+    ``dt`` / ``scene_options`` are None -- what ``sfm-env validate --parameters NAME`` runs."""
+    params, dt, scene_options = resolve_set(name, params, dt, scene_options)
     exp = experiment(name)
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise InvalidParameter("predict needs at least one seed")
-    runs = [measure(simulate(exp, params, seed=s, dt=dt), exp) for s in seeds]
+    runs = [measure(simulate(exp, params, seed=s, dt=dt, scene_options=scene_options), exp) for s in seeds]
     summary = {"name": name}
     for key in ("density", "classic_density", "speed", "voronoi_speed", "flow", "flow_rate"):
         values = np.array([r[key] for r in runs], dtype=float)
@@ -109,6 +116,19 @@ def predict(name: str, params: SFMParams, *, seeds=(0, 1, 2), dt: float | str | 
     return summary
 
 
+def resolve_set(name: str, params: SFMParams | str, dt, scene_options) -> tuple:
+    """``(params, dt, scene_options)`` for experiment ``name``: a set's name (a str) becomes its
+    parameters, and its physics step and scene options where ``dt`` / ``scene_options`` are None; an
+    :class:`SFMParams` is kept as given."""
+    if not isinstance(params, str):
+        return params, dt, scene_options
+    from .parameters import parameter_set, physics_step
+    from .parameters import scene_options as set_scene_options
+
+    return (parameter_set(params), physics_step(params) if dt is None else dt,
+            set_scene_options(params, name) if scene_options is None else scene_options)
+
+
 def measured(name: str) -> dict | None:
     """The experiment's own measurements (same keys as :func:`predict`), or None without a file."""
     exp = experiment(name)
@@ -120,10 +140,12 @@ def measured(name: str) -> dict | None:
     return result
 
 
-def validate(name: str, params: SFMParams, *, seeds=(0, 1, 2), dt: float | str | None = None) -> dict:
-    """:func:`predict` with ``measured`` (None when the package has no trajectories of ``name``) and
-    each key's relative error ``(model - measured) / measured`` under ``error``."""
-    result = predict(name, params, seeds=seeds, dt=dt)
+def validate(name: str, params: SFMParams | str, *, seeds=(0, 1, 2), dt: float | str | None = None,
+             scene_options: dict | None = None) -> dict:
+    """:func:`predict` (``params`` an :class:`SFMParams` or a set's name) with ``measured`` (None when the
+    package has no trajectories of ``name``) and each key's relative error ``(model - measured) /
+    measured`` under ``error``."""
+    result = predict(name, params, seeds=seeds, dt=dt, scene_options=scene_options)
     result["measured"] = measured(name)
     if result["measured"] is not None:
         result["error"] = {k: (result[k] - result["measured"][k]) / result["measured"][k] for k in KEYS}
