@@ -143,6 +143,15 @@ def write_folder_table(folder: Path) -> None:
     write_table(folder / RESULTS_FILE, [load_row(path) for path in paths])
 
 
+def print_table(lines, out: Path | None = None) -> str:
+    """Print the markdown table ``lines`` and write it to ``out`` (when given); returns its text."""
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if out:
+        Path(out).write_text(text)
+    return text
+
+
 def estimate_cpu_hours(*, runs: int, simulated_seconds: float, pedestrians: float, ns_per_ped_step: float,
                        dt: float = 1e-4) -> float:
     """CPU hours = runs x (simulated_seconds / dt) steps x pedestrians x ns per pedestrian-step."""

@@ -22,6 +22,8 @@ from sfm_env.validation.analysis import load_measured, opening_clearances
 from sfm_env.validation.experiments import experiment
 from sfm_env.validation.predict import resolve_set, simulate
 
+from _common import print_table
+
 QUANTILES = (0.01, 0.05, 0.5)
 #: the entrance's crossings are taken this far past its wall line [m]: the camera's view starts at the line
 #: (people are first seen at y < 7.97 m)
@@ -66,10 +68,7 @@ def main(argv=None) -> int:
                                                         .trajectory, y, edges) for s in args.seeds])
             lines.append(row(f"{name}, {where} | {label} (centres, R = {params.radius:.3f} m)", values))
             print(lines[-1], flush=True)
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        args.out.write_text(text)
+    print_table(lines, args.out)
     return 0
 
 

@@ -228,3 +228,19 @@ def test_opening_clearances_of_walkers_crossing_the_line_on_known_slants():
     traj = pedpy.TrajectoryData(data=pd.concat(rows, ignore_index=True), frame_rate=16.0)
     at = np.array(starts) - 0.3  # x where each crosses y = -4
     assert opening_clearances(traj, -4.0, (0.3, 1.5)) == pytest.approx(np.minimum(at - 0.3, 1.5 - at), abs=1e-12)
+
+
+def test_the_clearance_script_measures_the_narrower_opening():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from baseline_scripts import load_baseline
+
+    script = load_baseline("opening_clearance")
+    y, edges, label = script.opening("uo-180-180-070")
+    assert (y, label) == (-CORRIDOR_HALF_LENGTH, "exit 0.7 m") and edges == pytest.approx((0.55, 1.25))
+    y, edges, label = script.opening("uo-050-180-180")
+    assert y == BUFFER_END - script.ENTRANCE_LINE_OFFSET and edges == pytest.approx((0.65, 1.15))
+    assert load_baseline("exit_capacity").PACKAGED == {0.7: "uo-180-180-070", 1.2: "uo-180-180-120",
+                                                       1.8: "uo-180-180-180"}
