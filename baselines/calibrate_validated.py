@@ -39,6 +39,7 @@ def publish(out: Path, target: Path) -> dict:
                          "generations_completed": 1 + max(r["generation"] for r in records),
                          "evaluations": len(records), "seeds_per_evaluation": best.get("seeds", [0, 1]),
                          "confirmed_seeds": best.get("confirmed_seeds"), "dt": DT,
+                         **({"clog_failures": best["clog_failures"]} if best.get("clog_failures") else {}),
                          "runs": len(runs), "run_wall_s_total": round(sum(r["wall_time_s"] for r in runs), 1),
                          "folder": str(out)},
               "fit_cost": best["cost"], "fit_errors": best["errors"], "targets": best["targets"]}
@@ -59,6 +60,8 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/validation/cma"))
     parser.add_argument("--space", choices=sorted(SPACES), default="base",
                         help="'walls' adds the wall's own social strength and range, 'jambs' also the openings' depth (a new --out folder)")
+    parser.add_argument("--clog-failures", nargs="*", default=[], metavar="RUN",
+                        help="fit runs where a clogged seed counts L = 1 (e.g. 040_c_56_h-; default none)")
     parser.add_argument("--confirm", type=int, default=0, help="only re-evaluate the N best candidates on more seeds")
     parser.add_argument("--confirm-seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--publish", action="store_true",
@@ -76,7 +79,8 @@ def main(argv=None) -> int:
         return 0
     best = calibrate(args.out, generations=args.generations, population=args.population, seeds=args.seeds,
                      sigma=args.sigma, workers=args.workers, backend=args.backend, scheduler=args.scheduler,
-                     fit_runs=tuple(args.fit_runs), space=args.space, log=lambda text: print(text, flush=True))
+                     fit_runs=tuple(args.fit_runs), space=args.space, clog_failures=tuple(args.clog_failures),
+                     log=lambda text: print(text, flush=True))
     print(json.dumps(best))
     return 0
 

@@ -61,6 +61,19 @@ def test_cost_is_the_mean_squared_relative_error_and_a_failed_run_is_the_worst()
     assert total == pytest.approx((0.01 + 0.04 + 0.0 + 0.01 + 4.0) / 2)
 
 
+def test_a_clogged_seed_of_a_clog_failure_run_counts_as_everyone_left_behind():
+    targets = {"door": {"density": 1.0, "speed": 1.0, "flow": 1.0}}
+    rows = [{"name": "door", "density": 1.0, "speed": 1.0, "flow": 1.0, "left_behind": 1 / 75, "clogged": True},
+            {"name": "door", "density": 1.0, "speed": 1.0, "flow": 1.0, "left_behind": 0.0, "clogged": "False"}]
+    total, errors = cal.cost(rows, targets)
+    assert errors["door"]["left_behind"] == pytest.approx(0.5 / 75) and total == pytest.approx((0.5 / 75) ** 2)
+    total, errors = cal.cost(rows, targets, clog_failures=("door",))
+    assert errors["door"]["left_behind"] == 0.5 and total == pytest.approx(0.25)
+    reloaded = [{**r, "clogged": str(r["clogged"])} for r in rows]  # a results.csv cell
+    assert cal.cost(reloaded, targets, clog_failures=("door",))[0] == pytest.approx(0.25)
+    assert cal.cost(rows, targets, clog_failures=("elsewhere",))[0] == pytest.approx((0.5 / 75) ** 2)
+
+
 def test_without_cma_the_message_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "cma", None)
     with pytest.raises(ImportError, match=r"sfm_env\[calibration\]"):
@@ -76,6 +89,8 @@ def test_calibrate_refuses_bad_budgets(tmp_path):
         cal.calibrate(tmp_path, sigma=2.0)
     with pytest.raises(sfm_env.UnknownOption, match="space"):
         cal.calibrate(tmp_path, space="doors")
+    with pytest.raises(InvalidParameter, match="clog_failures"):
+        cal.calibrate(tmp_path, clog_failures=("uo-180-180-120",))  # a test run
 
 
 def test_the_named_sets():

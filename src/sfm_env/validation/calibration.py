@@ -35,7 +35,8 @@ at 2 sd, :func:`sfm_env.params.draw_heterogeneous`).
 Objective of a candidate (:func:`cost`): the mean over the fit runs of
 ``e_density^2 + e_speed^2 + e_flow^2 + L^2``, e the relative error of the seed mean against the
 measured value and L the mean fraction of pedestrians a clog left behind; a run that raised
-(unstable, no steady state) counts e = 1 and L = 1. Runs use velocity Verlet at :data:`DT`
+(unstable, no steady state) counts e = 1 and L = 1; with ``clog_failures`` (none in the searches so
+far) a clogged seed of those runs counts L = 1. Runs use velocity Verlet at :data:`DT`
 (1 ms: inside the accuracy noise and stable to 1.25 ms at the paper's friction, docs/accuracy.md)
 and the analysis' frame means over every :data:`FRAME_STRIDE`-th frame.
 
@@ -84,7 +85,7 @@ STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_fa
 STEP_SCALES = {"base": (1.0,) * len(SPACE), "walls": (0.4,) * len(SPACE) + (1.0,) * len(WALL_COORDINATES),
                "jambs": (0.4,) * (len(SPACE) + len(WALL_COORDINATES)) + (1.0,)}
 #: the search's settings recorded in ``best.json`` (and kept there by :func:`confirm`)
-SEARCH_SETTINGS = ("space", "seeds", "sigma", "step_scales", "random_seed")
+SEARCH_SETTINGS = ("space", "seeds", "sigma", "step_scales", "random_seed", "clog_failures")
 SPEED_CV = 0.13
 MASS = 70.0  # [kg]
 DT = 1e-3  # [s]
@@ -142,8 +143,13 @@ def calibration_run(*, candidate: dict, name: str, seed: int) -> dict:
     return {**{k: result[k] for k in KEYS}, "left_behind": run.remaining / max(n, 1), "clogged": run.clogged}
 
 
-def cost(rows: list, targets: dict) -> tuple[float, dict]:
-    """``(cost, per-run errors)`` of one candidate's sweep rows (see the module docstring)."""
+def cost(rows: list, targets: dict, *, clog_failures=()) -> tuple[float, dict]:
+    """``(cost, per-run errors)`` of one candidate's sweep rows (see the module docstring).
+
+    ``clog_failures``: runs (e.g. the bottleneck) where a seed that clogged counts ``L = 1``, not the
+    fraction left behind: one pedestrian standing before the door is L = 1/75, L^2 = 1.8e-4, which the
+    jambs search's best exploited (docs/validation.md, "The openings' jambs"). Default none: the
+    searches so far."""
     errors = {}
     for name, target in targets.items():
         mine = [r for r in rows if r["name"] == name]
@@ -152,8 +158,9 @@ def cost(rows: list, targets: dict) -> tuple[float, dict]:
             if r.get("error") or not all(_finite(r.get(k)) for k in KEYS):
                 per_seed.append({"density": 1.0, "speed": 1.0, "flow": 1.0, "left_behind": 1.0})
             else:
+                clog = name in clog_failures and str(r.get("clogged")).lower() in ("true", "1")
                 per_seed.append({**{k: (float(r[k]) - target[k]) / target[k] for k in KEYS},
-                                 "left_behind": float(r["left_behind"])})
+                                 "left_behind": 1.0 if clog else float(r["left_behind"])})
         errors[name] = {k: float(np.mean([e[k] for e in per_seed])) for k in (*KEYS, "left_behind")}
     total = float(np.mean([sum(e[k] ** 2 for k in (*KEYS, "left_behind")) for e in errors.values()]))
     return total, errors
@@ -177,10 +184,10 @@ def cma_module():
 
 def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 1), sigma: float = 0.25,
               workers: int = 1, backend: str = "process", scheduler: str | None = None, fit_runs=FIT_RUNS,
-              random_seed: int = 1, space: str = "base", log=print) -> dict:
+              random_seed: int = 1, space: str = "base", clog_failures=(), log=print) -> dict:
     """Run the CMA-ES search (module docstring) over ``SPACES[space]``; returns the best candidate
     found, its cost and errors, and writes it to ``out_dir/best.json``. Resumable: evaluations
-    already on disk are reused."""
+    already on disk are reused. ``clog_failures``: see :func:`cost`."""
     from ..sweep import sweep
     from .predict import measured
 
@@ -190,6 +197,9 @@ def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 
         raise InvalidParameter(f"sigma must be in (0, 1] (a step in the unit cube), got {sigma!r}")
     if space not in SPACES:
         raise UnknownOption(f"unknown calibration space {space!r}; choose one of {sorted(SPACES)}")
+    clog_failures = tuple(clog_failures)
+    if not set(clog_failures) <= set(fit_runs):
+        raise InvalidParameter(f"clog_failures {list(clog_failures)!r} must be fit runs ({list(fit_runs)})")
     coordinates = SPACES[space]
     cma = cma_module()
     out_dir = Path(out_dir)
@@ -210,7 +220,7 @@ def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 
         costs = []
         for candidate in candidates:
             mine = [r for r in rows if _same(r["candidate"], candidate)]
-            value, errors = cost(mine, targets)
+            value, errors = cost(mine, targets, clog_failures=clog_failures)
             costs.append(value)
             record = {"generation": generation, "candidate": candidate, "cost": value, "errors": errors,
                       "cpu_s": round(time.process_time() - started, 1)}
@@ -225,7 +235,8 @@ def calibrate(out_dir, *, generations: int = 10, population: int = 8, seeds=(0, 
         log(f"generation {generation}: best {min(costs):.4f}, best so far {best['cost']:.4f} {best['candidate']}")
         (out_dir / "best.json").write_text(json.dumps({**best, "fit_runs": list(fit_runs), "seeds": list(seeds), "space": space,
                                                        "sigma": sigma, "step_scales": list(STEP_SCALES[space]),
-                                                       "random_seed": random_seed, "targets": targets}, indent=1))
+                                                       "random_seed": random_seed, "clog_failures": list(clog_failures),
+                                                       "targets": targets}, indent=1))
     return best
 
 
@@ -254,16 +265,17 @@ def confirm(out_dir, *, top: int = 3, seeds=(0, 1, 2), workers: int = 1, backend
     rows = sweep(experiment=calibration_run, grid={"candidate": candidates, "name": list(fit_runs)},
                  seeds=list(seeds), out_dir=out_dir, backend=backend, workers=workers, scheduler=scheduler,
                  progress=False)
+    search = json.loads((Path(out_dir) / "best.json").read_text()) if (Path(out_dir) / "best.json").exists() else {}
+    clog_failures = tuple(search.get("clog_failures", ()))  # the search's own objective
     best = None
     for record, candidate in zip(ranked, candidates):
-        value, errors = cost([r for r in rows if _same(r["candidate"], candidate)], targets)
+        value, errors = cost([r for r in rows if _same(r["candidate"], candidate)], targets, clog_failures=clog_failures)
         log(f"confirm: search cost {record['cost']:.4f} -> {value:.4f} over seeds {list(seeds)}: {candidate}")
         if best is None or value < best["cost"]:
             best = {"candidate": candidate, "cost": value, "errors": errors, "search_cost": record["cost"],
                     "generation": record["generation"]}
     best.update(fit_runs=list(fit_runs), confirmed_seeds=list(seeds), evaluations=len(records), targets=targets)
     path = Path(out_dir) / "best.json"
-    search = json.loads(path.read_text()) if path.exists() else {}
     best.update({k: search[k] for k in SEARCH_SETTINGS if k in search})  # how the search ran, kept
     path.write_text(json.dumps(best, indent=1))
     return best
