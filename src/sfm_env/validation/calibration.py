@@ -265,7 +265,8 @@ def confirm(out_dir, *, top: int = 3, seeds=(0, 1, 2), workers: int = 1, backend
     rows = sweep(experiment=calibration_run, grid={"candidate": candidates, "name": list(fit_runs)},
                  seeds=list(seeds), out_dir=out_dir, backend=backend, workers=workers, scheduler=scheduler,
                  progress=False)
-    search = json.loads((Path(out_dir) / "best.json").read_text()) if (Path(out_dir) / "best.json").exists() else {}
+    best_path = Path(out_dir) / "best.json"
+    search = json.loads(best_path.read_text()) if best_path.exists() else {}  # how the search ran
     clog_failures = tuple(search.get("clog_failures", ()))  # the search's own objective
     best = None
     for record, candidate in zip(ranked, candidates):
@@ -275,9 +276,8 @@ def confirm(out_dir, *, top: int = 3, seeds=(0, 1, 2), workers: int = 1, backend
             best = {"candidate": candidate, "cost": value, "errors": errors, "search_cost": record["cost"],
                     "generation": record["generation"]}
     best.update(fit_runs=list(fit_runs), confirmed_seeds=list(seeds), evaluations=len(records), targets=targets)
-    path = Path(out_dir) / "best.json"
     best.update({k: search[k] for k in SEARCH_SETTINGS if k in search})  # how the search ran, kept
-    path.write_text(json.dumps(best, indent=1))
+    best_path.write_text(json.dumps(best, indent=1))
     return best
 
 
