@@ -1,13 +1,13 @@
 """What each term of the validated set buys, on the test runs and the bottleneck (docs/validation.md, "Ablation").
 
-    python baselines/ablation_validated.py [--seeds 0 1] [--out docs/validation/ablation.json]
+    python baselines/ablation_validated.py [--seeds 0 1] [--workers 2] [--out docs/validation/ablation.json]
 
 Each variant is ``SFMParams.validated()`` with one term switched back to the paper's model:
 ``lambda = 1`` (isotropic social force), ``desired_speed_sd = 0`` (identical desired speeds),
 ``radius = 0.23 m`` (the paper's body), and the paper's interaction numbers (A, B, tau, k_n, k_t of
 the paper at the validated v_d) with the new terms kept, and, where the set has a wall interaction
-of its own, the walls acting as the pedestrians do (``wall_A_factor = wall_B_factor = 1``), and, where the
-set has jambs, the corridor's openings as gaps in thin walls (``opening_depth = 0``). Every variant keeps
+of its own, the walls acting as the pedestrians do (``wall_A_factor = wall_B_factor = 1``), where the set
+has a speed-dependent social range, the plain range (``range_time = 0``), and, where the set has jambs, the corridor's openings as gaps in thin walls (``opening_depth = 0``). Every variant keeps
 the set's scene options otherwise. Simulated at the validated step on
 :data:`RUNS`: the corridor test runs (never fitted) and the Wuppertal bottleneck (a fit run of the
 validated set: its row says so); errors against the measured values as ``sfm-env validate``.
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from sfm_env import SFMParams
@@ -36,27 +37,36 @@ def variants() -> dict:
             "paper A, B, tau, k_n, k_t": (v.replace(A=paper.A, B=paper.B, tau=paper.tau, k_n=paper.k_n, k_t=paper.k_t), None),
             **({"walls as people (factors 1)": (v.replace(wall_A_factor=1.0, wall_B_factor=1.0), None)}
                if (v.wall_A_factor, v.wall_B_factor) != (1.0, 1.0) else {}),
+            **({"no speed-dependent range (T_r = 0)": (v.replace(range_time=0.0), None)} if v.range_time > 0.0 else {}),
             **({"thin-walled openings (no jambs)": (v, 0.0)} if jambs else {})}
+
+
+def ablation_row(job) -> dict:
+    """One variant on one run: its errors against the measured values (``sfm-env validate``'s)."""
+    label, params, depth, name, seeds = job
+    options = scene_options("validated", name)
+    if depth is not None and options:
+        options = {**options, "opening_depth": depth}
+    r = validate(name, params, seeds=seeds, dt=VALIDATED_DT, scene_options=options)
+    return json_safe({"variant": label, "name": name, "role": "fit" if name in fit_runs("validated") else "test",
+                      "error": r.get("error"), "clogged": r["clogged"],
+                      "flow_rate": r["flow_rate"], "measured_flow_rate": r["measured"]["flow_rate"],
+                      **{k: r[k] for k in ("density", "speed", "flow")}})
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    parser.add_argument("--workers", type=int, default=1, help="processes (one variant on one run each)")
     parser.add_argument("--out", type=Path, default=Path("docs/validation/ablation.json"))
     args = parser.parse_args(argv)
+    jobs = [(label, params, depth, name, tuple(args.seeds)) for label, (params, depth) in variants().items()
+            for name in RUNS]
     rows = []
-    for label, (params, depth) in variants().items():
-        for name in RUNS:
-            options = scene_options("validated", name)
-            if depth is not None and options:
-                options = {**options, "opening_depth": depth}
-            r = validate(name, params, seeds=args.seeds, dt=VALIDATED_DT, scene_options=options)
-            row = {"variant": label, "name": name, "role": "fit" if name in fit_runs("validated") else "test",
-                   "error": r.get("error"), "clogged": r["clogged"],
-                   "flow_rate": r["flow_rate"], "measured_flow_rate": r["measured"]["flow_rate"],
-                   **{k: r[k] for k in ("density", "speed", "flow")}}
-            rows.append(json_safe(row))
-            print(json.dumps(rows[-1]), flush=True)
+    with ProcessPoolExecutor(max(1, args.workers)) as pool:  # rows in the order of the jobs, whatever the workers
+        for row in pool.map(ablation_row, jobs):
+            rows.append(row)
+            print(json.dumps(row), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"seeds": args.seeds, "dt": VALIDATED_DT, "rows": rows}, indent=1))
     lines = ["| variant | run | role | density err | speed err | flow err | door flow [1/s] | clogged |",

@@ -52,3 +52,19 @@ def forces_with(sim, *, lists=None, partial=None, min_distance_fraction=None):
     state = sim.state._replace(bodies=sim.bodies._replace(f=out), guards=guards)
     code, _, _ = compute_forces(state, lists, partial, True, 0.0)
     return code, out
+
+
+def check_forces_against_oracle(params, oracle, periodic, *, seed=11):
+    """A random dense cluster of 150 walking +x: the cell-list forces equal ``oracle(x, v, params,
+    period)`` to 1e-9 of the largest force, and the all-pairs list's bit for bit; returns ``(x, v,
+    expected)``."""
+    x, v = random_cluster(n=150, box=6.0, seed=seed, min_gap=0.2)
+    scene = sfm_env.Scene(params=params, positions=x, velocities=v, targets=sfm_env.Direction(1.0, 0.0),
+                          periodic_x=periodic, max_initial_overlap=None)
+    sim = sfm_env.Simulator(scene)
+    expected = oracle(x, v, params, periodic or 0.0)
+    assert np.abs(sim.forces - expected).max() <= 1e-9 * np.abs(expected).max()
+    ptr, idx, sh = all_pairs_list(len(x), np.ones(len(x), bool), sim.bodies.x, periodic or 0.0)
+    _, brute = forces_with(sim, lists=(ptr, idx, sh) + tuple(sim.neighbor_lists)[3:], min_distance_fraction=0.0)
+    assert np.array_equal(sim.forces, brute)
+    return x, v, expected

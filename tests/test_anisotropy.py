@@ -10,7 +10,7 @@ from sfm_env import Direction, SFMParams
 from sfm_env.errors import InvalidParameter
 from sfm_env.kernels.force_law import V_MIN
 from sfm_env.params import TRUNCATION, draw_heterogeneous
-from engine_helpers import all_pairs_list, forces_with, random_cluster
+from engine_helpers import check_forces_against_oracle, random_cluster
 from test_parallel import random_dense_scene
 from test_physics import pair_geometry, spec_forces
 
@@ -80,22 +80,16 @@ def test_isotropic_lambda_is_the_paper_bit_for_bit():
 @pytest.mark.parametrize("periodic", [None, 9.0])
 def test_anisotropic_forces_equal_the_oracle(periodic):
     """Cell list and all-pairs list against the numpy oracle (contacts, friction, periodic images)."""
-    x, v = random_cluster(n=150, box=6.0, seed=11, min_gap=0.2)
     p = SFMParams(anisotropy=0.25)
-    scene = sfm_env.Scene(params=p, positions=x, velocities=v, targets=Direction(1.0, 0.0), periodic_x=periodic,
-                          max_initial_overlap=None)
-    sim = sfm_env.Simulator(scene)
-    expected = spec_anisotropic_forces(x, v, p, periodic or 0.0)
-    assert np.abs(sim.forces - expected).max() <= 1e-9 * np.abs(expected).max()
-    ptr, idx, sh = all_pairs_list(len(x), np.ones(len(x), bool), sim.bodies.x, periodic or 0.0)
-    _, brute = forces_with(sim, lists=(ptr, idx, sh) + tuple(sim.neighbor_lists)[3:], min_distance_fraction=0.0)
-    assert np.array_equal(sim.forces, brute)
+    x, v, expected = check_forces_against_oracle(p, spec_anisotropic_forces, periodic)
     assert np.abs(spec_forces(x, v, p, periodic or 0.0) - expected).max() > 100.0  # the weight matters here
 
 
-def test_anisotropic_parallel_pass_equals_serial():
+@pytest.mark.parametrize("terms", [dict(anisotropy=0.4), dict(range_time=0.1), dict(anisotropy=0.4, range_time=0.1)])
+def test_direction_dependent_parallel_pass_equals_serial(terms):
+    """The direction-dependent pair block (anisotropy, speed-dependent range: tests/test_speed_range.py)."""
     scene = random_dense_scene(density=8.0, seed=0, periodic=False)
-    scene = sfm_env.Scene(**{**scene._options, "params": SFMParams(anisotropy=0.4)})
+    scene = sfm_env.Scene(**{**scene._options, "params": SFMParams(**terms)})
     forces = [sfm_env.Simulator(scene, parallel=par, min_distance_fraction=0.0).forces for par in (False, True)]
     assert np.abs(forces[0]).max() > 1e3
     assert np.array_equal(forces[0], forces[1])

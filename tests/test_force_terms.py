@@ -33,7 +33,8 @@ def test_every_declared_parameter_is_a_parameter_and_the_lists_derive_from_the_d
 
 #: a value of each declared term's first parameter at which it acts
 ON_VALUES = {"desire": {}, "social": dict(A=2000.0), "body": dict(k_n=1.2e5), "friction": dict(k_t=2.4e5),
-             "anisotropy": dict(anisotropy=0.5), "wall_social": dict(wall_B_factor=0.5)}
+             "anisotropy": dict(anisotropy=0.5), "wall_social": dict(wall_B_factor=0.5),
+             "speed_range": dict(range_time=0.3)}
 
 
 def test_the_split_integrators_have_a_flow_for_every_velocity_dependent_term_or_refuse_it():

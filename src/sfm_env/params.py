@@ -13,6 +13,9 @@ Opt-in terms (defaults: off, the paper's model bit for bit; docs/model.md, "Opt-
 * ``anisotropy`` = lambda in [0, 1]: the social term on i from j weighted by
   ``lambda + (1 - lambda)(1 + cos phi_ij)/2``, phi_ij the angle between i's direction of motion
   and the direction from i to j (Helbing & Molnar 1995); 1 = isotropic (the paper).
+* ``range_time`` = T_r [s] >= 0: a speed-dependent social range; i sees j as if
+  ``T_r max(0, v_i . e_ij)`` closer (``e_ij`` the direction from i to j): the required space grows
+  with the speed (Seyfried et al. 2005; Chraibi, Seyfried & Schadschneider 2010); 0 = off (the paper).
 * ``desired_speed_sd`` [m/s], ``radius_sd`` [m]: heterogeneous pedestrians. A scene draws each
   pedestrian's v_d and R (where not given per pedestrian) from normal distributions of mean
   ``desired_speed`` / ``radius`` and these standard deviations, truncated at
@@ -36,7 +39,7 @@ from .errors import InvalidParameter, UnknownOption, require_at_most, require_no
 
 _POSITIVE = ("mass", "radius", "tau", "B", "cutoff", "wall_B_factor")
 _NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t", "k_n2", "desired_speed_sd", "radius_sd", "anisotropy",
-                 "wall_A_factor")
+                 "wall_A_factor", "range_time")
 #: the per-pedestrian draws of ``desired_speed_sd`` / ``radius_sd`` are cut at this many standard deviations
 TRUNCATION = 2.0
 #: largest desired speed accepted [m/s] (10x the paper's largest v_d): beyond it nothing the model
@@ -63,6 +66,7 @@ class SFMParams:
     radius_sd: float = 0.0  # standard deviation of the per-pedestrian radii [m] (0: all R)
     wall_A_factor: float = 1.0  # a wall's social strength A_w = wall_A_factor A [-] (1: the pedestrians' A)
     wall_B_factor: float = 1.0  # a wall's social range B_w = wall_B_factor B [-] (1: the pedestrians' B)
+    range_time: float = 0.0  # speed-dependent social range T_r [s]: j seen T_r max(0, v_i . e_ij) closer (0: off)
 
     def __post_init__(self) -> None:
         for name in _POSITIVE:
@@ -115,8 +119,9 @@ class SFMParams:
     @classmethod
     def validated(cls) -> "SFMParams":
         """The ``validated`` set (docs/validation.md; :mod:`sfm_env.validation.parameters`): fitted by
-        CMA-ES on three Jülich corridor runs, with the anisotropic social force and heterogeneous
-        desired speeds; validated at a physics step of
+        CMA-ES on three Jülich corridor runs and the Wuppertal bottleneck, with the anisotropic social
+        force, heterogeneous desired speeds, a wall social force of its own and the speed-dependent
+        social range; validated at a physics step of
         :data:`sfm_env.validation.parameters.VALIDATED_DT` (velocity Verlet)."""
         from .validation.parameters import parameter_set
 

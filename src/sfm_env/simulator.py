@@ -218,9 +218,11 @@ class Simulator:
         if self.local_dt and integrator != "velocity_verlet":
             raise InvalidParameter(f"dt='local' integrates with velocity Verlet only (its multiple-time-step form), "
                                    f"got integrator={integrator!r}")
-        if scene.params.anisotropy < 1.0 and self.local_dt:  # (the split integrators refuse it by its declaration)
-            raise InvalidParameter(f"the anisotropic social force (SFMParams.anisotropy = {scene.params.anisotropy!r} "
-                                   f"< 1) depends on the velocity: it runs with a global step of 'velocity_verlet', "
+        if self.local_dt and (scene.params.anisotropy < 1.0 or scene.params.range_time > 0.0):
+            # (the split integrators refuse these terms by their declarations)
+            raise InvalidParameter(f"the direction-dependent social force (SFMParams.anisotropy = "
+                                   f"{scene.params.anisotropy!r}, range_time = {scene.params.range_time!r}) depends "
+                                   f"on the velocity: it runs with a global step of 'velocity_verlet', "
                                    f"'semi_implicit_euler' or 'velocity_verlet_limited', got integrator={integrator!r}, "
                                    f"dt={dt!r}")
         if self.local_dt and parallel is True:

@@ -141,16 +141,23 @@ def test_publish_writes_the_confirmed_best_as_the_package_record(tmp_path):
     assert cal.candidate_params(record["candidate"]) == cal.candidate_params(cal.START)
 
 
+def extends_the_walls_search(space_name, coordinate):
+    """The space ``space_name`` is the walls space plus ``coordinate``, and starts where the walls search
+    ended (its best.json); returns ``(start, walls_best)``."""
+    space = cal.SPACES[space_name]
+    assert space[:len(cal.SPACES["walls"])] == cal.SPACES["walls"] and [c[0] for c in space[-1:]] == [coordinate]
+    start = cal.STARTS[space_name]
+    walls_best = json.loads((REPO / "docs/validation/cma-walls/best.json").read_text())["candidate"]
+    assert {k: start[k] for k in walls_best} == walls_best
+    assert cal.from_unit(cal.to_unit(start, space), space) == pytest.approx(start, rel=1e-5)
+    return start, walls_best
+
+
 def test_the_jambs_space_adds_the_opening_depth_as_a_scene_option_of_the_corridors_only():
     from sfm_env.validation.experiments import experiment
     from sfm_env.validation.parameters import scene_options
 
-    jambs = cal.SPACES["jambs"]
-    assert jambs[:len(cal.SPACES["walls"])] == cal.SPACES["walls"] and [c[0] for c in jambs[-1:]] == ["opening_depth"]
-    start = cal.STARTS["jambs"]
-    walls_best = json.loads((REPO / "docs/validation/cma-walls/best.json").read_text())["candidate"]
-    assert {k: start[k] for k in walls_best} == walls_best  # the jambs search starts where the walls search ended
-    assert cal.from_unit(cal.to_unit(start, jambs), jambs) == pytest.approx(start, rel=1e-5)
+    start, walls_best = extends_the_walls_search("jambs", "opening_depth")
     assert cal.candidate_params(start) == cal.candidate_params(walls_best)  # a scene option, not a force parameter
     corridor, bottleneck = experiment("uo-180-180-120"), experiment("040_c_56_h-")
     assert cal.candidate_scene_options(start, corridor) == {"opening_depth": start["opening_depth"]}
@@ -186,3 +193,17 @@ def test_validate_runs_each_set_with_its_own_step_and_scene_options(monkeypatch)
         assert resolve_set(name, "validated", 5e-4, {}) == (parameter_set("validated"), 5e-4, {})
         params = SFMParams()
         assert resolve_set(name, params, None, None) == (params, None, None)  # plain parameters: as given
+
+
+def test_the_range_space_adds_the_speed_dependent_range_as_a_force_parameter():
+    from sfm_env.validation.experiments import experiment
+
+    start, walls_best = extends_the_walls_search("range", "range_time")
+    assert cal.candidate_params(start).range_time == start["range_time"] == 0.1
+    assert cal.candidate_params(walls_best).range_time == 0.0  # searches before the term: the plain range
+    assert cal.candidate_scene_options(start, experiment("uo-180-180-120")) == {}
+    # the published set is the range search's confirmed best, with its term
+    best = json.loads((REPO / "docs/validation/cma-range/best.json").read_text())
+    assert best["clog_failures"] == ["040_c_56_h-"] and best["space"] == "range"
+    assert SFMParams.validated() == cal.candidate_params(best["candidate"])
+    assert SFMParams.validated().range_time > 0.0

@@ -19,10 +19,19 @@ the social term on i is multiplied by ::
     cos phi_ij    = e_i . (-n_ij),   e_i = v_i / max(|v_i|, V_MIN)              (direction of motion)
 
 (:func:`anisotropic_weight`, :func:`motion_direction`; ``lambda = model.anisotropy``): 1 for a
-neighbour straight ahead, lambda for one straight behind. lambda = 1 (the default) is the paper's
-isotropic force and runs the unweighted code (:func:`interaction_force`), bit for bit; lambda < 1
-breaks Newton's third law for the social term only (i and j weigh it by their own directions:
-:func:`anisotropic_interaction_force`), and makes it velocity-dependent through e_i. The
+neighbour straight ahead, lambda for one straight behind. Opt-in **speed-dependent range** (the
+required space grows with the speed: Seyfried et al. 2005's headway ``d = a + b v``, the semi-axis
+``a = a_min + tau_a v`` of Chraibi, Seyfried & Schadschneider's generalized centrifugal force model
+2010): i sees j as if ``T_r max(0, v_i . e_ij)`` closer, ``e_ij = -n_ij`` the direction from i to j ::
+
+    social on i  A exp((R_ij - r_ij + T_r max(0, v_i . e_ij))/B)                 [N]
+
+(:func:`range_shift`; ``T_r = model.range_time`` [s]): a pedestrian walking at u straight at another
+keeps about ``T_r u`` more distance, one at rest, beside or walking away feels the plain force.
+lambda = 1 and T_r = 0 (the defaults) are the paper's isotropic force and run the unweighted code
+(:func:`interaction_force`), bit for bit; either one breaks Newton's third law for the social term
+only (i and j weigh and shift it by their own velocities: :func:`anisotropic_interaction_force`),
+and makes it velocity-dependent. The
 
 body force is the paper's linear spring for ``k_n2 = 0`` (its default), and the
 overlap-dependent stiffness ``k_n + k_n2 g`` of the Beijing-subway measurements otherwise. A wall
@@ -100,6 +109,10 @@ TERMS = (
     # stiffness bounds it); velocity-dependent through the direction of motion, with no exact flow
     ForceTerm("anisotropy", ("anisotropy",), velocity_dependent=True, contact_only=False, stability="stiffness",
               off=(1.0,)),
+    # the opt-in speed-dependent range of the social force (its amplification exp(T_r |v|/B) and its
+    # rate d f/d v = f T_r/B enter the stability estimate: :func:`range_amplification`)
+    ForceTerm("speed_range", ("range_time",), velocity_dependent=True, contact_only=False, stability="stiffness",
+              off=(0.0,)),
     # the opt-in wall social force of its own strength and range (A_w = wall_A_factor A,
     # B_w = wall_B_factor B); counted in the walls' stiffness (:func:`wall_normal_magnitude`)
     ForceTerm("wall_social", ("wall_A_factor", "wall_B_factor"), velocity_dependent=False, contact_only=False,
@@ -153,12 +166,36 @@ def anisotropic_weight(cos_phi, anisotropy):
 
 
 @njit(cache=True, inline="always")
-def motion_direction(vx, vy):
-    """``e = v / max(|v|, V_MIN)`` [-] for a velocity (vx, vy) [m/s]: the unit direction of motion,
-    shrinking to zero (no front) below :data:`V_MIN`."""
+def motion(vx, vy):
+    """``(ex, ey, s)`` for a velocity (vx, vy) [m/s]: ``s = max(|v|, V_MIN)`` [m/s] and ``e = v / s``
+    [-], the unit direction of motion, shrinking to zero (no front) below :data:`V_MIN`; ``v = s e``."""
     speed = math.sqrt(vx * vx + vy * vy)
-    inverse = 1.0 / (speed if speed > V_MIN else V_MIN)
-    return vx * inverse, vy * inverse
+    s = speed if speed > V_MIN else V_MIN
+    inverse = 1.0 / s
+    return vx * inverse, vy * inverse, s
+
+
+@njit(cache=True, inline="always")
+def motion_direction(vx, vy):
+    """``e = v / max(|v|, V_MIN)`` [-] for a velocity (vx, vy) [m/s] (:func:`motion`)."""
+    ex, ey, _ = motion(vx, vy)
+    return ex, ey
+
+
+@njit(cache=True, inline="always")
+def range_shift(cos_phi, speed, model):
+    """How much closer i sees j under the speed-dependent range [m]: ``T_r max(0, v_i . e_ij)`` =
+    ``T_r s max(0, cos phi)`` with ``cos phi = e_i . e_ij`` [-] and ``s`` [m/s] as :func:`motion`
+    gives them (``v_i = s e_i``), ``T_r = model.range_time`` [s] (0: no shift, exactly)."""
+    return model.range_time * speed * max(cos_phi, 0.0)
+
+
+@njit(cache=True, inline="always")
+def range_amplification(speed, model):
+    """The most the speed-dependent range multiplies a social force by for a pedestrian at ``speed``
+    [m/s]: ``exp(T_r speed/B)`` [-] (1 for T_r = 0); the force's rate ``d f/d v`` is ``f T_r/B``
+    [kg/s] - both counted by the stability estimate (:func:`.stiffness.contact_rates`)."""
+    return exp(model.range_time * speed * (1.0 / model.B))
 
 
 @njit(cache=True, inline="always")
@@ -253,24 +290,34 @@ def compose_interaction(nx, ny, overlap, social, dvx, dvy, model, has_contact, f
 @njit(cache=True, inline="always")
 def anisotropic_interaction_force(r, dist, contact_distance, dv, model, switches, e_i, e_j):
     """``(fx, fy, hx, hy)``: the force [N] on body i from body j, and minus the force on j from i, for
-    the anisotropic social force (``model.anisotropy`` < 1). Arguments as :func:`interaction_force`
-    with ``r = (rx, ry)``, ``dv = (dvx, dvy)``, ``switches = (has_contact, friction)``, plus the
-    directions of motion ``e_i = (eix, eiy)``, ``e_j = (ejx, ejy)`` [-] (:func:`motion_direction`).
-    The social term is ``w_i A exp(overlap/B) n_ij`` on i, ``-w_j A exp(overlap/B) n_ij`` on j, with
-    ``w_i = anisotropic_weight(-e_i . n_ij)`` and ``w_j = anisotropic_weight(e_j . n_ij)`` (j sees i
-    in direction +n_ij); body force and friction are the pair's, equal and opposite."""
+    the direction-dependent social force (``model.anisotropy`` < 1 or ``model.range_time`` > 0).
+    Arguments as :func:`interaction_force` with ``r = (rx, ry)``, ``dv = (dvx, dvy)``, ``switches =
+    (has_contact, friction, ranged)`` (``ranged``: apply the speed-dependent range; a constant of
+    each inlined copy), plus the motions ``e_i = (eix, eiy, s_i)``, ``e_j = (ejx, ejy, s_j)``
+    (:func:`motion`: the direction [-] and ``max(|v|, V_MIN)`` [m/s]). The social term is
+    ``w_i A exp((overlap + shift_i)/B) n_ij`` on i, ``-w_j A exp((overlap + shift_j)/B) n_ij`` on j,
+    with ``w_i = anisotropic_weight(cos_i)``, ``shift_i = range_shift(cos_i, s_i)``, ``cos_i = -e_i . n_ij``
+    and ``cos_j = e_j . n_ij`` (j sees i in direction +n_ij); body force and friction are the pair's,
+    equal and opposite. Without ``ranged`` the social part is computed once for both (the speeds unread)."""
     rx, ry = r
     dvx, dvy = dv
-    has_contact, friction = switches
-    eix, eiy = e_i
-    ejx, ejy = e_j
+    has_contact, friction, ranged = switches
+    eix, eiy, s_i = e_i
+    ejx, ejy, s_j = e_j
     inverse = 1.0 / dist
     nx = rx * inverse
     ny = ry * inverse
     overlap = contact_distance - dist
-    social = social_magnitude(overlap, model)
-    fn_i = anisotropic_weight(-(eix * nx + eiy * ny), model.anisotropy) * social
-    fn_j = anisotropic_weight(ejx * nx + ejy * ny, model.anisotropy) * social
+    cos_i = -(eix * nx + eiy * ny)
+    cos_j = ejx * nx + ejy * ny
+    if ranged:
+        social_i = social_magnitude(overlap + range_shift(cos_i, s_i, model), model)
+        social_j = social_magnitude(overlap + range_shift(cos_j, s_j, model), model)
+    else:
+        social_i = social_magnitude(overlap, model)
+        social_j = social_i
+    fn_i = anisotropic_weight(cos_i, model.anisotropy) * social_i
+    fn_j = anisotropic_weight(cos_j, model.anisotropy) * social_j
     if has_contact and overlap > 0.0:
         body = body_magnitude(overlap, model)
         fn_i += body

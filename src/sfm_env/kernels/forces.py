@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from .force_law import (anisotropic_interaction_force, desire_direction, desire_force, has_contact_terms,
-                        interaction_force, motion_direction, wall_interaction_force)
+                        interaction_force, motion, motion_direction, wall_interaction_force)
 from .geometry import BORROWING, ON_LINE, crossing_point, rounds_free_end, wall_offset, wrap
 from .indexing import row
 
@@ -139,29 +139,48 @@ def pair_forces_of_block(m, gathered, forces, model, has_contact, friction, rc2,
     return too_close
 
 
-@njit(cache=True)
-def anisotropic_pair_forces_of_block(m, gathered, directions, forces, model, has_contact, friction, rc2,
-                                     min_distance_fraction):
-    """:func:`pair_forces_of_block` for the anisotropic social force (``model.anisotropy`` < 1): also
-    the directions of motion of i and j in, ``directions`` = ``(eix, eiy, ejx, ejy)``
-    (:func:`~.force_law.motion_direction`), and ``forces`` = ``(gx, gy, hx, hy)`` out: the force on i
-    and minus the force on j (:func:`~.force_law.anisotropic_interaction_force`)."""
+@njit(cache=True, inline="always")
+def direction_dependent_pair_forces(m, gathered, directions, forces, model, has_contact, friction, rc2,
+                                    min_distance_fraction, ranged):
+    """:func:`pair_forces_of_block` for the direction-dependent social force (``model.anisotropy`` < 1
+    or ``model.range_time`` > 0): also the motions of i and j in, ``directions`` = ``(eix, eiy, ejx,
+    ejy, s_i, s_j)`` (:func:`~.force_law.motion`: directions [-], ``max(|v|, V_MIN)`` [m/s]; the speeds
+    are read only when ``ranged``), and ``forces`` = ``(gx, gy, hx, hy)`` out: the force on i and minus
+    the force on j (:func:`~.force_law.anisotropic_interaction_force`). Inlined into the two block
+    kernels below with ``ranged`` a constant, so the anisotropy alone runs no code of the range."""
     rx, ry, dvx, dvy, contact_distance = gathered
-    eix, eiy, ejx, ejy = directions
+    eix, eiy, ejx, ejy, s_i, s_j = directions
     gx, gy, hx, hy = forces
     too_close = 0
     for q in range(m):
         d, inside, close = pair_distance(rx[q], ry[q], contact_distance[q], rc2, min_distance_fraction)
         too_close += close
         fx, fy, ux, uy = anisotropic_interaction_force((rx[q], ry[q]), d if d > 0.0 else 1.0, contact_distance[q],
-                                                       (dvx[q], dvy[q]), model, (has_contact, friction),
-                                                       (eix[q], eiy[q]), (ejx[q], ejy[q]))
+                                                       (dvx[q], dvy[q]), model, (has_contact, friction, ranged),
+                                                       (eix[q], eiy[q], s_i[q] if ranged else 0.0),
+                                                       (ejx[q], ejy[q], s_j[q] if ranged else 0.0))
         keep = inside and d > 0.0
         gx[q] = fx if keep else 0.0
         gy[q] = fy if keep else 0.0
         hx[q] = ux if keep else 0.0
         hy[q] = uy if keep else 0.0
     return too_close
+
+
+@njit(cache=True)
+def anisotropic_pair_forces_of_block(m, gathered, directions, forces, model, has_contact, friction, rc2,
+                                     min_distance_fraction):
+    """:func:`direction_dependent_pair_forces` without the speed-dependent range (T_r = 0)."""
+    return direction_dependent_pair_forces(m, gathered, directions, forces, model, has_contact, friction, rc2,
+                                           min_distance_fraction, False)
+
+
+@njit(cache=True)
+def ranged_pair_forces_of_block(m, gathered, directions, forces, model, has_contact, friction, rc2,
+                                min_distance_fraction):
+    """:func:`direction_dependent_pair_forces` with the speed-dependent range (T_r > 0)."""
+    return direction_dependent_pair_forces(m, gathered, directions, forces, model, has_contact, friction, rc2,
+                                           min_distance_fraction, True)
 
 
 @njit(cache=True)
@@ -179,17 +198,21 @@ def store_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissip
 
 @njit(cache=True, inline="always")
 def pair_force_rows_of_model(start, stop, bodies, out, lists, model, guards, dissipative, store):
-    """:func:`pair_force_rows` with the anisotropy chosen once per call: each branch inlines its own
-    copy with ``anisotropic`` a constant, so the isotropic default (lambda = 1) runs the isotropic
-    loops alone (a run-time switch inside the rows cost ~8 instructions per pedestrian per pass at
+    """:func:`pair_force_rows` with the direction-dependent social force (anisotropy lambda < 1 or a
+    speed-dependent range T_r > 0) chosen once per call: each branch inlines its own copy with
+    ``social_kind = (anisotropic, ranged)`` constants, so the isotropic default (lambda = 1, T_r = 0) runs the
+    isotropic loops alone and the anisotropy alone no code of the range (which cost it ~55 % at
+    rho = 4 as a run-time switch) (a run-time switch inside the rows cost ~8 instructions per pedestrian per pass at
     rho = 1, counted with ``benchmarks/builds.py --instructions``)."""
+    if model.range_time > 0.0:
+        return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, (True, True))
     if model.anisotropy < 1.0:
-        return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, True)
-    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, False)
+        return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, (True, False))
+    return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, (False, False))
 
 
 @njit(cache=True, inline="always")
-def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, anisotropic):
+def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, social_kind):
     """The pair forces of the list rows ``start <= i < stop`` (their partners j > i anywhere); the
     culprit is the lowest such i. Returns ``(code, culprit)``. Inlined into the serial and the
     parallel entry point with ``store`` a constant: compiled once with ``store`` a run-time value it
@@ -202,9 +225,11 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
     needs the other blocks - a share for a row of a later block, or for a *boundary row* of this
     one (a row that also takes shares from rows before the block: :func:`is_boundary_row`), goes to
     its slot ``lists.pair_force[k]``, and a boundary row's own sum to ``lists.row_sum`` - for
-    :func:`finish_boundary_rows` after every block is done. With the anisotropic social force
-    (``anisotropic``: ``model.anisotropy`` < 1, a constant of each inlined copy) j's share is its own
-    force (:func:`anisotropic_pair_forces_of_block`), not minus i's; lambda = 1 runs the isotropic code."""
+    :func:`finish_boundary_rows` after every block is done. With the direction-dependent social force
+    (``social_kind = (anisotropic, ranged)``; ``anisotropic``: ``model.anisotropy`` < 1 or ``model.range_time`` > 0, a constant of each inlined
+    copy; ``ranged``: T_r > 0, with the speeds gathered too) j's share is its own force
+    (:func:`direction_dependent_pair_forces`), not minus i's; lambda = 1 with T_r = 0 runs the isotropic code."""
+    anisotropic, ranged = social_kind
     x = bodies.x
     v = bodies.v
     f = out
@@ -226,7 +251,7 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
         in_pair = lists.in_pair
         for i in range(start, stop):
             boundary[row(i)] = is_boundary_row(i, before, in_ptr, in_pair)
-    rows = 13 if anisotropic else 7
+    rows = 15 if ranged else (13 if anisotropic else 7)
     buffers = np.empty((rows, PAIR_BLOCK))
     first = start
     while first < stop:
@@ -261,12 +286,22 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
                 for k in range(ptr[u], ptr[i + 1]):
                     j = row(index[row(k)])
                     q = row(k - k0)
-                    buffers[9, q], buffers[10, q] = motion_direction(v[u, 0], v[u, 1])
-                    buffers[11, q], buffers[12, q] = motion_direction(v[j, 0], v[j, 1])
+                    if ranged:
+                        buffers[9, q], buffers[10, q], buffers[13, q] = motion(v[u, 0], v[u, 1])
+                        buffers[11, q], buffers[12, q], buffers[14, q] = motion(v[j, 0], v[j, 1])
+                    else:
+                        buffers[9, q], buffers[10, q] = motion_direction(v[u, 0], v[u, 1])
+                        buffers[11, q], buffers[12, q] = motion_direction(v[j, 0], v[j, 1])
         m = ptr[last] - k0
-        if anisotropic:
-            too_close = anisotropic_pair_forces_of_block(m, (rx, ry, dvx, dvy, contact),
-                                                         (buffers[9], buffers[10], buffers[11], buffers[12]),
+        if ranged:
+            too_close = ranged_pair_forces_of_block(m, (rx, ry, dvx, dvy, contact),
+                                                    (buffers[9], buffers[10], buffers[11], buffers[12],
+                                                     buffers[13], buffers[14]),
+                                                    (gx, gy, hx, hy), model, has_contact, dissipative, rc2,
+                                                    min_distance_fraction)
+        elif anisotropic:
+            directions = (buffers[9], buffers[10], buffers[11], buffers[12], buffers[9], buffers[9])  # no speeds
+            too_close = anisotropic_pair_forces_of_block(m, (rx, ry, dvx, dvy, contact), directions,
                                                          (gx, gy, hx, hy), model, has_contact, dissipative, rc2,
                                                          min_distance_fraction)
         else:

@@ -11,6 +11,10 @@ with the normal stiffness ``K = -d f_n/d r`` [N/m] (read off the force law's pos
 part :func:`~.force_law.normal_magnitude` by a finite difference, so the force law lives in one
 place) and the friction rate ``gamma = k_t g(R_ij - r_ij)`` [kg/s]
 (:func:`~.force_law.friction_coefficient`), every overlap taken a look-ahead deeper than it is.
+With the speed-dependent range (``T_r = model.range_time`` > 0) a pair's social force is at most
+``a = exp(T_r s/B)`` times the plain one, ``s`` the larger of the two speeds
+(:func:`~.force_law.range_amplification`): its stiffness is counted ``a`` times, and its rate
+``d f/d v = a f_social T_r/B`` [kg/s] joins gamma.
 """
 from __future__ import annotations
 
@@ -19,7 +23,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .force_law import friction_coefficient, normal_magnitude, wall_normal_magnitude
+from .force_law import (friction_coefficient, normal_magnitude, range_amplification, social_magnitude,
+                        wall_normal_magnitude)
 from .geometry import wall_offset, wrap
 
 _FD = 1e-7  # finite-difference step of the normal stiffness [m]
@@ -92,6 +97,10 @@ def contact_rates(bodies, lists, boundary, model, lookahead, horizon=0.0):
             w = 1.0 / mass[i] + 1.0 / mass[j]
             stiffness = normal_stiffness(de, cd, model)
             gamma = friction_coefficient(max(cd - de, 0.0), model)
+            if model.range_time > 0.0:  # the speed-dependent range: at most a times the force and its stiffness
+                a = range_amplification(math.sqrt(max(v[i, 0] ** 2 + v[i, 1] ** 2, v[j, 0] ** 2 + v[j, 1] ** 2)), model)
+                stiffness *= a
+                gamma += a * social_magnitude(cd - de, model) * model.range_time * (1.0 / model.B)
             omega2[i] += stiffness * w
             omega2[j] += stiffness * w
             rate[i] += gamma * w

@@ -25,6 +25,8 @@ term existed). ``space="jambs"`` adds, to the walls space, the depth of the corr
 ``opening_depth`` in [0, 0.3] m (a scene option of :func:`sfm_env.scenarios.uo_corridor`, passed to the
 corridor runs by :func:`candidate_scene_options`), starting at the walls search's best
 (:data:`WALLS_BEST`) with 0.05 m (tried 2026-12-25, not published: docs/validation.md).
+``space="range"`` adds, to the walls space, the opt-in speed-dependent social range ``range_time`` =
+T_r in [0, 0.4] s (docs/model.md), starting at the walls search's best with T_r = 0.1 s.
 
 Not searched: m = 70 kg, the cut-off 0.88 m, and the spread of the desired speeds,
 ``desired_speed_sd = SPEED_CV * desired_speed`` with :data:`SPEED_CV` = 0.13, the coefficient of
@@ -70,7 +72,10 @@ START = {"anisotropy": 0.5, "A_reduced": 10.66, "B": 0.08, "tau": 0.5, "K": 137.
 WALL_COORDINATES = (("wall_A_factor", 0.1, 2.0, True), ("wall_B_factor", 0.2, 2.0, True))
 #: the ``"jambs"`` space's extra coordinate: the depth [m] of the corridor openings' jambs (a scene option)
 JAMB_COORDINATES = (("opening_depth", 0.0, 0.3, False),)
-SPACES = {"base": SPACE, "walls": SPACE + WALL_COORDINATES, "jambs": SPACE + WALL_COORDINATES + JAMB_COORDINATES}
+#: the ``"range"`` space's extra coordinate: the speed-dependent social range T_r [s]
+RANGE_COORDINATES = (("range_time", 0.0, 0.4, False),)
+SPACES = {"base": SPACE, "walls": SPACE + WALL_COORDINATES, "jambs": SPACE + WALL_COORDINATES + JAMB_COORDINATES,
+          "range": SPACE + WALL_COORDINATES + RANGE_COORDINATES}
 #: the base search's confirmed best (docs/validation/cma/best.json, generation 8 of 16)
 BASE_BEST = {"anisotropy": 0.566963, "A_reduced": 3.406304, "B": 0.153468, "tau": 0.900446, "K": 20.665038,
              "K_c": 27.519294, "desired_speed": 1.127401, "radius": 0.204769}
@@ -79,11 +84,12 @@ WALLS_BEST = {"anisotropy": 0.502867, "A_reduced": 2.081664, "B": 0.24224, "tau"
               "K_c": 30.264451, "desired_speed": 1.256625, "radius": 0.200871, "wall_A_factor": 0.578882,
               "wall_B_factor": 0.925453}
 STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_factor": 1.0},
-          "jambs": {**WALLS_BEST, "opening_depth": 0.05}}
+          "jambs": {**WALLS_BEST, "opening_depth": 0.05}, "range": {**WALLS_BEST, "range_time": 0.1}}
 #: each coordinate's initial CMA step as a multiple of ``sigma`` (cma's ``CMA_stds``): the walls search
 #: refines the base coordinates near their optimum (0.4 sigma) and explores the two new ones (sigma)
 STEP_SCALES = {"base": (1.0,) * len(SPACE), "walls": (0.4,) * len(SPACE) + (1.0,) * len(WALL_COORDINATES),
-               "jambs": (0.4,) * (len(SPACE) + len(WALL_COORDINATES)) + (1.0,)}
+               "jambs": (0.4,) * (len(SPACE) + len(WALL_COORDINATES)) + (1.0,),
+               "range": (0.4,) * (len(SPACE) + len(WALL_COORDINATES)) + (1.0,)}
 #: the search's settings recorded in ``best.json`` (and kept there by :func:`confirm`)
 SEARCH_SETTINGS = ("space", "seeds", "sigma", "step_scales", "random_seed", "clog_failures")
 SPEED_CV = 0.13
@@ -119,7 +125,8 @@ def candidate_params(candidate: dict) -> SFMParams:
                      A=candidate["A_reduced"] * MASS * v_d / tau, B=B,
                      k_t=candidate["K"] * MASS / (B * tau), k_n=candidate["K_c"] * MASS * v_d / (B * tau),
                      anisotropy=candidate["anisotropy"], desired_speed_sd=round(SPEED_CV * v_d, 6),
-                     wall_A_factor=candidate.get("wall_A_factor", 1.0), wall_B_factor=candidate.get("wall_B_factor", 1.0))
+                     wall_A_factor=candidate.get("wall_A_factor", 1.0), wall_B_factor=candidate.get("wall_B_factor", 1.0),
+                     range_time=candidate.get("range_time", 0.0))
 
 
 def candidate_scene_options(candidate: dict, exp) -> dict:

@@ -8,7 +8,8 @@
 * ``"calibrated"``: v_d, tau, A and B fitted by ``baselines/calibrate_validation.py`` on the runs
   :data:`CALIBRATION_RUNS` only (the other runs are the test); body force and friction stay the paper's.
 * ``"validated"``: the CMA-ES fit of :mod:`.calibration` (reduced numbers, anisotropy lambda, body
-  radius, mean desired speed; desired speeds spread by 13 %) on :data:`VALIDATED_FIT_RUNS` only,
+  radius, mean desired speed, the walls' own social strength and range, the speed-dependent social
+  range T_r; desired speeds spread by 13 %) on :data:`VALIDATED_FIT_RUNS` only,
   run at its physics step :data:`VALIDATED_DT` (velocity Verlet); ``SFMParams.validated()``.
 """
 from __future__ import annotations
@@ -25,7 +26,8 @@ CALIBRATION_RUNS = ("uo-050-180-180", "uo-180-180-070")
 #: the fit's result (baselines/calibrate_validation.py; docs/validation.md gives its command and objective)
 CALIBRATED = {"desired_speed": 1.123, "tau": 0.506, "A": 809.0, "B": 0.0601}
 #: the ``validated`` set as a point of :data:`.calibration.SPACE`, with its fit runs, cost and errors
-#: (``validated.json``: written from ``baselines/calibrate_validated.py``'s docs/validation/cma/best.json)
+#: (``validated.json``: written by ``baselines/calibrate_validated.py --publish`` from a search's best.json,
+#: today docs/validation/cma-range/)
 VALIDATED_RECORD = json.loads((resources.files("sfm_env.validation") / "validated.json").read_text())
 VALIDATED = VALIDATED_RECORD["candidate"]
 VALIDATED_FIT_RUNS = tuple(VALIDATED_RECORD["fit_runs"])
