@@ -24,7 +24,8 @@ from .kernels.parallel import force_scratch
 from .kernels.state import (PER_PEDESTRIAN_STATE, Bodies, Boundary, Desire, EngineState, Exits, Guards, Routes,
                             Upkeep, model_record)
 from .kernels.local_steps import (EVENT_EXIT as LOCAL_EXIT, EVENT_UNSTABLE as LOCAL_UNSTABLE, LocalOptions, StepRecord,
-                                  advance_local, MAX_LADDER_HALVINGS, new_local_state)
+                                  VELOCITY_TERMS as LOCAL_VELOCITY_TERMS, advance_local, MAX_LADDER_HALVINGS,
+                                  new_local_state)
 from .kernels.time_loop import EVENT_EXIT, EVENT_UNSTABLE, advance
 from .progress import ProgressBar
 from .scene import Scene
@@ -105,6 +106,19 @@ def check_split_flows(integrator: str, params) -> None:
             raise InvalidParameter(f"integrator={integrator!r} has no exact or implicit flow for the force term "
                                    f"{term.name!r} (parameters {', '.join(term.parameters)}), which acts here; use "
                                    f"'velocity_verlet', or give the term a flow in kernels/friction_split.py (FLOWS)")
+
+
+def check_local_terms(params) -> None:
+    """``dt="local"`` computes the velocity-dependent terms of
+    :data:`sfm_env.kernels.local_steps.VELOCITY_TERMS` only: refuse it, naming the term and its
+    parameters' values, when another term declared velocity-dependent (:data:`force_law.TERMS`: the
+    anisotropy, the speed-dependent range) acts with ``params``."""
+    for term in force_law.TERMS:
+        if term.velocity_dependent and term.name not in LOCAL_VELOCITY_TERMS and term.is_on(params):
+            values = ", ".join(f"SFMParams.{name} = {getattr(params, name)!r}" for name in term.parameters)
+            raise InvalidParameter(f"dt='local' does not compute the force term {term.name!r} ({values}), which "
+                                   f"depends on the velocity: run it with a global step of 'velocity_verlet', "
+                                   f"'semi_implicit_euler' or 'velocity_verlet_limited'")
 
 
 def write_desire(speed_out: np.ndarray, cos_out: np.ndarray, sin_out: np.ndarray, *, speed, heading,
@@ -218,13 +232,8 @@ class Simulator:
         if self.local_dt and integrator != "velocity_verlet":
             raise InvalidParameter(f"dt='local' integrates with velocity Verlet only (its multiple-time-step form), "
                                    f"got integrator={integrator!r}")
-        if self.local_dt and (scene.params.anisotropy < 1.0 or scene.params.range_time > 0.0):
-            # (the split integrators refuse these terms by their declarations)
-            raise InvalidParameter(f"the direction-dependent social force (SFMParams.anisotropy = "
-                                   f"{scene.params.anisotropy!r}, range_time = {scene.params.range_time!r}) depends "
-                                   f"on the velocity: it runs with a global step of 'velocity_verlet', "
-                                   f"'semi_implicit_euler' or 'velocity_verlet_limited', got integrator={integrator!r}, "
-                                   f"dt={dt!r}")
+        if self.local_dt:
+            check_local_terms(scene.params)
         if self.local_dt and parallel is True:
             raise InvalidParameter("dt='local' runs serially only, got parallel=True")
         if self.local_dt:

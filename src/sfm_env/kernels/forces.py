@@ -198,12 +198,12 @@ def store_pair_force_rows(start, stop, bodies, out, lists, model, guards, dissip
 
 @njit(cache=True, inline="always")
 def pair_force_rows_of_model(start, stop, bodies, out, lists, model, guards, dissipative, store):
-    """:func:`pair_force_rows` with the direction-dependent social force (anisotropy lambda < 1 or a
-    speed-dependent range T_r > 0) chosen once per call: each branch inlines its own copy with
-    ``social_kind = (anisotropic, ranged)`` constants, so the isotropic default (lambda = 1, T_r = 0) runs the
-    isotropic loops alone and the anisotropy alone no code of the range (which cost it ~55 % at
-    rho = 4 as a run-time switch) (a run-time switch inside the rows cost ~8 instructions per pedestrian per pass at
-    rho = 1, counted with ``benchmarks/builds.py --instructions``)."""
+    """:func:`pair_force_rows` with the kind of social force chosen once per call: each branch inlines
+    its own copy with ``social_kind = (anisotropic, ranged)`` constants, so the isotropic default
+    (lambda = 1, T_r = 0) runs the isotropic loops alone (a run-time switch inside the rows cost ~8
+    instructions per pedestrian per pass at rho = 1, counted with ``benchmarks/builds.py
+    --instructions``), and the anisotropy alone runs no code of the speed-dependent range (a run-time
+    switch in the block cost it ~55 % at rho = 4)."""
     if model.range_time > 0.0:
         return pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative, store, (True, True))
     if model.anisotropy < 1.0:
@@ -225,10 +225,11 @@ def pair_force_rows(start, stop, bodies, out, lists, model, guards, dissipative,
     needs the other blocks - a share for a row of a later block, or for a *boundary row* of this
     one (a row that also takes shares from rows before the block: :func:`is_boundary_row`), goes to
     its slot ``lists.pair_force[k]``, and a boundary row's own sum to ``lists.row_sum`` - for
-    :func:`finish_boundary_rows` after every block is done. With the direction-dependent social force
-    (``social_kind = (anisotropic, ranged)``; ``anisotropic``: ``model.anisotropy`` < 1 or ``model.range_time`` > 0, a constant of each inlined
-    copy; ``ranged``: T_r > 0, with the speeds gathered too) j's share is its own force
-    (:func:`direction_dependent_pair_forces`), not minus i's; lambda = 1 with T_r = 0 runs the isotropic code."""
+    :func:`finish_boundary_rows` after every block is done. ``social_kind = (anisotropic, ranged)``,
+    constants of each inlined copy: with the direction-dependent social force (``anisotropic``:
+    ``model.anisotropy`` < 1 or ``model.range_time`` > 0; ``ranged``: T_r > 0, the speeds gathered too)
+    j's share is its own force (:func:`direction_dependent_pair_forces`), not minus i's; lambda = 1 with
+    T_r = 0 runs the isotropic code."""
     anisotropic, ranged = social_kind
     x = bodies.x
     v = bodies.v

@@ -58,6 +58,11 @@ from .stiffness import contact_rates, pedestrian_limits
 from .state import Outcome
 from .time_loop import EVENT_EXIT as TIME_LOOP_EXIT, EVENT_UNSTABLE as TIME_LOOP_UNSTABLE, advance
 
+#: the velocity-dependent force terms (:data:`.force_law.DISSIPATIVE_TERMS`) the multiple-time-step
+#: pass computes (its pairs through :func:`~.force_law.interaction_force`): a declared one missing here
+#: makes ``dt="local"`` refuse a scene where it acts (:func:`sfm_env.simulator.check_local_terms`)
+VELOCITY_TERMS = ("desire", "friction")
+
 #: finest class: the coarse step divided by 2^MAX_LEVEL at most
 MAX_LEVEL = 10
 #: the ladder's finest step is dt_max / 2^MAX_LADDER_HALVINGS (~9e-12 s at 10 ms): a pedestrian whose

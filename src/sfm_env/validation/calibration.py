@@ -37,8 +37,8 @@ at 2 sd, :func:`sfm_env.params.draw_heterogeneous`).
 Objective of a candidate (:func:`cost`): the mean over the fit runs of
 ``e_density^2 + e_speed^2 + e_flow^2 + L^2``, e the relative error of the seed mean against the
 measured value and L the mean fraction of pedestrians a clog left behind; a run that raised
-(unstable, no steady state) counts e = 1 and L = 1; with ``clog_failures`` (none in the searches so
-far) a clogged seed of those runs counts L = 1. Runs use velocity Verlet at :data:`DT`
+(unstable, no steady state) counts e = 1 and L = 1; with ``clog_failures`` (the range search's
+``("040_c_56_h-",)``; none in the searches before it) a clogged seed of those runs counts L = 1. Runs use velocity Verlet at :data:`DT`
 (1 ms: inside the accuracy noise and stable to 1.25 ms at the paper's friction, docs/accuracy.md)
 and the analysis' frame means over every :data:`FRAME_STRIDE`-th frame.
 
@@ -87,9 +87,10 @@ STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_fa
           "jambs": {**WALLS_BEST, "opening_depth": 0.05}, "range": {**WALLS_BEST, "range_time": 0.1}}
 #: each coordinate's initial CMA step as a multiple of ``sigma`` (cma's ``CMA_stds``): the walls search
 #: refines the base coordinates near their optimum (0.4 sigma) and explores the two new ones (sigma)
+#: (the jambs and range searches the same way from the walls search's best: its coordinates refined, the new one explored)
 STEP_SCALES = {"base": (1.0,) * len(SPACE), "walls": (0.4,) * len(SPACE) + (1.0,) * len(WALL_COORDINATES),
-               "jambs": (0.4,) * (len(SPACE) + len(WALL_COORDINATES)) + (1.0,),
-               "range": (0.4,) * (len(SPACE) + len(WALL_COORDINATES)) + (1.0,)}
+               **{name: (0.4,) * len(SPACES["walls"]) + (1.0,) * (len(SPACES[name]) - len(SPACES["walls"]))
+                  for name in ("jambs", "range")}}
 #: the search's settings recorded in ``best.json`` (and kept there by :func:`confirm`)
 SEARCH_SETTINGS = ("space", "seeds", "sigma", "step_scales", "random_seed", "clog_failures")
 SPEED_CV = 0.13
@@ -156,7 +157,7 @@ def cost(rows: list, targets: dict, *, clog_failures=()) -> tuple[float, dict]:
     ``clog_failures``: runs (e.g. the bottleneck) where a seed that clogged counts ``L = 1``, not the
     fraction left behind: one pedestrian standing before the door is L = 1/75, L^2 = 1.8e-4, which the
     jambs search's best exploited (docs/validation.md, "The openings' jambs"). Default none: the
-    searches so far."""
+    searches before the range search."""
     errors = {}
     for name, target in targets.items():
         mine = [r for r in rows if r["name"] == name]
