@@ -7,7 +7,8 @@ Each variant is ``SFMParams.validated()`` with one term switched back to the pap
 ``radius = 0.23 m`` (the paper's body), and the paper's interaction numbers (A, B, tau, k_n, k_t of
 the paper at the validated v_d) with the new terms kept, and, where the set has a wall interaction
 of its own, the walls acting as the pedestrians do (``wall_A_factor = wall_B_factor = 1``), where the set
-has a speed-dependent social range, the plain range (``range_time = 0``), and, where the set has jambs, the corridor's openings as gaps in thin walls (``opening_depth = 0``). Every variant keeps
+has a speed-dependent social range, the plain range (``range_time = 0``), where it has a fluctuation force,
+none (``fluctuation = 0``), and, where the set has jambs, the corridor's openings as gaps in thin walls (``opening_depth = 0``). Every variant keeps
 the set's scene options otherwise. Simulated at the validated step on
 :data:`RUNS`: the corridor test runs (never fitted) and the Wuppertal bottleneck (a fit run of the
 validated set: its row says so); errors against the measured values as ``sfm-env validate``.
@@ -19,7 +20,7 @@ import json
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from sfm_env import SFMParams
+from sfm_env import SFMParams, SimulationUnstable
 from sfm_env.validation import validate
 from sfm_env.validation.cli import json_safe
 from sfm_env.validation.parameters import VALIDATED, VALIDATED_DT, fit_runs, scene_options
@@ -38,6 +39,7 @@ def variants() -> dict:
             **({"walls as people (factors 1)": (v.replace(wall_A_factor=1.0, wall_B_factor=1.0), None)}
                if (v.wall_A_factor, v.wall_B_factor) != (1.0, 1.0) else {}),
             **({"no speed-dependent range (T_r = 0)": (v.replace(range_time=0.0), None)} if v.range_time > 0.0 else {}),
+            **({"no fluctuation force (sigma = 0)": (v.replace(fluctuation=0.0), None)} if v.fluctuation > 0.0 else {}),
             **({"thin-walled openings (no jambs)": (v, 0.0)} if jambs else {})}
 
 
@@ -47,7 +49,12 @@ def ablation_row(job) -> dict:
     options = scene_options("validated", name)
     if depth is not None and options:
         options = {**options, "opening_depth": depth}
-    r = validate(name, params, seeds=seeds, dt=VALIDATED_DT, scene_options=options)
+    base = {"variant": label, "name": name, "role": "fit" if name in fit_runs("validated") else "test"}
+    try:
+        r = validate(name, params, seeds=seeds, dt=VALIDATED_DT, scene_options=options)
+    except SimulationUnstable as error:  # a variant the validated step does not hold: a row that says so
+        return json_safe({**base, "unstable": str(error), "error": None, "clogged": None, "flow_rate": None,
+                          "measured_flow_rate": None, "density": None, "speed": None, "flow": None})
     return json_safe({"variant": label, "name": name, "role": "fit" if name in fit_runs("validated") else "test",
                       "error": r.get("error"), "clogged": r["clogged"],
                       "flow_rate": r["flow_rate"], "measured_flow_rate": r["measured"]["flow_rate"],
@@ -72,6 +79,10 @@ def main(argv=None) -> int:
     lines = ["| variant | run | role | density err | speed err | flow err | door flow [1/s] | clogged |",
              "|---|---|---|---|---|---|---|---|"]
     for row in rows:
+        if row.get("unstable"):
+            lines.append(f"| {row['variant']} | {row['name']} | {row['role']} | unstable at {VALIDATED_DT:g} s: "
+                         f"{row['unstable'].split(' Hint')[0]} | | | | |")
+            continue
         e = row["error"] or {}
         pct = lambda x: "-" if x is None else f"{100 * x:+.0f} %"
         door = f"{row['flow_rate']:.2f} / {row['measured_flow_rate']:.2f}" if row["name"] == "040_c_56_h-" else ""

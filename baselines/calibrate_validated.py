@@ -1,6 +1,6 @@
 """The ``validated`` set's fit: CMA-ES over the reduced numbers and the opt-in terms (docs/validation.md).
 
-    python baselines/calibrate_validated.py [--generations 10] [--population 8] [--seeds 0 1] [--space base|walls]
+    python baselines/calibrate_validated.py [--generations 10] [--population 8] [--seeds 0 1] [--space base|walls|jambs|range|fluctuation]
         [--workers 1] [--backend process|dask] [--scheduler tcp://host:port] [--out docs/validation/cma]
     python baselines/calibrate_validated.py --confirm 3 [--confirm-seeds 0 1 2]   # re-rank the best on more seeds
     python baselines/calibrate_validated.py --publish      # the confirmed best -> src/sfm_env/validation/validated.json
@@ -59,7 +59,8 @@ def main(argv=None) -> int:
     parser.add_argument("--fit-runs", nargs="+", default=list(FIT_RUNS))
     parser.add_argument("--out", type=Path, default=Path("docs/validation/cma"))
     parser.add_argument("--space", choices=sorted(SPACES), default="base",
-                        help="'walls' adds the wall's own social strength and range, 'jambs' also the openings' depth (a new --out folder)")
+                        help="'walls' adds the wall's own social strength and range, 'jambs' also the openings' depth, 'range' the "
+                             "speed-dependent social range, 'fluctuation' to that the fluctuation force (a new --out folder each)")
     parser.add_argument("--clog-failures", nargs="*", default=[], metavar="RUN",
                         help="fit runs where a clogged seed counts L = 1 (e.g. 040_c_56_h-; default none)")
     parser.add_argument("--confirm", type=int, default=0, help="only re-evaluate the N best candidates on more seeds")

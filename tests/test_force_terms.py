@@ -25,7 +25,8 @@ def model(**values):
 def test_every_declared_parameter_is_a_parameter_and_the_lists_derive_from_the_declarations():
     for term in force_law.TERMS:
         assert set(term.parameters) <= PARAM_FIELDS, term
-        assert term.stability in ("relaxation", "stiffness", "damping"), term
+        assert term.stability in ("relaxation", "stiffness", "damping", "none"), term
+        assert term.random == (term.stability == "none"), term  # only a random force has no rate of its own
         assert len(term.off) in (0, len(term.parameters)), term
     assert force_law.DISSIPATIVE_TERMS == tuple(t.name for t in force_law.TERMS if t.velocity_dependent)
     assert set(force_law.DISSIPATIVE_TERMS) | set(force_law.CONSERVATIVE_TERMS) == {t.name for t in force_law.TERMS}
@@ -34,7 +35,7 @@ def test_every_declared_parameter_is_a_parameter_and_the_lists_derive_from_the_d
 #: a value of each declared term's first parameter at which it acts
 ON_VALUES = {"desire": {}, "social": dict(A=2000.0), "body": dict(k_n=1.2e5), "friction": dict(k_t=2.4e5),
              "anisotropy": dict(anisotropy=0.5), "wall_social": dict(wall_B_factor=0.5),
-             "speed_range": dict(range_time=0.3)}
+             "speed_range": dict(range_time=0.3), "fluctuation": dict(fluctuation=0.3)}
 
 
 def test_the_split_integrators_have_a_flow_for_every_velocity_dependent_term_or_refuse_it():

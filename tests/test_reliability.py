@@ -101,6 +101,28 @@ def test_a_one_step_blow_up_is_reported_as_unstable_not_a_numpy_error():
         Simulator(scene).step(5)
 
 
+def blow_up(_):
+    """A worker's job that blows up (the scene of the test above)."""
+    scene = Scene(params=SFMParams(B=1e-3), positions=[[0.0, 0.0], [0.36, 0.0]], max_initial_overlap=None)
+    Simulator(scene).step(5)
+
+
+def test_an_instability_in_a_worker_process_arrives_as_itself_with_its_attributes():
+    """SimulationUnstable's __init__ takes keywords only: unpickling it from ``args`` broke a process pool
+    ('BrokenProcessPool ... __init__() takes 1 positional argument') where one run of a sweep blew up."""
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    error = sfm_env.SimulationUnstable(time=1.5, pedestrian=3, reason="speed 60 m/s", dt=1e-3, wall=2,
+                                       position=(0.5, 1.0), hint="try less")
+    back = pickle.loads(pickle.dumps(error))
+    assert type(back) is type(error) and str(back) == str(error)
+    assert (back.time, back.pedestrian, back.dt, back.wall, back.position) == (1.5, 3, 1e-3, 2, (0.5, 1.0))
+    with ProcessPoolExecutor(1) as pool:
+        with pytest.raises(sfm_env.SimulationUnstable, match="speed|non-finite"):
+            pool.submit(blow_up, None).result()
+
+
 def test_coordinates_beyond_the_float_resolution_limit_are_refused():
     with pytest.raises(sfm_env.InvalidParameter, match="MAX_COORDINATE"):
         Scene(params=P, positions=[[1e19, 1e19]])

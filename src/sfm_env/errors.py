@@ -55,6 +55,8 @@ class SimulationUnstable(SFMError, RuntimeError):
         self.suggested_dt = float(suggested_dt) if suggested_dt is not None else dt / 4.0
         self.wall = None if wall is None else int(wall)
         self.position = position
+        self._keywords = dict(time=time, pedestrian=pedestrian, reason=reason, dt=dt, suggested_dt=suggested_dt,
+                              wall=wall, position=position, hint=hint)
         if hint is None:
             hint = (f"use a smaller time step (dt <= {self.suggested_dt:.3g} s), dt='auto', "
                     f"or an integrator for stiff contacts")
@@ -62,6 +64,16 @@ class SimulationUnstable(SFMError, RuntimeError):
             f"simulation unstable at t = {self.time:.6g} s: pedestrian {self.pedestrian}: "
             f"{reason} (dt = {self.dt:.3g} s). Hint: {hint}."
         )
+
+    def __reduce__(self):
+        """Pickled by its keywords (``args`` holds only the message, which a keyword-only ``__init__``
+        cannot take back): a run that blew up in a worker process (a process pool, a sweep, Dask)
+        arrives as this error with its attributes, not as a broken pool."""
+        return _unstable_from_keywords, (type(self), self._keywords)
+
+
+def _unstable_from_keywords(cls, keywords: dict) -> "SimulationUnstable":
+    return cls(**keywords)
 
 
 class InvalidType(InvalidParameter, TypeError):

@@ -23,6 +23,13 @@ Opt-in terms (defaults: off, the paper's model bit for bit; docs/model.md, "Opt-
 * ``wall_A_factor``, ``wall_B_factor`` [-]: a wall's own social force, ``A_w exp((R_i - d_iW)/B_w)``
   with ``A_w = wall_A_factor A`` and ``B_w = wall_B_factor B`` (many calibrated SFMs give walls
   their own strength and range); 1, 1 = the pedestrians' A, B (the paper).
+* ``fluctuation`` = sigma [m s^-3/2] >= 0, ``fluctuation_interval`` = Delta [s] > 0: a random force
+  ``m xi_i`` on every pedestrian with a target (Helbing, Farkas & Vicsek 2000's fluctuation term),
+  constant over each interval of Delta and drawn anew at its start, each component of ``xi_i``
+  [m/s^2] of mean 0 and variance ``sigma^2/Delta`` (:func:`sfm_env.fluctuation.fluctuation_draws`):
+  the velocity diffuses with ``sigma^2`` per unit time, a free walker's speed deviation reaches the
+  variance ``sigma^2 tau/2`` per component for Delta << tau; 0 = off (the paper). Fixed global steps
+  only (velocity Verlet or semi-implicit Euler).
 
 Reduced numbers (paper appendix): ``𝒜 = A tau/(m v_d)``, ``𝒦 = k_t B tau/m``,
 ``𝒦c = k_n B tau/(m v_d)``. Exact dynamical similarity between two parameter sets needs
@@ -37,9 +44,9 @@ import functools
 
 from .errors import InvalidParameter, UnknownOption, require_at_most, require_non_negative, require_positive
 
-_POSITIVE = ("mass", "radius", "tau", "B", "cutoff", "wall_B_factor")
+_POSITIVE = ("mass", "radius", "tau", "B", "cutoff", "wall_B_factor", "fluctuation_interval")
 _NON_NEGATIVE = ("desired_speed", "A", "k_n", "k_t", "k_n2", "desired_speed_sd", "radius_sd", "anisotropy",
-                 "wall_A_factor", "range_time")
+                 "wall_A_factor", "range_time", "fluctuation")
 #: the per-pedestrian draws of ``desired_speed_sd`` / ``radius_sd`` are cut at this many standard deviations
 TRUNCATION = 2.0
 #: largest desired speed accepted [m/s] (10x the paper's largest v_d): beyond it nothing the model
@@ -67,6 +74,8 @@ class SFMParams:
     wall_A_factor: float = 1.0  # a wall's social strength A_w = wall_A_factor A [-] (1: the pedestrians' A)
     wall_B_factor: float = 1.0  # a wall's social range B_w = wall_B_factor B [-] (1: the pedestrians' B)
     range_time: float = 0.0  # speed-dependent social range T_r [s]: j seen T_r max(0, v_i . e_ij) closer (0: off)
+    fluctuation: float = 0.0  # fluctuation strength sigma [m s^-3/2]: a random force m xi_i of variance sigma^2/Delta per component (0: off)
+    fluctuation_interval: float = 0.1  # fluctuation interval Delta [s]: the random force is drawn anew every Delta
 
     def __post_init__(self) -> None:
         for name in _POSITIVE:

@@ -11,6 +11,7 @@ from .errors import (InvalidParameter, InvalidType, SimulationUnstable, require_
 from .geometry import TARGET_SEGMENT, wrap_x
 from .params import MAX_DESIRED_SPEED
 from . import stability
+from .fluctuation import fluctuation_draws, interval_steps
 from .stability import LocalSteps
 from .kernels.bookkeeping import rebuild
 from .kernels.force_pass import compute_forces
@@ -119,6 +120,23 @@ def check_local_terms(params) -> None:
             raise InvalidParameter(f"dt='local' does not compute the force term {term.name!r} ({values}), which "
                                    f"depends on the velocity: run it with a global step of 'velocity_verlet', "
                                    f"'semi_implicit_euler' or 'velocity_verlet_limited'")
+
+
+def check_random_terms(params, *, integrator: str, dt) -> None:
+    """A term of random draws (:data:`sfm_env.kernels.force_law.RANDOM_TERMS`: the fluctuation force)
+    is drawn on a schedule of whole fixed steps and enters the desire's force: refuse it, naming the
+    term, its parameters' values and what to use, with the split integrators (their desire is an
+    exact flow without it), ``dt="auto"`` and ``dt="local"`` (steps that change)."""
+    for term in force_law.TERMS:
+        if not (term.random and term.is_on(params)):
+            continue
+        values = ", ".join(f"SFMParams.{name} = {getattr(params, name)!r}" for name in term.parameters)
+        if isinstance(dt, str):
+            raise InvalidParameter(f"the force term {term.name!r} ({values}) is drawn every whole number of fixed "
+                                   f"steps: give a fixed dt in seconds, got dt={dt!r}")
+        if integrator in ("split", "split_implicit"):
+            raise InvalidParameter(f"integrator={integrator!r} has no flow for the force term {term.name!r} ({values}): "
+                                   f"use 'velocity_verlet' or 'semi_implicit_euler'")
 
 
 def write_desire(speed_out: np.ndarray, cos_out: np.ndarray, sin_out: np.ndarray, *, speed, heading,
@@ -255,6 +273,7 @@ class Simulator:
         self.integrator = integrator
         self._integrator_code = INTEGRATORS[integrator]
         check_split_flows(integrator, scene.params)
+        check_random_terms(scene.params, integrator=integrator, dt=dt)
         self.displacement_limit = require_positive("displacement_limit", displacement_limit, "m")
         capped = self._integrator_code == VELOCITY_VERLET_LIMITED
         if capped and self.auto_dt:
@@ -284,7 +303,13 @@ class Simulator:
         self.rebuilds = 0
         self.bodies = Bodies(scene.positions.copy(), scene.velocities.copy(), np.zeros((n, 2)), scene.radii.copy(),
                              scene.masses.copy(), np.ones(n, dtype=np.bool_))
-        self.desire = Desire(scene.desired_speeds.copy(), HEADING_TARGET, np.ones(n), np.zeros(n))
+        fluctuating = force_law.term("fluctuation").is_on(p)
+        self.desire = Desire(scene.desired_speeds.copy(), HEADING_TARGET, np.ones(n), np.zeros(n),
+                             np.zeros((n if fluctuating else 0, 2)))
+        # the fluctuation's schedule: its interval in steps, its seed, the interval whose draws it holds
+        self._fluctuation_steps = interval_steps(p.fluctuation_interval, self.dt) if fluctuating else 0
+        self._fluctuation_seed = int((scene.seed or 0) if seed is None else seed)
+        self._fluctuation_drawn = -1
         self.routes = Routes(scene.route_ptr, scene.route_kind, scene.route_a, scene.route_b, np.zeros(n, np.int64),
                              np.zeros(n))
         self.boundary = Boundary(scene.boundary_segments, scene.wall_properties, scene.wall_model == "projection",
@@ -303,6 +328,8 @@ class Simulator:
         if self._partial is not None:  # the parallel pass needs the lists' inverted form and buffers
             self._rebuild()
         self._forces_valid = False
+        if self._fluctuation_steps:
+            self._draw_fluctuation()  # the first interval's, so that F at t = 0 holds it too
         if self.auto_dt:
             self._choose_dt()
             self._auto_countdown = stability.AUTO_INTERVAL
@@ -456,7 +483,8 @@ class Simulator:
         n = self.n_pedestrians
         e = np.empty((n, 2))
         still = Bodies(self.bodies.x, np.zeros((n, 2)), e, self.bodies.radius, np.ones(n), self.bodies.active)
-        desire_forces(still, e, Desire(np.ones(n), HEADING_TARGET, self.desire.cos, self.desire.sin), self.routes, 1.0)
+        desire_forces(still, e, Desire(np.ones(n), HEADING_TARGET, self.desire.cos, self.desire.sin,
+                                             np.zeros((0, 2))), self.routes, 1.0)
         return e
 
     @property
@@ -581,10 +609,11 @@ class Simulator:
         want_exit_events = stop_on_exit or self.scene.reinjection is not None or len(self.scene.exits) > 0
         verlet = self._integrator_code in (VELOCITY_VERLET, VELOCITY_VERLET_LIMITED)
         while n_steps > 0:
+            chunk = self._draw_fluctuation() if self._fluctuation_steps else n_steps
             if verlet:
                 self.ensure_forces()
             (done, t, event, culprit, code, wall, rebuilds), self.neighbor_lists = advance(
-                n_steps, self.dt, self.time, self._integrator_code, want_exit_events, self.state, self.neighbor_lists,
+                min(n_steps, chunk), self.dt, self.time, self._integrator_code, want_exit_events, self.state, self.neighbor_lists,
                 self._partial)
             self.time = t
             self.steps += done
@@ -598,6 +627,18 @@ class Simulator:
                 if stop_on_exit:
                     return True
         return False
+
+    def _draw_fluctuation(self) -> int:
+        """The fluctuation force of the interval the next step lies in (``self.steps // interval``),
+        drawn anew when it starts (the force buffer is then stale); returns the steps left in it."""
+        k, into = divmod(self.steps, self._fluctuation_steps)
+        if k != self._fluctuation_drawn:
+            p = self.scene.params
+            self.desire.fluctuation[...] = fluctuation_draws(self._fluctuation_seed, k, self.n_pedestrians,
+                                                             p.fluctuation, p.fluctuation_interval)
+            self._fluctuation_drawn = k
+            self._forces_valid = False
+        return self._fluctuation_steps - into
 
     def _advance_local(self, max_steps: int, t_end: float, stop_on_exit: bool = False) -> tuple[int, bool]:
         """Up to ``max_steps`` coarse steps of local time stepping, until the time reaches ``t_end`` [s]

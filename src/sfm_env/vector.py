@@ -174,6 +174,9 @@ class BatchedSimulator:
                     or sim.skin != first.skin):
                 raise InvalidParameter("a batch's simulators must share one fixed dt, integrator and skin (dt='auto' "
                                        "and dt='local' choose their steps per scene: use the PettingZoo env)")
+            if sim.desire.fluctuation.shape[0]:
+                raise InvalidParameter("a batch does not draw the fluctuation force (SFMParams.fluctuation = "
+                                       f"{sim.scene.params.fluctuation!r}): run such scenes as Simulators or PettingZoo envs")
             if sim.force_scratch is not None:
                 raise InvalidParameter("a batch steps every scene with the serial kernel (parallel=False "
                                        "simulators); spread the scenes instead with BatchedSimulator(parallel=True)")

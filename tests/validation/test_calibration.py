@@ -141,16 +141,19 @@ def test_publish_writes_the_confirmed_best_as_the_package_record(tmp_path):
     assert cal.candidate_params(record["candidate"]) == cal.candidate_params(cal.START)
 
 
-def extends_the_walls_search(space_name, coordinate):
-    """The space ``space_name`` is the walls space plus ``coordinate``, and starts where the walls search
-    ended (its best.json); returns ``(start, walls_best)``."""
+def extends_the_walls_search(space_name, coordinate, *, base="walls", folder="cma-walls"):
+    """The space ``space_name`` is the ``base`` space plus ``coordinate``, and starts where that search
+    ended (its best.json in ``docs/validation/<folder>``); returns ``(start, its best)``."""
     space = cal.SPACES[space_name]
-    assert space[:len(cal.SPACES["walls"])] == cal.SPACES["walls"] and [c[0] for c in space[-1:]] == [coordinate]
+    assert space[:len(cal.SPACES[base])] == cal.SPACES[base] and [c[0] for c in space[-1:]] == [coordinate]
+    assert len(space) == len(cal.SPACES[base]) + 1
     start = cal.STARTS[space_name]
-    walls_best = json.loads((REPO / "docs/validation/cma-walls/best.json").read_text())["candidate"]
-    assert {k: start[k] for k in walls_best} == walls_best
+    base_best = json.loads((REPO / "docs/validation" / folder / "best.json").read_text())["candidate"]
+    assert {k: start[k] for k in base_best} == base_best
     assert cal.from_unit(cal.to_unit(start, space), space) == pytest.approx(start, rel=1e-5)
-    return start, walls_best
+    # the base's coordinates refined (0.4 sigma), the new one explored
+    assert cal.STEP_SCALES[space_name] == (0.4,) * len(cal.SPACES[base]) + (1.0,)
+    return start, base_best
 
 
 def test_the_jambs_space_adds_the_opening_depth_as_a_scene_option_of_the_corridors_only():
@@ -202,8 +205,19 @@ def test_the_range_space_adds_the_speed_dependent_range_as_a_force_parameter():
     assert cal.candidate_params(start).range_time == start["range_time"] == 0.1
     assert cal.candidate_params(walls_best).range_time == 0.0  # searches before the term: the plain range
     assert cal.candidate_scene_options(start, experiment("uo-180-180-120")) == {}
-    # the published set is the range search's confirmed best, with its term
     best = json.loads((REPO / "docs/validation/cma-range/best.json").read_text())
     assert best["clog_failures"] == ["040_c_56_h-"] and best["space"] == "range"
+    assert best["candidate"] == cal.RANGE_BEST
+
+
+def test_the_fluctuation_space_adds_the_fluctuation_force_to_the_range_search():
+    start, range_best = extends_the_walls_search("fluctuation", "fluctuation", base="range", folder="cma-range")
+    assert range_best == cal.RANGE_BEST
+    assert cal.candidate_params(start).fluctuation == start["fluctuation"] == 0.3
+    assert cal.candidate_params(start).fluctuation_interval == 0.1  # not searched: the default
+    assert cal.candidate_params(range_best).fluctuation == 0.0  # searches before the term: no draws
+    # the published set is the fluctuation search's confirmed best, with both its terms
+    best = json.loads((REPO / "docs/validation/cma-fluctuation/best.json").read_text())
+    assert best["clog_failures"] == ["040_c_56_h-"] and best["space"] == "fluctuation"
     assert SFMParams.validated() == cal.candidate_params(best["candidate"])
-    assert SFMParams.validated().range_time > 0.0
+    assert SFMParams.validated().range_time > 0.0 and SFMParams.validated().fluctuation > 0.0

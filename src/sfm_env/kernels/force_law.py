@@ -78,7 +78,9 @@ class ForceTerm:
     ``-d f/d r`` is part of :func:`normal_magnitude`, counted by a finite difference, and of the
     wall's maximal push), ``"damping"`` (a rate ``gamma/m``: :data:`.stiffness.DAMPING_TERMS`);
     ``off``: the parameter values at which the term is absent (a validated step that does not
-    bound its parameters covers only those, :meth:`sfm_env.stability.ValidatedStep.covers`).
+    bound its parameters covers only those, :meth:`sfm_env.stability.ValidatedStep.covers`);
+    ``random``: a force of random draws on a schedule of fixed steps (``"none"`` in the stability
+    estimate; the split integrators, ``dt="auto"``, ``dt="local"`` and batches refuse it).
     """
 
     name: str
@@ -87,6 +89,7 @@ class ForceTerm:
     contact_only: bool
     stability: str
     off: tuple = ()
+    random: bool = False
 
     def is_on(self, params) -> bool:
         """Whether the term acts with ``params`` (an SFMParams or a Model): some parameter differs
@@ -117,7 +120,13 @@ TERMS = (
     # B_w = wall_B_factor B); counted in the walls' stiffness (:func:`wall_normal_magnitude`)
     ForceTerm("wall_social", ("wall_A_factor", "wall_B_factor"), velocity_dependent=False, contact_only=False,
               stability="stiffness", off=(1.0, 1.0)),
+    # the opt-in fluctuation force m xi_i (sfm_env.fluctuation): random draws, constant over each
+    # interval; it has no rate of its own (it depends on neither position nor velocity)
+    ForceTerm("fluctuation", ("fluctuation", "fluctuation_interval"), velocity_dependent=False, contact_only=False,
+              stability="none", off=(0.0, None), random=True),
 )
+#: the terms of random draws (:attr:`ForceTerm.random`)
+RANDOM_TERMS = tuple(t.name for t in TERMS if t.random)
 #: the terms that depend on the velocity (the split integrators treat them by exact flows)
 DISSIPATIVE_TERMS = tuple(t.name for t in TERMS if t.velocity_dependent)
 #: the terms that depend on the positions only

@@ -63,7 +63,8 @@ def desire_force_rows(start, stop, bodies, out, desire, routes, tau):
 @njit(cache=True, inline="always")
 def desire_force_of(u, bodies, desire, routes, tau):
     """The desire force ``m (v_d e - v)/tau`` (fx, fy) [N] of pedestrian ``u`` (zero when inactive or
-    when its target is None), its direction ``e`` from the heading mode."""
+    when its target is None), its direction ``e`` from the heading mode; with the fluctuation term
+    on (``desire.fluctuation`` not empty) plus ``m xi_u`` (:mod:`sfm_env.fluctuation`)."""
     if not bodies.active[u]:
         return 0.0, 0.0
     t = routes.ptr[u] + routes.stage[u]
@@ -79,7 +80,12 @@ def desire_force_of(u, bodies, desire, routes, tau):
     elif desire.mode == HEADING_ABSOLUTE:
         ex = desire.cos[u]
         ey = desire.sin[u]
-    return desire_force(bodies.mass[u], tau, desire.speed[u], ex, ey, bodies.v[u, 0], bodies.v[u, 1])
+    fx, fy = desire_force(bodies.mass[u], tau, desire.speed[u], ex, ey, bodies.v[u, 0], bodies.v[u, 1])
+    if desire.fluctuation.shape[0] > 0:
+        m = bodies.mass[u]
+        fx += m * desire.fluctuation[u, 0]
+        fy += m * desire.fluctuation[u, 1]
+    return fx, fy
 
 
 @njit(cache=True)

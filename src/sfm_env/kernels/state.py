@@ -6,7 +6,9 @@ record          fields (units)
 ==============  ==============================================================================
 Bodies          x (N, 2) [m], v (N, 2) [m/s], f (N, 2) [N], radius (N,) [m], mass (N,) [kg],
                 active (N,) bool
-Desire          speed (N,) v_d [m/s], mode (heading mode, int), cos/sin (N,) of the heading angle
+Desire          speed (N,) v_d [m/s], mode (heading mode, int), cos/sin (N,) of the heading angle,
+                fluctuation (N, 2) [m/s^2] the fluctuation force per unit mass of the current interval
+                ((0, 2) when the term is off: :mod:`sfm_env.fluctuation`)
 Routes          ptr (N+1,), kind (M,), a/b (M, 2) [m]: per-pedestrian target stages (CSR);
                 stage (N,) current stage, stage_side (N,) side of the current stage's line
 Boundary        walls (W, 2, 2) [m], props (W, 5) (side, a free, b free, thickness [m], exit wall),
@@ -54,7 +56,7 @@ PER_PEDESTRIAN_FIELDS = ("mass", "radius", "desired_speed", "desired_speed_sd", 
 MODEL_FIELDS = tuple(f.name for f in dataclasses.fields(SFMParams) if f.name not in PER_PEDESTRIAN_FIELDS)
 
 Bodies = namedtuple("Bodies", ("x", "v", "f", "radius", "mass", "active"))
-Desire = namedtuple("Desire", ("speed", "mode", "cos", "sin"))
+Desire = namedtuple("Desire", ("speed", "mode", "cos", "sin", "fluctuation"))
 Routes = namedtuple("Routes", ("ptr", "kind", "a", "b", "stage", "stage_side"))
 Boundary = namedtuple("Boundary", ("walls", "props", "projection", "period"))
 Exits = namedtuple("Exits", ("segments", "removal_distance", "evacuated", "exit_time", "exit_id", "exit_side"))

@@ -27,6 +27,10 @@ corridor runs by :func:`candidate_scene_options`), starting at the walls search'
 (:data:`WALLS_BEST`) with 0.05 m (tried 2026-12-25, not published: docs/validation.md).
 ``space="range"`` adds, to the walls space, the opt-in speed-dependent social range ``range_time`` =
 T_r in [0, 0.4] s (docs/model.md), starting at the walls search's best with T_r = 0.1 s.
+``space="fluctuation"`` adds, to the range space, the opt-in fluctuation force's strength
+``fluctuation`` = sigma in [0, 1] m s^-3/2 (interval 0.1 s, docs/model.md), starting at the range
+search's best (:data:`RANGE_BEST`) with sigma = 0.3 m s^-3/2; its eleven coordinates refined (first
+steps 0.4 ``sigma``), sigma explored.
 
 Not searched: m = 70 kg, the cut-off 0.88 m, and the spread of the desired speeds,
 ``desired_speed_sd = SPEED_CV * desired_speed`` with :data:`SPEED_CV` = 0.13, the coefficient of
@@ -74,8 +78,11 @@ WALL_COORDINATES = (("wall_A_factor", 0.1, 2.0, True), ("wall_B_factor", 0.2, 2.
 JAMB_COORDINATES = (("opening_depth", 0.0, 0.3, False),)
 #: the ``"range"`` space's extra coordinate: the speed-dependent social range T_r [s]
 RANGE_COORDINATES = (("range_time", 0.0, 0.4, False),)
+#: the ``"fluctuation"`` space's extra coordinate: the fluctuation force's strength sigma [m s^-3/2]
+FLUCTUATION_COORDINATES = (("fluctuation", 0.0, 1.0, False),)
 SPACES = {"base": SPACE, "walls": SPACE + WALL_COORDINATES, "jambs": SPACE + WALL_COORDINATES + JAMB_COORDINATES,
-          "range": SPACE + WALL_COORDINATES + RANGE_COORDINATES}
+          "range": SPACE + WALL_COORDINATES + RANGE_COORDINATES,
+          "fluctuation": SPACE + WALL_COORDINATES + RANGE_COORDINATES + FLUCTUATION_COORDINATES}
 #: the base search's confirmed best (docs/validation/cma/best.json, generation 8 of 16)
 BASE_BEST = {"anisotropy": 0.566963, "A_reduced": 3.406304, "B": 0.153468, "tau": 0.900446, "K": 20.665038,
              "K_c": 27.519294, "desired_speed": 1.127401, "radius": 0.204769}
@@ -83,14 +90,20 @@ BASE_BEST = {"anisotropy": 0.566963, "A_reduced": 3.406304, "B": 0.153468, "tau"
 WALLS_BEST = {"anisotropy": 0.502867, "A_reduced": 2.081664, "B": 0.24224, "tau": 0.909183, "K": 10.987165,
               "K_c": 30.264451, "desired_speed": 1.256625, "radius": 0.200871, "wall_A_factor": 0.578882,
               "wall_B_factor": 0.925453}
+#: the range search's confirmed best (docs/validation/cma-range/best.json, generation 15 of 20)
+RANGE_BEST = {"anisotropy": 0.560358, "A_reduced": 2.022121, "B": 0.256606, "tau": 0.909161, "K": 13.006461,
+              "K_c": 22.037438, "desired_speed": 1.393699, "radius": 0.194391, "wall_A_factor": 0.612978,
+              "wall_B_factor": 1.040035, "range_time": 0.138899}
 STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_factor": 1.0},
-          "jambs": {**WALLS_BEST, "opening_depth": 0.05}, "range": {**WALLS_BEST, "range_time": 0.1}}
+          "jambs": {**WALLS_BEST, "opening_depth": 0.05}, "range": {**WALLS_BEST, "range_time": 0.1},
+          "fluctuation": {**RANGE_BEST, "fluctuation": 0.3}}
 #: each coordinate's initial CMA step as a multiple of ``sigma`` (cma's ``CMA_stds``): the walls search
 #: refines the base coordinates near their optimum (0.4 sigma) and explores the two new ones (sigma)
-#: (the jambs and range searches the same way from the walls search's best: its coordinates refined, the new one explored)
+#: (the jambs and range searches the same way from the walls search's best, the fluctuation search from the
+#: range search's: its coordinates refined, the new one explored)
 STEP_SCALES = {"base": (1.0,) * len(SPACE), "walls": (0.4,) * len(SPACE) + (1.0,) * len(WALL_COORDINATES),
-               **{name: (0.4,) * len(SPACES["walls"]) + (1.0,) * (len(SPACES[name]) - len(SPACES["walls"]))
-                  for name in ("jambs", "range")}}
+               **{name: (0.4,) * len(SPACES[start]) + (1.0,) * (len(SPACES[name]) - len(SPACES[start]))
+                  for name, start in (("jambs", "walls"), ("range", "walls"), ("fluctuation", "range"))}}
 #: the search's settings recorded in ``best.json`` (and kept there by :func:`confirm`)
 SEARCH_SETTINGS = ("space", "seeds", "sigma", "step_scales", "random_seed", "clog_failures")
 SPEED_CV = 0.13
@@ -127,7 +140,7 @@ def candidate_params(candidate: dict) -> SFMParams:
                      k_t=candidate["K"] * MASS / (B * tau), k_n=candidate["K_c"] * MASS * v_d / (B * tau),
                      anisotropy=candidate["anisotropy"], desired_speed_sd=round(SPEED_CV * v_d, 6),
                      wall_A_factor=candidate.get("wall_A_factor", 1.0), wall_B_factor=candidate.get("wall_B_factor", 1.0),
-                     range_time=candidate.get("range_time", 0.0))
+                     range_time=candidate.get("range_time", 0.0), fluctuation=candidate.get("fluctuation", 0.0))
 
 
 def candidate_scene_options(candidate: dict, exp) -> dict:
