@@ -141,3 +141,33 @@ def test_off_it_leaves_the_range_search_set_bit_for_bit():
     digest = (hashlib.sha256(forces.tobytes()).hexdigest()[:16] + " "
               + hashlib.sha256(np.ascontiguousarray(sim.bodies.x).tobytes()).hexdigest()[:16])
     assert digest == "624b1bba09c103c8 344de7115f509751"
+
+
+def seeded_episode(seed, steps=40):
+    """Observations of a Wuppertal-bottleneck env of 20 pedestrians with the validated set (fluctuation on)."""
+    import dataclasses
+
+    from sfm_env.envs import make
+
+    env = make("sfm_env/WuppertalBottleneck-v0", **dataclasses.asdict(SFMParams.validated()), n_pedestrians=20,
+               dt=1e-3)
+    obs, _ = env.reset(seed=seed)
+    seen = []
+    for _ in range(steps):
+        if not env.agents:
+            break
+        obs, *_ = env.step({a: np.zeros_like(env.action_space(a).sample()) for a in env.agents})
+        seen.append(np.concatenate([obs[a].ravel() for a in sorted(obs)]))
+    return env, seen
+
+
+def test_the_validated_set_with_its_fluctuation_runs_in_the_pettingzoo_env_seeded_for_a_whole_episode():
+    from pettingzoo.test import parallel_api_test
+
+    env, first = seeded_episode(3)
+    assert env.sim.desire.fluctuation.shape == (20, 2)  # the term is on in the env's simulator
+    parallel_api_test(env, num_cycles=30)
+    _, again = seeded_episode(3)
+    _, other = seeded_episode(4)
+    assert len(first) == len(again) and all(np.array_equal(a, b) for a, b in zip(first, again))
+    assert not all(np.array_equal(a, b) for a, b in zip(first, other))
