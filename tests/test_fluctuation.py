@@ -116,6 +116,8 @@ def test_a_batch_refuses_it():
 
     with pytest.raises(InvalidParameter, match="fluctuation"):
         BatchedSimulator([walkers(3, params=SFMParams(fluctuation=0.2))] * 2, dt=1e-3)
+    with pytest.raises(InvalidParameter, match="a batch does not draw the force term 'fluctuation'"):
+        sfm_env.make_vec("sfm_env/Bottleneck-v0", num_envs=2, n_pedestrians=10, fluctuation=0.2)  # at construction
 
 
 @pytest.mark.parametrize("bad", [dict(fluctuation=-0.1), dict(fluctuation=math.nan), dict(fluctuation=math.inf),

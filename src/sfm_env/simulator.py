@@ -97,13 +97,15 @@ def _float_array(name: str, value) -> np.ndarray:
 
 def check_split_flows(integrator: str, params) -> None:
     """The split integrators advance every velocity-dependent force term by its own flow
-    (:data:`sfm_env.kernels.friction_split.FLOWS`): refuse them, naming the term, when a term
-    declared velocity-dependent (:data:`sfm_env.kernels.force_law.TERMS`) acts with ``params``
-    and has none."""
+    (:data:`sfm_env.kernels.friction_split.FLOWS`), and their desire is an exact flow that a random
+    force (:attr:`~sfm_env.kernels.force_law.ForceTerm.random`) would have to enter: refuse them, naming
+    the term, when a term declared velocity-dependent or random (:data:`sfm_env.kernels.force_law.TERMS`)
+    acts with ``params`` and has no flow."""
     if integrator not in ("split", "split_implicit"):
         return
     for term in force_law.TERMS:
-        if term.velocity_dependent and term.name not in friction_split.FLOWS and term.is_on(params):
+        if ((term.velocity_dependent or term.random) and term.name not in friction_split.FLOWS
+                and term.is_on(params)):
             raise InvalidParameter(f"integrator={integrator!r} has no exact or implicit flow for the force term "
                                    f"{term.name!r} (parameters {', '.join(term.parameters)}), which acts here; use "
                                    f"'velocity_verlet', or give the term a flow in kernels/friction_split.py (FLOWS)")
@@ -122,21 +124,25 @@ def check_local_terms(params) -> None:
                                    f"'semi_implicit_euler' or 'velocity_verlet_limited'")
 
 
-def check_random_terms(params, *, integrator: str, dt) -> None:
-    """A term of random draws (:data:`sfm_env.kernels.force_law.RANDOM_TERMS`: the fluctuation force)
-    is drawn on a schedule of whole fixed steps and enters the desire's force: refuse it, naming the
-    term, its parameters' values and what to use, with the split integrators (their desire is an
-    exact flow without it), ``dt="auto"`` and ``dt="local"`` (steps that change)."""
+def acting_random_term(params) -> str | None:
+    """``"'name' (SFMParams.p = value, ...)"`` of the first term of random draws
+    (:attr:`sfm_env.kernels.force_law.ForceTerm.random`: the fluctuation force) that acts with
+    ``params``, or None: what the refusals of a run without a draw schedule name."""
     for term in force_law.TERMS:
-        if not (term.random and term.is_on(params)):
-            continue
-        values = ", ".join(f"SFMParams.{name} = {getattr(params, name)!r}" for name in term.parameters)
-        if isinstance(dt, str):
-            raise InvalidParameter(f"the force term {term.name!r} ({values}) is drawn every whole number of fixed "
-                                   f"steps: give a fixed dt in seconds, got dt={dt!r}")
-        if integrator in ("split", "split_implicit"):
-            raise InvalidParameter(f"integrator={integrator!r} has no flow for the force term {term.name!r} ({values}): "
-                                   f"use 'velocity_verlet' or 'semi_implicit_euler'")
+        if term.random and term.is_on(params):
+            values = ", ".join(f"SFMParams.{name} = {getattr(params, name)!r}" for name in term.parameters)
+            return f"{term.name!r} ({values})"
+    return None
+
+
+def check_random_terms(params, dt) -> None:
+    """A term of random draws is drawn on a schedule of whole fixed steps: refuse ``dt="auto"`` and
+    ``dt="local"`` (steps that change), naming it (:func:`acting_random_term`; the split integrators
+    refuse it in :func:`check_split_flows`, batches in :mod:`sfm_env.vector`)."""
+    acting = acting_random_term(params) if isinstance(dt, str) else None
+    if acting is not None:
+        raise InvalidParameter(f"the force term {acting} is drawn every whole number of fixed steps: give a "
+                               f"fixed dt in seconds, got dt={dt!r}")
 
 
 def write_desire(speed_out: np.ndarray, cos_out: np.ndarray, sin_out: np.ndarray, *, speed, heading,
@@ -273,7 +279,7 @@ class Simulator:
         self.integrator = integrator
         self._integrator_code = INTEGRATORS[integrator]
         check_split_flows(integrator, scene.params)
-        check_random_terms(scene.params, integrator=integrator, dt=dt)
+        check_random_terms(scene.params, dt)
         self.displacement_limit = require_positive("displacement_limit", displacement_limit, "m")
         capped = self._integrator_code == VELOCITY_VERLET_LIMITED
         if capped and self.auto_dt:

@@ -29,7 +29,7 @@ from .kernels.state import EngineState, Outcome, scene_of, stacked_state
 from .kernels.time_loop import EVENT_UNSTABLE, advance
 from .geometry import wrap_x
 from .scene import Scene
-from .simulator import Simulator, write_desire
+from .simulator import Simulator, acting_random_term, write_desire
 
 OBSERVATION_SIZE = 5  # x, y, vx, vy, active
 
@@ -115,6 +115,15 @@ def _list_set(items, b, item):
     items[b] = item
 
 
+def _refuse_random(params) -> None:
+    """A batch steps its scenes in one time loop and keeps no draw schedule: refuse a term of random
+    draws (the fluctuation force), naming it (:func:`sfm_env.simulator.acting_random_term`)."""
+    acting = acting_random_term(params)
+    if acting is not None:
+        raise InvalidParameter(f"a batch does not draw the force term {acting}: run such scenes as Simulators "
+                               f"or PettingZoo envs, or switch the term off")
+
+
 def _refuse_capped(integrator: str) -> None:
     """The batch runs no displacement cap (its guards carry none): refuse the capped integrator."""
     if integrator == "velocity_verlet_limited":
@@ -174,9 +183,7 @@ class BatchedSimulator:
                     or sim.skin != first.skin):
                 raise InvalidParameter("a batch's simulators must share one fixed dt, integrator and skin (dt='auto' "
                                        "and dt='local' choose their steps per scene: use the PettingZoo env)")
-            if sim.desire.fluctuation.shape[0]:
-                raise InvalidParameter("a batch does not draw the fluctuation force (SFMParams.fluctuation = "
-                                       f"{sim.scene.params.fluctuation!r}): run such scenes as Simulators or PettingZoo envs")
+            _refuse_random(sim.scene.params)
             if sim.force_scratch is not None:
                 raise InvalidParameter("a batch steps every scene with the serial kernel (parallel=False "
                                        "simulators); spread the scenes instead with BatchedSimulator(parallel=True)")
@@ -391,6 +398,7 @@ class SFMVectorEnv(gymnasium.vector.VectorEnv):
             raise InvalidParameter("make_vec needs one fixed dt for every scene, got dt='local' (local time stepping "
                                    "chooses its steps per scene: use the PettingZoo env)")
         _refuse_capped(self.template.integrator)
+        _refuse_random(self.template.params)
         self.task = self.template.task
         self.background = self.template.background
         #: the control step of the B scenes (:class:`sfm_env.envs.control.ControlStep`, the PettingZoo env's own)
