@@ -31,25 +31,29 @@ from pathlib import Path
 
 import numpy as np
 
-from sfm_env.validation import validate
 from sfm_env.validation.calibration import SPACES, candidate_params, from_unit, to_unit
 from sfm_env.validation.cli import json_safe
 from sfm_env.validation.parameters import VALIDATED, VALIDATED_DT, scene_options
-from sfm_env.validation.predict import measured
+from sfm_env.validation.predict import measured, predict
 
 from _common import print_table
+from exit_capacity import PACKAGED, run_name
 
 SPACE = SPACES["fluctuation"]
-PACKAGED = {0.7: "uo-180-180-070", 1.2: "uo-180-180-120", 1.8: "uo-180-180-180"}
+NAMES = tuple(name for name, *_ in SPACE)
+
+
+def published() -> dict:
+    """The published set's point of :data:`SPACE` ({coordinate: value})."""
+    return {name: VALIDATED[name] for name in NAMES}
 
 
 def variants(step: float) -> dict:
     """{label: candidate}: the published set, and each coordinate moved by -step and +step in the unit cube."""
-    names = [name for name, *_ in SPACE]
-    base = {name: VALIDATED[name] for name in names}
+    base = published()
     u0 = to_unit(base, SPACE)
     out = {"validated": base}
-    for k, name in enumerate(names):
+    for k, name in enumerate(NAMES):
         for sign in (-1, 1):
             u = u0.copy()
             u[k] = u[k] + sign * step
@@ -64,13 +68,12 @@ def variants(step: float) -> dict:
 
 def extra_variants(items) -> dict:
     """{label: candidate} of ``NAME=VALUE`` items: the published set with that coordinate set to VALUE."""
-    names = [name for name, *_ in SPACE]
-    base = {name: VALIDATED[name] for name in names}
+    base = published()
     out = {}
     for item in items:
         name, _, value = item.partition("=")
-        if name not in names:
-            raise SystemExit(f"--extra {item!r}: {name!r} is not a coordinate of the search space ({', '.join(names)})")
+        if name not in NAMES:
+            raise SystemExit(f"--extra {item!r}: {name!r} is not a coordinate of the search space ({', '.join(NAMES)})")
         out[f"{name} {base[name]:.4g} -> {float(value):.4g}"] = {**base, name: float(value)}
     return out
 
@@ -78,11 +81,10 @@ def extra_variants(items) -> dict:
 def capacity_run(job) -> tuple:
     """(label, width, per-seed flow rates [1/s]) of one variant at one exit width."""
     label, candidate, width, seeds, n_pedestrians = job
-    name = f"uo-180-180-{round(100 * width):03d}"
+    name = run_name(width)
     options = {**scene_options("validated", name), "n_pedestrians": n_pedestrians}
-    rates = [validate(name, candidate_params(candidate), seeds=[seed], dt=VALIDATED_DT,
-                      scene_options=options)["flow_rate"] for seed in seeds]
-    return label, width, rates
+    r = predict(name, candidate_params(candidate), seeds=seeds, dt=VALIDATED_DT, scene_options=options)
+    return label, width, [run["flow_rate"] for run in r["runs"]]
 
 
 def shape(rates: dict, widths: list) -> tuple:

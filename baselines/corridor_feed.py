@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sfm_env.validation.analysis import line_crossings, load_measured, steady_frames
+from sfm_env.validation.analysis import geometry, line_crossings, load_measured, steady_frames
 from sfm_env.validation.experiments import experiment
 from sfm_env.validation.predict import simulate
 
@@ -71,24 +71,19 @@ def main(argv=None) -> int:
     for name in args.runs:
         exp = experiment(name)
         people = load_measured(exp)
-        frames = exp.steady_frames or steady_frames(line_crossings(people, _line(exp)))
+        line = geometry(exp)[2]  # the measurement line
+        frames = exp.steady_frames or steady_frames(line_crossings(people, line))
         lines.append(row(f"{name}, people", feed(people, frames)))
         for label, params, dt, options in model_variants(name, args):
             found = []
             for seed in args.seeds:
                 traj = simulate(exp, params, seed=seed, dt=dt, scene_options=options).trajectory
-                found.append(feed(traj, steady_frames(line_crossings(traj, _line(exp)))))
+                found.append(feed(traj, steady_frames(line_crossings(traj, line))))
             mean = {k: tuple(float(np.mean([f[k][i] for f in found])) for i in range(2)) for k in found[0]}
             lines.append(row(f"{name}, {label} (seeds {', '.join(map(str, args.seeds))})", mean))
             print(lines[-1], flush=True)
     print_table(lines, args.out)
     return 0
-
-
-def _line(exp):
-    from sfm_env.validation.analysis import geometry
-
-    return geometry(exp)[2]
 
 
 if __name__ == "__main__":

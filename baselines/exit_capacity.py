@@ -5,7 +5,7 @@
 
 Each width runs ``uo-180-180-<exit>`` (entrance 1.8 m) with ``--n-pedestrians`` (more than any run of the
 series holds, so the exit, not the supply, sets the flow where it can) and reports the flow rate J [1/s]
-at the corridor's measurement line, its density and speed (:func:`sfm_env.validation.validate`, the set's
+at the corridor's measurement line, its density and speed (:func:`sfm_env.validation.predict.predict`, the set's
 own step); the packaged runs' measured values are printed beside (people: 148-220 pedestrians).
 """
 from __future__ import annotations
@@ -13,12 +13,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sfm_env.validation import validate
-from sfm_env.validation.predict import measured, resolve_set
+from sfm_env.validation.predict import measured, predict, resolve_set
 
 from _common import print_table
 
 PACKAGED = {0.7: "uo-180-180-070", 1.2: "uo-180-180-120", 1.8: "uo-180-180-180"}
+
+
+def run_name(width: float) -> str:
+    """The corridor run with a 1.8 m entrance and an exit ``width`` [m] wide: ``uo-180-180-<cm>``."""
+    return f"uo-180-180-{round(100 * width):03d}"
 
 
 def main(argv=None) -> int:
@@ -32,14 +36,14 @@ def main(argv=None) -> int:
     lines = ["| exit [m] | who | J [1/s] | J / exit width [1/(m s)] | density [1/m²] | speed [m/s] |",
              "|---|---|---|---|---|---|"]
     for width in args.widths:
-        name = f"uo-180-180-{round(100 * width):03d}"
+        name = run_name(width)
         if width in PACKAGED:
             m = measured(PACKAGED[width])
             lines.append(f"| {width:g} | people ({PACKAGED[width]}) | {m['flow_rate']:.2f} | {m['flow_rate'] / width:.2f} | "
                          f"{m['density']:.2f} | {m['speed']:.2f} |")
         for set_name in args.sets:
             params, dt, options = resolve_set(name, set_name, None, None)
-            r = validate(name, params, seeds=args.seeds, dt=dt, scene_options={**options, "n_pedestrians": args.n_pedestrians})
+            r = predict(name, params, seeds=args.seeds, dt=dt, scene_options={**options, "n_pedestrians": args.n_pedestrians})
             lines.append(f"| {width:g} | {set_name}, {args.n_pedestrians} pedestrians | {r['flow_rate']:.2f} | "
                          f"{r['flow_rate'] / width:.2f} | {r['density']:.2f} | {r['speed']:.2f} |")
             print(lines[-1], flush=True)
