@@ -1,6 +1,6 @@
 """The ``validated`` set's fit: CMA-ES over the reduced numbers and the opt-in terms (docs/validation.md).
 
-    python baselines/calibrate_validated.py [--generations 10] [--population 8] [--seeds 0 1] [--space base|walls|jambs|range|fluctuation|refit]
+    python baselines/calibrate_validated.py [--generations 10] [--population 8] [--seeds 0 1] [--space base|walls|jambs|range|fluctuation|refit|wide]
         [--clog-failures RUN ...] [--leave-out RUN:QUANTITY ...]
         [--workers 1] [--backend process|dask] [--scheduler tcp://host:port] [--out docs/validation/cma]
     python baselines/calibrate_validated.py --confirm 3 [--confirm-seeds 0 1 2]   # re-rank the best on more seeds
@@ -62,7 +62,8 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/validation/cma"))
     parser.add_argument("--space", choices=sorted(SPACES), default="base",
                         help="'walls' adds the wall's own social strength and range, 'jambs' also the openings' depth, 'range' the "
-                             "speed-dependent social range, 'fluctuation' to that the fluctuation force, 'refit' the fluctuation space again from REFIT_START (a new --out folder each)")
+                             "speed-dependent social range, 'fluctuation' to that the fluctuation force, 'refit' the fluctuation space again from REFIT_START, 'wide' the refit space with "
+                             "the three edges its best sits on widened, from REFIT_BEST (a new --out folder each)")
     parser.add_argument("--clog-failures", nargs="*", default=[], metavar="RUN",
                         help="fit runs where a clogged seed counts L = 1 (e.g. 040_c_56_h-; default none)")
     parser.add_argument("--leave-out", nargs="*", default=[], metavar="RUN:QUANTITY",

@@ -260,3 +260,18 @@ def test_the_published_set_is_the_refit_searchs_confirmed_best_with_its_objectiv
 
     assert VALIDATED_RECORD["search"]["left_out"] == best["left_out"]  # the record says how it was fitted
     assert VALIDATED_RECORD["fit_cost"] == best["cost"]
+
+
+def test_the_wide_space_widens_only_the_edges_the_refit_searchs_best_sits_on_and_starts_there():
+    refit = json.loads((REPO / "docs/validation/cma-refit/best.json").read_text())["candidate"]
+    assert cal.STARTS["wide"] == cal.REFIT_BEST == refit
+    on_edge = {name for (name, *_), u in zip(cal.SPACES["refit"], cal.to_unit(refit, cal.SPACES["refit"]))
+               if min(u, 1.0 - u) < 0.02}
+    assert on_edge == set(cal.WIDENED) == {"A_reduced", "B", "desired_speed"}
+    for old, new in zip(cal.SPACES["refit"], cal.SPACES["wide"]):
+        assert new == old if old[0] not in cal.WIDENED else (new[0] == old[0] and new[1] <= old[1] and new[2] >= old[2]
+                                                              and new[1:3] != old[1:3])
+    inside = cal.to_unit(refit, cal.SPACES["wide"])
+    assert all(0.1 < u < 0.9 for u in inside)  # every coordinate now away from its edge
+    assert cal.from_unit(inside, cal.SPACES["wide"]) == pytest.approx(refit, rel=1e-5)
+    assert cal.STEP_SCALES["wide"] == tuple(1.0 if name in cal.WIDENED else 0.4 for name, *_ in cal.SPACES["wide"])

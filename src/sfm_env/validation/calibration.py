@@ -33,6 +33,10 @@ search's best (:data:`RANGE_BEST`) with sigma = 0.3 m s^-3/2; its eleven coordin
 steps 0.4 ``sigma``), sigma explored. ``space="refit"`` is the fluctuation space searched again under an
 objective without the bottleneck's density (``left_out``, below): it starts at the fluctuation search's
 evaluation that scores best under that objective (:data:`REFIT_START`), every coordinate explored.
+``space="wide"`` is the refit space with the three boxes its confirmed best (:data:`REFIT_BEST`, the
+published set) sits on the edge of widened (:data:`WIDENED`: A_reduced [0.5, 40], B [0.03, 0.8] m,
+desired_speed [0.9, 2.0] m/s), started there under the refit search's objective: those three explored,
+the other nine refined (first steps 0.4 ``sigma``).
 
 Not searched: m = 70 kg, the cut-off 0.88 m, and the spread of the desired speeds,
 ``desired_speed_sd = SPEED_CV * desired_speed`` with :data:`SPEED_CV` = 0.13, the coefficient of
@@ -106,9 +110,20 @@ RANGE_BEST = {"anisotropy": 0.560358, "A_reduced": 2.022121, "B": 0.256606, "tau
 REFIT_START = {"anisotropy": 0.499091, "A_reduced": 2.552446, "B": 0.242406, "tau": 0.691352, "K": 10.084811,
                "K_c": 30.602335, "desired_speed": 1.418892, "radius": 0.187027, "wall_A_factor": 0.497742,
                "wall_B_factor": 0.927451, "range_time": 0.120089, "fluctuation": 0.238658}
+#: the refit search's confirmed best, the published ``validated`` set (docs/validation/cma-refit/best.json,
+#: generation 8 of 20): three of its coordinates on the box's edge (A_reduced 2.09 of [2, 40], B 0.2997 of
+#: [0.03, 0.3] m, desired_speed 1.4956 of [0.9, 1.5] m/s)
+REFIT_BEST = {"anisotropy": 0.483218, "A_reduced": 2.092946, "B": 0.299709, "tau": 0.590372, "K": 38.115616,
+              "K_c": 78.995598, "desired_speed": 1.495595, "radius": 0.197071, "wall_A_factor": 0.876852,
+              "wall_B_factor": 0.606668, "range_time": 0.145289, "fluctuation": 0.69823}
+#: the ``"wide"`` space's widened coordinates: the refit space with the three edges its best sits on moved
+#: out (A_reduced down to 0.5, B up to 0.8 m, desired_speed up to 2 m/s); every other box unchanged
+WIDENED = {"A_reduced": ("A_reduced", 0.5, 40.0, True), "B": ("B", 0.03, 0.8, True),
+           "desired_speed": ("desired_speed", 0.9, 2.0, False)}
+SPACES["wide"] = tuple(WIDENED.get(coordinate[0], coordinate) for coordinate in SPACES["refit"])
 STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_factor": 1.0},
           "jambs": {**WALLS_BEST, "opening_depth": 0.05}, "range": {**WALLS_BEST, "range_time": 0.1},
-          "fluctuation": {**RANGE_BEST, "fluctuation": 0.3}, "refit": REFIT_START}
+          "fluctuation": {**RANGE_BEST, "fluctuation": 0.3}, "refit": REFIT_START, "wide": REFIT_BEST}
 #: each coordinate's initial CMA step as a multiple of ``sigma`` (cma's ``CMA_stds``): the walls search
 #: refines the base coordinates near their optimum (0.4 sigma) and explores the two new ones (sigma)
 #: (the jambs and range searches the same way from the walls search's best, the fluctuation search from the
@@ -116,7 +131,8 @@ STARTS = {"base": START, "walls": {**BASE_BEST, "wall_A_factor": 1.0, "wall_B_fa
 STEP_SCALES = {"base": (1.0,) * len(SPACE), "walls": (0.4,) * len(SPACE) + (1.0,) * len(WALL_COORDINATES),
                **{name: (0.4,) * len(SPACES[start]) + (1.0,) * (len(SPACES[name]) - len(SPACES[start]))
                   for name, start in (("jambs", "walls"), ("range", "walls"), ("fluctuation", "range"))},
-               "refit": (1.0,) * len(SPACES["refit"])}
+               "refit": (1.0,) * len(SPACES["refit"]),
+               "wide": tuple(1.0 if coordinate[0] in WIDENED else 0.4 for coordinate in SPACES["wide"])}
 #: the search's settings recorded in ``best.json`` (and kept there by :func:`confirm`)
 SEARCH_SETTINGS = ("space", "seeds", "sigma", "step_scales", "random_seed", "clog_failures", "left_out")
 SPEED_CV = 0.13
