@@ -275,3 +275,58 @@ def test_the_wide_space_widens_only_the_edges_the_refit_searchs_best_sits_on_and
     assert all(0.1 < u < 0.9 for u in inside)  # every coordinate now away from its edge
     assert cal.from_unit(inside, cal.SPACES["wide"]) == pytest.approx(refit, rel=1e-5)
     assert cal.STEP_SCALES["wide"] == tuple(1.0 if name in cal.WIDENED else 0.4 for name, *_ in cal.SPACES["wide"])
+
+
+def test_a_searchs_record_runs_by_its_path_as_the_search_ran_it(tmp_path, monkeypatch):
+    """``--parameters docs/validation/<search>/best.json``: that search's candidate at the searches' 1 ms
+    step, its fit runs, its scene options; every other path refused before anything runs, naming it."""
+    import argparse
+
+    from sfm_env.validation import cli
+    from sfm_env.validation.parameters import scene_options
+    from sfm_env.validation.predict import resolve_set
+
+    record = REPO / "docs/validation/cma-fluctuation/best.json"
+    candidate = json.loads(record.read_text())["candidate"]
+    assert parameter_set(str(record)) == cal.candidate_params(candidate) != parameter_set("validated")
+    assert physics_step(str(record)) == cal.DT == 1e-3
+    assert fit_runs(str(record)) == cal.FIT_RUNS
+    assert resolve_set("uo-180-180-120", str(record), None, None) == (cal.candidate_params(candidate), 1e-3, {})
+    published = REPO / "src/sfm_env/validation/validated.json"  # the package's record: the validated set itself
+    assert parameter_set(str(published)) == parameter_set("validated")
+    jambs = REPO / "docs/validation/cma-jambs/best.json"  # a candidate with a scene option: on the corridors only
+    depth = json.loads(jambs.read_text())["candidate"]["opening_depth"]
+    assert scene_options(str(jambs), "uo-180-180-120") == {"opening_depth": depth} and depth > 0.0
+    assert scene_options(str(jambs), "040_c_56_h-") == {}
+
+    calls = []
+    monkeypatch.setattr(cli, "validate", lambda name, params, **kw: calls.append((name, params)) or {
+        "name": name, "measured": None, "density": 1.0, "speed": 1.0, "flow": 1.0, "clogged": 0, "seeds": [0]})
+    parser = argparse.ArgumentParser()
+    cli.add_validate_arguments(parser)
+    cli.run_validate(parser.parse_args(["uo-180-180-120", "--seeds", "0", "--parameters", "validated", str(record)]))
+    assert calls == [("uo-180-180-120", "validated"), ("uo-180-180-120", str(record))]
+
+    no_candidate = tmp_path / "no_candidate.json"
+    no_candidate.write_text(json.dumps({"fit_runs": list(cal.FIT_RUNS)}))
+    strange = tmp_path / "strange.json"
+    strange.write_text(json.dumps({"candidate": {**candidate, "charisma": 1.0}, "fit_runs": []}))
+    broken = tmp_path / "broken.json"
+    broken.write_text("{")
+    for path, message in ((tmp_path / "missing.json", "not a readable JSON record"), (broken, "not a readable JSON record"),
+                          (no_candidate, "needs 'candidate'"), (strange, "unknown coordinates \\['charisma'\\]")):
+        with pytest.raises(InvalidParameter, match=message):
+            parameter_set(str(path))
+        with pytest.raises(SystemExit):  # argparse refuses it before anything runs
+            parser.parse_args(["uo-180-180-120", "--parameters", str(path)])
+    with pytest.raises(InvalidParameter, match="unknown parameter set 'fluctuation'"):
+        parameter_set("fluctuation")
+
+
+def test_the_validate_command_names_a_bad_record_path(capsys):
+    from sfm_env.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["validate", "uo-145-180-180", "--parameters", "no/such/best.json"])
+    assert stop.value.code == 2
+    assert "'no/such/best.json': not a readable JSON record" in capsys.readouterr().err

@@ -2,7 +2,7 @@
 
 For each name (any ``uo-<entrance>-180-<exit>`` of the Jülich corridor series, or the Wuppertal
 bottleneck ``040_c_56_h-``) the experiment's scene is simulated for ``--seeds`` with each
-``--parameters`` set and analysed with PedPy (:mod:`sfm_env.validation.analysis`); the measured
+``--parameters`` set (a name, or the path of a search's record) and analysed with PedPy (:mod:`sfm_env.validation.analysis`); the measured
 values are printed beside the prediction when the package holds the run's trajectories.
 ``--json``: one JSON object per line with the keys ``name``, ``parameters``, ``density``
 [1/m^2], ``speed`` [m/s], ``flow`` [1/(m s)] and ``measured`` (null, or an object with the same
@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import math
 
-from .parameters import PARAMETER_SETS
+from .parameters import PARAMETER_SETS, parameter_set
 from .predict import validate
 from .experiments import experiment
 
@@ -21,11 +21,26 @@ from .experiments import experiment
 def add_validate_arguments(parser) -> None:
     parser.add_argument("names", nargs="+", metavar="NAME",
                         help="experiments: uo-<entrance>-180-<exit> (widths in cm, e.g. uo-050-180-180) or 040_c_56_h-")
-    parser.add_argument("--parameters", nargs="+", choices=PARAMETER_SETS, default=list(PARAMETER_SETS),
-                        help="parameter sets (docs/validation.md): the paper's with the free-flow v_d, the calibrated "
-                             "one, the validated one (each at its own physics step)")
+    parser.add_argument("--parameters", nargs="+", type=_parameter_set, default=list(PARAMETER_SETS), metavar="SET",
+                        help=f"parameter sets (docs/validation.md): {', '.join(PARAMETER_SETS)} (the paper's with the "
+                             "free-flow v_d, the calibrated one, the validated one; each at its own physics step), or "
+                             "the path of a search's record, e.g. docs/validation/cma-fluctuation/best.json (at the "
+                             "searches' 1 ms step)")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2], help="seeds of the simulated runs")
     parser.add_argument("--json", action="store_true", help="one JSON object per experiment and parameter set")
+
+
+def _parameter_set(text: str) -> str:
+    """``--parameters``' type: a set's name or a readable search record, checked before anything runs."""
+    import argparse
+
+    from ..errors import InvalidParameter
+
+    try:
+        parameter_set(text)
+    except InvalidParameter as error:
+        raise argparse.ArgumentTypeError(str(error)) from error
+    return text
 
 
 def _number(value, digits=3) -> str:

@@ -11,13 +11,20 @@
   radius, mean desired speed, the walls' own social strength and range, the speed-dependent social
   range T_r; desired speeds spread by 13 %) on :data:`VALIDATED_FIT_RUNS` only,
   run at its physics step :data:`VALIDATED_DT` (velocity Verlet); ``SFMParams.validated()``.
+
+Any other search's result can be run by the path of its record instead of a name: a JSON file with
+a ``"candidate"`` (a point of a :mod:`.calibration` space) and its ``"fit_runs"``, as every search's
+``best.json`` (docs/validation/<search>/) and ``validated.json`` are, e.g. ``sfm-env validate
+uo-180-180-120 --parameters validated docs/validation/cma-fluctuation/best.json``; it runs at the
+searches' step :data:`.calibration.DT` with its candidate's scene options, as the search ran it.
 """
 from __future__ import annotations
 
 import json
 from importlib import resources
+from pathlib import Path
 
-from ..errors import UnknownOption
+from ..errors import InvalidParameter, UnknownOption
 from ..params import SFMParams
 
 FREE_FLOW_RUN = "uo-050-180-180"
@@ -27,7 +34,7 @@ CALIBRATION_RUNS = ("uo-050-180-180", "uo-180-180-070")
 CALIBRATED = {"desired_speed": 1.123, "tau": 0.506, "A": 809.0, "B": 0.0601}
 #: the ``validated`` set as a point of :data:`.calibration.SPACE`, with its fit runs, cost and errors
 #: (``validated.json``: written by ``baselines/calibrate_validated.py --publish`` from a search's best.json,
-#: today docs/validation/cma-range/)
+#: today docs/validation/cma-refit/)
 VALIDATED_RECORD = json.loads((resources.files("sfm_env.validation") / "validated.json").read_text())
 VALIDATED = VALIDATED_RECORD["candidate"]
 VALIDATED_FIT_RUNS = tuple(VALIDATED_RECORD["fit_runs"])
@@ -36,8 +43,47 @@ VALIDATED_DT = 1e-3
 PARAMETER_SETS = ("paper", "calibrated", "validated")
 
 
+def search_record(path) -> dict:
+    """The record of a search's result at ``path`` (a JSON file with ``"candidate"``, a point of a
+    :mod:`.calibration` space, and ``"fit_runs"``: a search's ``best.json``, ``validated.json``); a
+    missing or unreadable file, or one without those keys or with a coordinate no space has, raises
+    :class:`InvalidParameter` naming it."""
+    from .calibration import SPACES
+
+    path = Path(path)
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise InvalidParameter(f"parameters {str(path)!r}: not a readable JSON record of a search ({error}); "
+                               f"give a set's name {list(PARAMETER_SETS)} or a search's best.json") from error
+    if not isinstance(record, dict) or not isinstance(record.get("candidate"), dict) or "fit_runs" not in record:
+        raise InvalidParameter(f"parameters {str(path)!r}: a search's record needs 'candidate' (an object) and "
+                               f"'fit_runs', as docs/validation/<search>/best.json has")
+    known = {name for space in SPACES.values() for name, *_ in space}
+    unknown = sorted(set(record["candidate"]) - known)
+    if unknown:
+        raise InvalidParameter(f"parameters {str(path)!r}: unknown coordinates {unknown}; known: {sorted(known)}")
+    return record
+
+
+def _record(name: str) -> dict | None:
+    """The search record ``name`` names (None for a set's name); an unknown non-path name raises."""
+    if name in PARAMETER_SETS:
+        return None
+    if not str(name).endswith(".json"):
+        raise UnknownOption(f"unknown parameter set {name!r}; choose one of {list(PARAMETER_SETS)} "
+                            f"or give the path of a search's record (a .json file)")
+    return search_record(name)
+
+
 def parameter_set(name: str) -> SFMParams:
-    """``"paper"``, ``"calibrated"`` or ``"validated"`` (see the module docstring)."""
+    """``"paper"``, ``"calibrated"``, ``"validated"`` or the path of a search's record (see the module
+    docstring)."""
+    record = _record(name)
+    if record is not None:
+        from .calibration import candidate_params
+
+        return candidate_params(record["candidate"])
     if name == "paper":
         return SFMParams(desired_speed=FREE_FLOW_SPEED)
     if name == "calibrated":
@@ -50,8 +96,13 @@ def parameter_set(name: str) -> SFMParams:
 
 
 def physics_step(name: str) -> float | str:
-    """The step a set is validated at: ``"auto"`` (:data:`.predict.DT`) for paper and calibrated, :data:`VALIDATED_DT`."""
+    """The step a set is validated at: ``"auto"`` (:data:`.predict.DT`) for paper and calibrated,
+    :data:`VALIDATED_DT`; a search's record the searches' :data:`.calibration.DT`."""
     parameter_set(name)
+    if _record(name) is not None:
+        from .calibration import DT
+
+        return DT
     return VALIDATED_DT if name == "validated" else "auto"
 
 
@@ -64,10 +115,16 @@ def scene_options(name: str, experiment_name: str) -> dict:
     from .calibration import candidate_scene_options
     from .experiments import experiment
 
+    record = _record(name)
+    if record is not None:
+        return candidate_scene_options(record["candidate"], experiment(experiment_name))
     return candidate_scene_options(VALIDATED, experiment(experiment_name)) if name == "validated" else {}
 
 
 def fit_runs(name: str) -> tuple:
-    """The runs a set was fitted on (never report them as a test): none for the paper's."""
+    """The runs a set (or a search's record) was fitted on (never report them as a test): none for the paper's."""
     parameter_set(name)
+    record = _record(name)
+    if record is not None:
+        return tuple(record["fit_runs"])
     return {"paper": (), "calibrated": CALIBRATION_RUNS, "validated": VALIDATED_FIT_RUNS}[name]

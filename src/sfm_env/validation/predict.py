@@ -92,7 +92,7 @@ def predict(name: str, params: SFMParams | str, *, seeds=(0, 1, 2), dt: float | 
     seed-to-seed standard deviation under ``sd``, and every seed's result under ``runs``
     (``dt``, ``scene_options``: see :func:`simulate`).
 
-    ``params``: an :class:`SFMParams`, or the name of a set (:data:`.parameters.PARAMETER_SETS`),
+    ``params``: an :class:`SFMParams`, the name of a set (:data:`.parameters.PARAMETER_SETS`) or the path of a search's record,
     which also brings the set's physics step and scene options (the ``validated`` set's jambs) where
     ``dt`` / ``scene_options`` are None -- what ``sfm-env validate --parameters NAME`` runs."""
     params, dt, scene_options = resolve_set(name, params, dt, scene_options)
