@@ -292,6 +292,7 @@ def test_a_searchs_record_runs_by_its_path_as_the_search_ran_it(tmp_path, monkey
     assert physics_step(str(record)) == cal.DT == 1e-3
     assert fit_runs(str(record)) == cal.FIT_RUNS
     assert resolve_set("uo-180-180-120", str(record), None, None) == (cal.candidate_params(candidate), 1e-3, {})
+    assert resolve_set("uo-180-180-120", record, None, None) == (cal.candidate_params(candidate), 1e-3, {})  # a Path too
     published = REPO / "src/sfm_env/validation/validated.json"  # the package's record: the validated set itself
     assert parameter_set(str(published)) == parameter_set("validated")
     jambs = REPO / "docs/validation/cma-jambs/best.json"  # a candidate with a scene option: on the corridors only

@@ -9,6 +9,7 @@ holds the experiment's trajectories.
 """
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from dataclasses import dataclass
@@ -119,7 +120,9 @@ def predict(name: str, params: SFMParams | str, *, seeds=(0, 1, 2), dt: float | 
 def resolve_set(name: str, params: SFMParams | str, dt, scene_options) -> tuple:
     """``(params, dt, scene_options)`` for experiment ``name``: a set's name (a str) becomes its
     parameters, and its physics step and scene options where ``dt`` / ``scene_options`` are None; an
-    :class:`SFMParams` is kept as given."""
+    :class:`SFMParams` is kept as given; a search record's path may be a :class:`os.PathLike`."""
+    if isinstance(params, os.PathLike):
+        params = os.fspath(params)
     if not isinstance(params, str):
         return params, dt, scene_options
     from .parameters import parameter_set, physics_step
