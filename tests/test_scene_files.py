@@ -95,9 +95,17 @@ def test_a_taken_id_is_refused(tmp_path):
     (ROOM.replace("x_range = [0.3, 6.0]", "x_range = ['a', 'b']"), "x_range"),
     (ROOM.replace("exits = [[[8.0, 0.0], [8.0, 6.0]]]", "exits = 7"), "exits"),
     (ROOM.replace("route = [[[8.0, 2.84], [8.0, 3.16]], [[12.0, 0.0], [12.0, 6.0]]]", "route = 'door'"), "route"),
+    # a stage mixing a point with a number (found by the scene-file fuzz test: was a TypeError)
+    (ROOM.replace("route = [[[8.0, 2.84], [8.0, 3.16]], [[12.0, 0.0], [12.0, 6.0]]]", "route = [[[], 0]]"),
+     r"route\[0\] must be a point .* mixed with numbers"),
+    (ROOM.replace("route = [[[8.0, 2.84], [8.0, 3.16]], [[12.0, 0.0], [12.0, 6.0]]]", "route = [[12.0, [0.0, 6.0]]]"),
+     r"route\[0\]"),
     ("[scene]\nbuiltin = 5\n", "builtin"),
     ("[scene]\nbuiltin = 'bottleneck'\ndoor_width = 'wide'\n", "door_width"),
     ("[scene]\nbuiltin = 'bottleneck'\nflavour = 1\n", "flavour"),
+    # 2**64 pedestrians (found by the scene-file fuzz test: numpy's sqrt of an int beyond int64, a TypeError)
+    ("[scene]\nbuiltin = 'bottleneck'\nn_pedestrians = 1.8446744073709552e+19\n", r"n_pedestrians must be an integer in \[1, 10000000\]"),
+    ("[scene]\nbuiltin = 'wuppertal_bottleneck'\nn_pedestrians = 1.8446744073709552e+19\n", "n_pedestrians"),
 ])
 def test_values_of_the_wrong_type_are_named(tmp_path, text, match):
     """Scene-file values of the wrong type gave KeyError and TypeError."""

@@ -210,7 +210,11 @@ def _targets(route, where: str) -> list:
         if not isinstance(stage, (list, tuple)) or not stage:
             raise InvalidParameter(f"{where}: route[{k}] must be a point [x, y] or a segment [[x1, y1], [x2, y2]], "
                                    f"got {stage!r}")
-        stages.append(tuple(map(tuple, stage)) if isinstance(stage[0], (list, tuple)) else tuple(stage))
+        nested = [isinstance(part, (list, tuple)) for part in stage]
+        if any(nested) and not all(nested):  # e.g. [[], 0]: neither a point nor a segment
+            raise InvalidParameter(f"{where}: route[{k}] must be a point [x, y] or a segment [[x1, y1], [x2, y2]], "
+                                   f"got {stage!r} (points mixed with numbers)")
+        stages.append(tuple(map(tuple, stage)) if all(nested) else tuple(stage))
     return stages
 
 

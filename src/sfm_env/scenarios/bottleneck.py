@@ -15,7 +15,7 @@ from ..errors import (InvalidParameter, reject_unknown_options, require_at_most,
                       require_integer, require_non_negative, require_positive, require_seed)
 from ..geometry import Route
 from ..params import MAX_DESIRED_SPEED, SFMParams, require_params
-from ..scene import Door, Reinjection, Scene
+from ..scene import MAX_PEDESTRIANS, Door, Reinjection, Scene
 from ..stability import ValidatedStep
 from .placement import START_MARGIN, random_positions
 from .registry import register_scene
@@ -123,7 +123,7 @@ def bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pedestrians:
     door_wall = require_choice("door_wall", door_wall, DOOR_WALLS)
     start = require_choice("start", start, START_MODES)
     seed = require_seed("seed", seed)
-    n = require_integer("n_pedestrians", n_pedestrians, minimum=1)
+    n = require_integer("n_pedestrians", n_pedestrians, minimum=1, maximum=MAX_PEDESTRIANS)
     reinject = require_bool("reinject", reinject)
     initial_speed_sigma = require_at_most("initial_speed_sigma", require_non_negative(
         "initial_speed_sigma", initial_speed_sigma, "m/s"), MAX_DESIRED_SPEED, "m/s")

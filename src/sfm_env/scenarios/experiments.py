@@ -40,7 +40,7 @@ from ..errors import (InvalidParameter, reject_unknown_options, require_at_most,
                       require_non_negative, require_positive, require_seed)
 from ..geometry import Direction, Route, side_of_line
 from ..params import SFMParams, require_params
-from ..scene import Door, Scene
+from ..scene import MAX_PEDESTRIANS, Door, Scene
 from .placement import random_positions
 from .registry import register_scene
 
@@ -169,7 +169,7 @@ def uo_corridor(*, params: SFMParams | None = None, seed: int = 0, entrance: flo
             raise InvalidParameter(f"{name} = {width!r} m does not let a pedestrian of diameter "
                                    f"{2 * params.radius:g} m through")
     n = uo_pedestrian_count(entrance, exit) if n_pedestrians is None else require_integer(
-        "n_pedestrians", n_pedestrians, minimum=1)
+        "n_pedestrians", n_pedestrians, minimum=1, maximum=MAX_PEDESTRIANS)
     opening_depth = require_at_most("opening_depth", require_non_negative("opening_depth", opening_depth, "m"),
                                     MAX_OPENING_DEPTH, "m", "sfm_env.scenarios.experiments.MAX_OPENING_DEPTH")
     c = 0.5 * CORRIDOR_WIDTH
@@ -236,7 +236,7 @@ def wuppertal_bottleneck(*, params: SFMParams | None = None, seed: int = 0, n_pe
     """
     params = require_params(params)
     seed = require_seed("seed", seed)
-    n = require_integer("n_pedestrians", n_pedestrians, minimum=1)
+    n = require_integer("n_pedestrians", n_pedestrians, minimum=1, maximum=MAX_PEDESTRIANS)
     mouth = require_choice("mouth", mouth, BOTTLENECK_MOUTHS)
     if 2.0 * params.radius >= BOTTLENECK_WIDTH:
         raise InvalidParameter(f"a pedestrian of diameter {2 * params.radius:g} m does not pass the "
