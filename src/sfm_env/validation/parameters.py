@@ -46,9 +46,10 @@ PARAMETER_SETS = ("paper", "calibrated", "validated")
 def search_record(path) -> dict:
     """The record of a search's result at ``path`` (a JSON file with ``"candidate"``, a point of a
     :mod:`.calibration` space, and ``"fit_runs"``: a search's ``best.json``, ``validated.json``); a
-    missing or unreadable file, or one without those keys or with a coordinate no space has, raises
+    missing or unreadable file, one without those keys, a candidate lacking a coordinate of
+    :data:`.calibration.SPACE` or with one no space has, or values :class:`SFMParams` refuses, raise
     :class:`InvalidParameter` naming it."""
-    from .calibration import SPACES
+    from .calibration import SPACE, SPACES, candidate_params
 
     path = Path(path)
     try:
@@ -63,11 +64,18 @@ def search_record(path) -> dict:
     unknown = sorted(set(record["candidate"]) - known)
     if unknown:
         raise InvalidParameter(f"parameters {str(path)!r}: unknown coordinates {unknown}; known: {sorted(known)}")
+    missing = [name for name, *_ in SPACE if name not in record["candidate"]]
+    if missing:
+        raise InvalidParameter(f"parameters {str(path)!r}: the candidate lacks the coordinates {missing}")
+    candidate_params(record["candidate"])  # its values checked once, here
     return record
 
 
 def _record(name: str) -> dict | None:
-    """The search record ``name`` names (None for a set's name); an unknown non-path name raises."""
+    """The record behind set ``name``: the package's for ``"validated"``, the file's for the path of a
+    search's record, None for the paper's and the calibrated set; an unknown non-path name raises."""
+    if name == "validated":
+        return VALIDATED_RECORD
     if name in PARAMETER_SETS:
         return None
     if not str(name).endswith(".json"):
@@ -84,26 +92,19 @@ def parameter_set(name: str) -> SFMParams:
         from .calibration import candidate_params
 
         return candidate_params(record["candidate"])
-    if name == "paper":
-        return SFMParams(desired_speed=FREE_FLOW_SPEED)
-    if name == "calibrated":
-        return SFMParams(**CALIBRATED)
-    if name == "validated":
-        from .calibration import candidate_params
-
-        return candidate_params(VALIDATED)
-    raise UnknownOption(f"unknown parameter set {name!r}; choose one of {list(PARAMETER_SETS)}")
+    return SFMParams(desired_speed=FREE_FLOW_SPEED) if name == "paper" else SFMParams(**CALIBRATED)
 
 
 def physics_step(name: str) -> float | str:
     """The step a set is validated at: ``"auto"`` (:data:`.predict.DT`) for paper and calibrated,
     :data:`VALIDATED_DT`; a search's record the searches' :data:`.calibration.DT`."""
-    parameter_set(name)
-    if _record(name) is not None:
-        from .calibration import DT
+    if _record(name) is None:
+        return "auto"
+    if name == "validated":
+        return VALIDATED_DT
+    from .calibration import DT
 
-        return DT
-    return VALIDATED_DT if name == "validated" else "auto"
+    return DT
 
 
 def scene_options(name: str, experiment_name: str) -> dict:
@@ -111,20 +112,17 @@ def scene_options(name: str, experiment_name: str) -> dict:
     ``opening_depth`` (the jambs of the corridor's openings) where the set's record has one, on the
     Jülich corridors only (the bottleneck's passage is the data's geometry). The published sets have
     none (thin walls: docs/validation.md, "The openings' jambs"), so this is ``{}`` for them today."""
-    parameter_set(name)
     from .calibration import candidate_scene_options
     from .experiments import experiment
 
     record = _record(name)
-    if record is not None:
-        return candidate_scene_options(record["candidate"], experiment(experiment_name))
-    return candidate_scene_options(VALIDATED, experiment(experiment_name)) if name == "validated" else {}
+    exp = experiment(experiment_name)
+    return {} if record is None else candidate_scene_options(record["candidate"], exp)
 
 
 def fit_runs(name: str) -> tuple:
     """The runs a set (or a search's record) was fitted on (never report them as a test): none for the paper's."""
-    parameter_set(name)
     record = _record(name)
     if record is not None:
         return tuple(record["fit_runs"])
-    return {"paper": (), "calibrated": CALIBRATION_RUNS, "validated": VALIDATED_FIT_RUNS}[name]
+    return () if name == "paper" else CALIBRATION_RUNS
